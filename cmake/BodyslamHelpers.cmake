@@ -1,0 +1,46 @@
+# bodyslam_add_library(NAME SOURCES a.cc b.cc DEPS dep1 dep2 [TORCH])
+#   Defines library bodyslam_<NAME> (alias bodyslam::<NAME>) with include root src/.
+#   TORCH: links torch and uses the shared torch precompiled header.
+function(bodyslam_add_library name)
+  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;DEPS" ${ARGN})
+  add_library(bodyslam_${name} STATIC ${ARG_SOURCES})
+  add_library(bodyslam::${name} ALIAS bodyslam_${name})
+  target_include_directories(bodyslam_${name} PUBLIC "${PROJECT_SOURCE_DIR}/src")
+  target_link_libraries(bodyslam_${name} PUBLIC ${ARG_DEPS})
+  target_compile_options(bodyslam_${name} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  if(ARG_TORCH)
+    bodyslam_use_torch(bodyslam_${name})
+  endif()
+endfunction()
+
+# Links torch into a target and reuses one precompiled header of <torch/torch.h>.
+function(bodyslam_use_torch target)
+  target_link_libraries(${target} PUBLIC "${TORCH_LIBRARIES}")
+  target_compile_options(${target} PRIVATE -Wno-unused-parameter -Wno-sign-compare)
+  if(NOT TARGET bodyslam_torch_pch)
+    file(WRITE "${PROJECT_BINARY_DIR}/torch_pch.cc" "// precompiled-header carrier\n")
+    add_library(bodyslam_torch_pch STATIC "${PROJECT_BINARY_DIR}/torch_pch.cc")
+    target_link_libraries(bodyslam_torch_pch PUBLIC "${TORCH_LIBRARIES}")
+    target_precompile_headers(bodyslam_torch_pch PRIVATE <torch/torch.h>)
+  endif()
+  get_target_property(_type ${target} TYPE)
+  target_precompile_headers(${target} REUSE_FROM bodyslam_torch_pch)
+endfunction()
+
+# bodyslam_add_test(MODULE SOURCES a_test.cc ... DEPS lib1 ... [TORCH])
+#   One GoogleTest executable per module, its tests registered as "<MODULE>.<Suite>.<Name>"
+#   so `ctest -R <MODULE>` selects them.
+function(bodyslam_add_test module)
+  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;DEPS" ${ARGN})
+  set(target test_${module})
+  add_executable(${target} ${ARG_SOURCES})
+  target_link_libraries(${target} PRIVATE ${ARG_DEPS} bodyslam_test_support GTest::gtest)
+  target_compile_definitions(${target} PRIVATE
+    BODYSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    BODYSLAM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(ARG_TORCH)
+    bodyslam_use_torch(${target})
+  endif()
+  gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 120
+                       WORKING_DIRECTORY "${PROJECT_BINARY_DIR}")
+endfunction()

@@ -1,0 +1,46 @@
+# Shared by scripts/demo.sh and scripts/test.sh: install what is missing, configure, build.
+# Usage (sourced): bodyslam_setup BUILD_DIR [extra cmake args...]
+
+BODYSLAM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+# Debian 12 packages the build and the tests need (see README "Dependencies").
+BODYSLAM_PACKAGES=(
+  build-essential cmake pkg-config ccache git
+  libtorch-dev
+  libopencv-dev libopencv-contrib-dev
+  libeigen3-dev libceres-dev libyaml-cpp-dev
+  libgtest-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev libboost-math-dev
+)
+
+bodyslam_install_missing() {
+  local missing=()
+  for p in "${BODYSLAM_PACKAGES[@]}" "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    return 0
+  fi
+  echo "== installing missing Debian packages: ${missing[*]}"
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "need root (or sudo) to install: ${missing[*]}" >&2; exit 1; }
+    sudo="sudo"
+  fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+bodyslam_build() {
+  local build_dir="$1"; shift
+  local jobs
+  jobs="$(nproc 2>/dev/null || echo 2)"
+  if [ ! -f "$build_dir/CMakeCache.txt" ]; then
+    echo "== configuring $build_dir"
+    cmake -S "$BODYSLAM_ROOT" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "$@"
+  else
+    cmake "$build_dir" "$@" >/dev/null
+  fi
+  echo "== building $build_dir ($jobs jobs)"
+  cmake --build "$build_dir" -j "$jobs"
+}

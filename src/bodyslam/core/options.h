@@ -1,0 +1,76 @@
+// Options structs and the one mechanism that reads, checks, documents and writes them.
+//
+// Every configurable part of the project has an Options struct in COLMAP style: fields with inline
+// defaults, one `Visit` listing each field once with its key and a one-line doc, and a `Check()`
+// that throws ConfigError naming the offending key. From that single listing the config system
+// derives YAML loading (strict: unknown keys and type errors name the key path and file:line),
+// `--set` overrides, path resolution, the resolved `config.yaml` and the documented example files.
+//
+//   struct LossOptions {
+//     double lambda1 = 10.0;  // weight of the image-cycle loss
+//     void Visit(bodyslam::OptionVisitor& v) {
+//       v.Field("lambda1", lambda1, "Weight of the image-cycle L1 loss (paper eq. 1).");
+//     }
+//     void Check() const { bodyslam::CheckOption(lambda1 >= 0, "lambda1", "must be >= 0"); }
+//   };
+//
+// Nested structs are visited with `v.Section("loss", loss)`; the parent's Check() should call
+// `CheckSection("loss", loss)` so errors carry the full key path.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <initializer_list>
+#include <string>
+#include <vector>
+
+#include "bodyslam/core/error.h"
+
+namespace bodyslam {
+
+class OptionVisitor {
+ public:
+  virtual ~OptionVisitor() = default;
+
+  virtual void Field(const char* key, bool& value, const char* doc) = 0;
+  virtual void Field(const char* key, int& value, const char* doc) = 0;
+  virtual void Field(const char* key, int64_t& value, const char* doc) = 0;
+  virtual void Field(const char* key, float& value, const char* doc) = 0;
+  virtual void Field(const char* key, double& value, const char* doc) = 0;
+  virtual void Field(const char* key, std::string& value, const char* doc) = 0;
+  // Paths: relative ones resolve against the config file's folder when they come from a file,
+  // against the current directory when they come from the command line (`--set`).
+  virtual void Field(const char* key, std::filesystem::path& value, const char* doc) = 0;
+  virtual void Field(const char* key, std::vector<int>& value, const char* doc) = 0;
+  virtual void Field(const char* key, std::vector<double>& value, const char* doc) = 0;
+  virtual void Field(const char* key, std::vector<std::string>& value, const char* doc) = 0;
+  virtual void Field(const char* key, std::vector<std::filesystem::path>& value,
+                     const char* doc) = 0;
+  // A string restricted to `allowed` (an enumeration such as `cpu|cuda`).
+  virtual void Choice(const char* key, std::string& value,
+                      std::initializer_list<const char*> allowed, const char* doc) = 0;
+
+  // A nested struct with its own Visit(OptionVisitor&).
+  template <typename T>
+  void Section(const char* key, T& section, const char* doc = "") {
+    BeginSection(key, doc);
+    section.Visit(*this);
+    EndSection();
+  }
+
+ protected:
+  virtual void BeginSection(const char* key, const char* doc) = 0;
+  virtual void EndSection() = 0;
+};
+
+// Calls section.Check() and prefixes any ConfigError's key with `key.`.
+template <typename T>
+void CheckSection(const char* key, const T& section) {
+  try {
+    section.Check();
+  } catch (const ConfigError& e) {
+    throw e.WithPrefix(key);
+  }
+}
+
+}  // namespace bodyslam

@@ -1,0 +1,6 @@
+# models/: one library per network family (cyclevo/, zoe/) plus the checkpoint readers.
+foreach(sub checkpoint cyclevo zoe)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
+    add_subdirectory(${sub})
+  endif()
+endforeach()

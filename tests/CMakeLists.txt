@@ -1,0 +1,13 @@
+# Test support: a main that seeds all randomness, ../shared discovery, temp folders.
+add_library(bodyslam_test_support STATIC support/test_support.cc support/test_main.cc)
+target_include_directories(bodyslam_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(bodyslam_test_support PUBLIC GTest::gtest ${OpenCV_LIBS})
+target_compile_definitions(bodyslam_test_support PRIVATE
+  BODYSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# One folder per module, mirroring src/bodyslam/.
+foreach(module ${BODYSLAM_MODULES} cli)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
+    add_subdirectory(${module})
+  endif()
+endforeach()

@@ -1,0 +1,14 @@
+// Test main: seeds every source of randomness the project uses so tests are repeatable.
+#include <cstdlib>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  std::srand(1234);
+  cv::theRNG().state = 1234;
+  cv::setNumThreads(1);
+  return RUN_ALL_TESTS();
+}
