@@ -27,12 +27,16 @@ function(bodyslam_use_torch target)
   target_precompile_headers(${target} REUSE_FROM bodyslam_torch_pch)
 endfunction()
 
-# bodyslam_add_test(MODULE SOURCES a_test.cc ... DEPS lib1 ... [TORCH])
-#   One GoogleTest executable per module, its tests registered as "<MODULE>.<Suite>.<Name>"
-#   so `ctest -R <MODULE>` selects them.
+# bodyslam_add_test(MODULE [PART name] SOURCES a_test.cc ... DEPS lib1 ... [TORCH])
+#   A GoogleTest executable (test_<MODULE>[_<PART>]), its tests registered as
+#   "<MODULE>.<Suite>.<Name>" so `ctest -R <MODULE>` selects them. PART lets one module have
+#   several executables (e.g. slam's tsdf and filter parts).
 function(bodyslam_add_test module)
-  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "TORCH" "PART" "SOURCES;DEPS" ${ARGN})
   set(target test_${module})
+  if(ARG_PART)
+    set(target test_${module}_${ARG_PART})
+  endif()
   add_executable(${target} ${ARG_SOURCES})
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} bodyslam_test_support GTest::gtest)
   target_compile_definitions(${target} PRIVATE
