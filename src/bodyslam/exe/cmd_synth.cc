@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include <iostream>
+#include <optional>
 
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/log.h"

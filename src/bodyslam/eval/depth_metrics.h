@@ -1,0 +1,72 @@
+// Depth metrics of monodepth2's `compute_errors`, with the masking, per-image median scaling and
+// clamping of its `evaluate_depth.py` (as AF-SfMLearner and EndoDAC run it on SCARED / Hamlyn).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "bodyslam/core/options.h"
+
+namespace bodyslam::eval {
+
+struct DepthErrors {
+  double abs_rel = 0;   // mean(|g - p| / g)
+  double sq_rel = 0;    // mean((g - p)^2 / g)
+  double rmse = 0;      // sqrt(mean((g - p)^2))
+  double rmse_log = 0;  // sqrt(mean((log g - log p)^2))
+  double a1 = 0;        // mean(max(g / p, p / g) < 1.25)
+  double a2 = 0;        // ... < 1.25^2
+  double a3 = 0;        // ... < 1.25^3
+  size_t valid_pixels = 0;
+  double scale_ratio = 1;  // median(g) / median(p) when median scaling is on, else 1
+};
+
+struct DepthEvalOptions {
+  // hamlyn = 1-300 mm; scared = SCARED as its peers evaluate it: MIN_DEPTH = 1e-3 mm, MAX_DEPTH
+  // = 150 mm (so only gt == 0 is masked at the bottom); none = min_depth/max_depth as given.
+  std::string preset = "none";
+  double min_depth = 1e-3;  // metres; gt must be > min_depth (and predictions are clamped to it)
+  double max_depth = 80.0;  // metres; gt must be < max_depth (and predictions are clamped to it)
+  bool median_scale = true;  // per image: pred *= median(gt) / median(pred) on the masked pixels
+  double pred_scale = 1.0;   // fixed factor applied before median scaling (pred_depth_scale_factor)
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+  // The options with the preset's min/max filled in (preset none: unchanged).
+  DepthEvalOptions Resolved() const;
+};
+
+// Errors of one image. gt and pred: single-channel float or double depth in metres; pred is
+// resized (bilinear) to gt's size when they differ. Pixels with non-finite values are masked out.
+// Returns nullopt when no pixel passes the mask (the peers skip such images).
+std::optional<DepthErrors> ComputeDepthErrors(const cv::Mat& gt, const cv::Mat& pred,
+                                              const DepthEvalOptions& options);
+
+struct DepthImageResult {
+  std::string name;  // file name relative to the folder
+  DepthErrors errors;
+};
+struct DepthEvalResult {
+  std::vector<DepthImageResult> per_image;
+  DepthErrors mean;  // arithmetic means over images (valid_pixels summed, scale_ratio median)
+  size_t skipped = 0;  // images with no valid pixel
+};
+
+// Means over images, as evaluate_depth.py averages them (errors.mean(0)).
+DepthErrors MeanDepthErrors(const std::vector<DepthImageResult>& per_image);
+
+// Evaluates two folders of depth maps paired by file name stem. A folder may be a sequence folder
+// (its depth/ is used, and intrinsics.yaml's depth_unit_m for 16-bit PNGs) or a plain folder of
+// depth files: 16-bit PNGs (x depth_unit_m, 0 = invalid) or float images (.exr/.tiff, metres).
+// `gt_unit_m` / `pred_unit_m` <= 0 mean "from intrinsics.yaml, else 1e-3" (millimetre PNGs).
+// Throws Error naming the folder/file when a folder has no depth files or a gt has no prediction.
+DepthEvalResult EvaluateDepthFolders(const std::filesystem::path& gt_dir,
+                                     const std::filesystem::path& pred_dir,
+                                     const DepthEvalOptions& options, double gt_unit_m = 0,
+                                     double pred_unit_m = 0);
+
+}  // namespace bodyslam::eval

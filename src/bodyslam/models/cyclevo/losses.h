@@ -1,0 +1,81 @@
+// CycleVO losses (paper eq. 1-4; DESIGN.md "One training step, precisely").
+//
+// Every loss returns a 0-dim tensor and is differentiable in all its inputs. Batch reductions are
+// means; per-sample reductions are stated per function.
+#pragma once
+
+#include <optional>
+
+#include <torch/torch.h>
+
+#include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/cyclevo/options.h"
+
+namespace bodyslam::cyclevo {
+
+// Added under the square root of the chordal distance so its gradient stays finite at R = R_hat.
+inline constexpr double kChordalEps = 1e-12;
+
+// LSGAN: mean((prediction - target)^2) with target 1 (real) or 0 (fake), over all patch scores.
+torch::Tensor LsganLoss(const torch::Tensor& prediction, bool target_real);
+// The discriminator's LSGAN loss, 0.5 * (LsganLoss(real, 1) + LsganLoss(fake, 0)) as in CycleGAN.
+torch::Tensor DiscriminatorLoss(const torch::Tensor& prediction_real,
+                                const torch::Tensor& prediction_fake);
+
+// Image-cycle L1: mean |recovered - real| over every pixel, channel and sample.
+torch::Tensor ImageL1(const torch::Tensor& recovered, const torch::Tensor& real);
+
+// Chordal distance ||R - R_hat||_F per sample, computed as sqrt(sum + kChordalEps); `squared`
+// gives sum ((R - R_hat)^2) instead. Mean over the batch. R, R_hat: [B, 3, 3].
+torch::Tensor ChordalLoss(const torch::Tensor& R, const torch::Tensor& R_hat, bool squared);
+// Translation L1: sum_i |t_i - t_hat_i| over the 3 components per sample, mean over the batch.
+torch::Tensor TranslationL1(const torch::Tensor& t, const torch::Tensor& t_hat);
+// The authors' rotation term: ||q / |q| - q_hat / |q_hat|||_2 per sample, mean over the batch.
+// (Their code takes one norm over the whole batch; the per-sample mean is the batch-size-
+// independent form.) q, q_hat: [B, 4].
+torch::Tensor QuaternionDistance(const torch::Tensor& q, const torch::Tensor& q_hat);
+// The authors' translation term: mean_i (t_i - t_hat_i)^2 + (1 - cos(t, t_hat)) per sample
+// (cosine with eps 1e-8), mean over the batch.
+torch::Tensor TranslationMseCosine(const torch::Tensor& t, const torch::Tensor& t_hat);
+
+// One direction of the pose cycle: rotation and translation terms between the pose of the real
+// pair (`real`) and the pose from the recovered frame (`recovered`), per options.rotation_loss /
+// translation_loss. `real` is detached first when options.detach_targets.
+struct PoseCycleTerms {
+  torch::Tensor rotation;
+  torch::Tensor translation;
+};
+PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recovered,
+                             const LossOptions& options);
+
+// The generator side of one training step, exactly as DESIGN.md's "One training step, precisely"
+// (f1 = previous, f2 = current frame):
+//   M12 = P_AB(f1, f2), M21 = P_BA(f2, f1); fake2 = G_AB(f1, M12), fake1 = G_BA(f2, M21);
+//   rec1 = G_BA(fake2, M21), rec2 = G_AB(fake1, M12); M12_hat = P_AB(rec1, f2),
+//   M21_hat = P_BA(rec2, f1).
+//   total = w_adv * (LSGAN(D_B(fake2), 1) + LSGAN(D_A(fake1), 1))
+//         + lambda1 * (L1(rec1, f1) + L1(rec2, f2))
+//         + lambda2 * (rot(R12, R12_hat) + trans(t12, t12_hat) + rot(R21, R21_hat) + trans(...))
+//         + w_idt * (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2.
+// The discriminators' parameters are frozen while their graph is built, so total.backward()
+// leaves their gradients untouched. Terms with weight 0 are still evaluated for logging where
+// cheap: the pose cycle without autograd (pose tails only), the identity loss not at all (zero).
+struct GeneratorLosses {
+  torch::Tensor total;
+  torch::Tensor adversarial_ab;  // LSGAN(D_B(fake2), real): G_AB fooling D_B
+  torch::Tensor adversarial_ba;  // LSGAN(D_A(fake1), real): G_BA fooling D_A
+  torch::Tensor image_cycle;     // L1(rec1, f1) + L1(rec2, f2)
+  torch::Tensor pose_cycle;      // pose_rotation + pose_translation
+  torch::Tensor pose_rotation;   // both directions
+  torch::Tensor pose_translation;
+  torch::Tensor identity;        // 0 when identity_weight == 0
+  // For the discriminator step and the sample grids.
+  torch::Tensor fake1, fake2, rec1, rec2;
+  RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev
+  RelativePose pose12_hat, pose21_hat;  // from (rec1, f2) and (rec2, f1)
+};
+GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discriminator& d_a,
+                                       Discriminator& d_b, const torch::Tensor& f1,
+                                       const torch::Tensor& f2, const LossOptions& options);
+
+}  // namespace bodyslam::cyclevo

@@ -1,0 +1,275 @@
+#include "bodyslam/models/cyclevo/networks.h"
+
+#include <algorithm>
+
+#include "bodyslam/geometry/torch_quaternion.h"
+
+namespace bodyslam::cyclevo {
+namespace nn = torch::nn;
+
+namespace {
+
+constexpr double kLeakySlope = 0.2;  // LeakyReLU slope of the PatchGAN (CycleGAN, pix2pix)
+constexpr int kMaxWidthMultiplier = 8;  // PatchGAN width cap (64 * 8 = 512)
+
+// Convs feeding a BatchNorm need no bias (the norm's shift replaces it); CycleGAN keeps the bias
+// for InstanceNorm (no affine) and for no norm.
+bool UseBias(const std::string& norm) { return norm != "batch"; }
+
+void AddNorm(nn::Sequential& seq, const std::string& norm, int channels) {
+  if (norm == "instance") {
+    seq->push_back(nn::InstanceNorm2d(nn::InstanceNorm2dOptions(channels)));
+  } else if (norm == "batch") {
+    seq->push_back(nn::BatchNorm2d(nn::BatchNorm2dOptions(channels)));
+  } else {
+    TORCH_CHECK(norm == "none", "cyclevo: unknown norm '", norm, "'");
+  }
+}
+
+nn::Conv2d Conv(int in, int out, int kernel, int stride, int padding, bool bias) {
+  return nn::Conv2d(
+      nn::Conv2dOptions(in, out, kernel).stride(stride).padding(padding).bias(bias));
+}
+
+void CheckFrames(const torch::Tensor& x, int channels, const char* what) {
+  TORCH_CHECK(x.dim() == 4 && x.size(1) == channels, "cyclevo: ", what, " expects [B, ", channels,
+              ", H, W], got ", x.sizes());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Poses
+
+RelativePose PoseFromVector7(const torch::Tensor& raw) {
+  TORCH_CHECK(raw.dim() == 2 && raw.size(1) == kPoseDims,
+              "cyclevo: pose vector expects [B, 7], got ", raw.sizes());
+  RelativePose pose;
+  pose.t = raw.slice(1, 0, 3);
+  torch::Tensor q = geometry::NormalizeQuaternion(raw.slice(1, 3, 7));
+  // Canonical sign w >= 0 (a multiplication by +-1: differentiable, the rotation unchanged).
+  const torch::Tensor sign = torch::where(q.select(1, 0) < 0, -torch::ones_like(q.select(1, 0)),
+                                          torch::ones_like(q.select(1, 0)));
+  pose.q = q * sign.unsqueeze(1);
+  pose.R = geometry::QuaternionWxyzToRotation(pose.q);
+  const int64_t batch = raw.size(0);
+  torch::Tensor top = torch::cat({pose.R, pose.t.unsqueeze(2)}, 2);  // [B, 3, 4]
+  torch::Tensor bottom = torch::zeros({batch, 1, 4}, raw.options());
+  bottom.select(2, 3).fill_(1.0);
+  pose.M = torch::cat({top, bottom}, 1);
+  return pose;
+}
+
+RelativePose PoseFromMatrix(const torch::Tensor& M) {
+  TORCH_CHECK(M.dim() == 3 && M.size(1) == 4 && M.size(2) == 4,
+              "cyclevo: motion matrices expect [B, 4, 4], got ", M.sizes());
+  const torch::Tensor R = M.slice(1, 0, 3).slice(2, 0, 3);
+  const torch::Tensor t = M.slice(1, 0, 3).select(2, 3);
+  return PoseFromVector7(torch::cat({t, geometry::RotationToQuaternionWxyz(R)}, 1));
+}
+
+RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options) {
+  torch::Tensor raw = torch::zeros({batch, kPoseDims}, options);
+  raw.select(1, 3).fill_(1.0);
+  return PoseFromVector7(raw);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Modules
+
+ResidualBlockImpl::ResidualBlockImpl(int channels, const std::string& norm) {
+  block_ = nn::Sequential();
+  block_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(1)));
+  block_->push_back(Conv(channels, channels, 3, 1, 0, UseBias(norm)));
+  AddNorm(block_, norm, channels);
+  block_->push_back(nn::ReLU());
+  block_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(1)));
+  block_->push_back(Conv(channels, channels, 3, 1, 0, UseBias(norm)));
+  AddNorm(block_, norm, channels);
+  register_module("block", block_);
+}
+
+torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) { return x + block_->forward(x); }
+
+EncoderImpl::EncoderImpl(const NetworkOptions& options) {
+  options.Check();
+  const auto& widths = options.encoder_widths;
+  const bool bias = UseBias(options.norm);
+  layers_ = nn::Sequential();
+  layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
+  layers_->push_back(Conv(2 * kImageChannels, widths[0], 7, 1, 0, bias));
+  AddNorm(layers_, options.norm, widths[0]);
+  layers_->push_back(nn::ReLU());
+  for (size_t i = 1; i < widths.size(); ++i) {
+    layers_->push_back(Conv(widths[i - 1], widths[i], 3, 2, 1, bias));
+    AddNorm(layers_, options.norm, widths[i]);
+    layers_->push_back(nn::ReLU());
+  }
+  register_module("layers", layers_);
+}
+
+torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
+  CheckFrames(pair, 2 * kImageChannels, "Encoder");
+  return layers_->forward(pair);
+}
+
+PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
+  options.Check();
+  conv_ = register_module(
+      "conv", Conv(options.encoder_widths.back(), options.pose_conv_width, 3, 2, 1, true));
+  hidden_ = register_module("hidden", nn::Linear(options.pose_conv_width, options.pose_hidden));
+  out_ = register_module("out", nn::Linear(options.pose_hidden, kPoseDims));
+  ResetOutputBias();
+}
+
+void PoseTailImpl::ResetOutputBias() {
+  torch::NoGradGuard no_grad;
+  out_->bias.zero_();
+  out_->bias[3].fill_(1.0);  // q = (1, 0, 0, 0): the identity rotation
+}
+
+torch::Tensor PoseTailImpl::Raw(const torch::Tensor& z) {
+  torch::Tensor x = torch::relu(conv_->forward(z));
+  x = x.mean({2, 3});  // global average pool -> [B, pose_conv_width]
+  x = torch::relu(hidden_->forward(x));
+  return out_->forward(x);
+}
+
+RelativePose PoseTailImpl::forward(const torch::Tensor& z) { return PoseFromVector7(Raw(z)); }
+
+PoseConditioningImpl::PoseConditioningImpl(const NetworkOptions& options) {
+  options.Check();
+  const int width = options.encoder_widths.back();
+  fuse_ = register_module("fuse", Conv(width + kPoseDims, width, 1, 1, 0, true));
+}
+
+torch::Tensor PoseConditioningImpl::forward(const torch::Tensor& z, const torch::Tensor& pose7) {
+  TORCH_CHECK(z.dim() == 4, "cyclevo: PoseConditioning expects z [B, C, h, w], got ", z.sizes());
+  TORCH_CHECK(pose7.dim() == 2 && pose7.size(0) == z.size(0) && pose7.size(1) == kPoseDims,
+              "cyclevo: PoseConditioning expects a pose [", z.size(0), ", 7], got ",
+              pose7.sizes());
+  const torch::Tensor tiled =
+      pose7.to(z.dtype()).view({z.size(0), kPoseDims, 1, 1}).expand({-1, -1, z.size(2), z.size(3)});
+  return fuse_->forward(torch::cat({z, tiled}, 1));
+}
+
+DecoderImpl::DecoderImpl(const NetworkOptions& options) {
+  options.Check();
+  const auto& widths = options.encoder_widths;
+  layers_ = nn::Sequential();
+  for (int i = 0; i < options.residual_blocks; ++i) {
+    layers_->push_back(ResidualBlock(widths.back(), options.norm));
+  }
+  // Upsampling: nearest x2 + Conv3x3 + ReLU (no norm, as the authors' code), back along widths.
+  for (size_t i = widths.size() - 1; i >= 1; --i) {
+    layers_->push_back(nn::Upsample(nn::UpsampleOptions()
+                                        .scale_factor(std::vector<double>{2.0, 2.0})
+                                        .mode(torch::kNearest)));
+    layers_->push_back(Conv(widths[i], widths[i - 1], 3, 1, 1, true));
+    layers_->push_back(nn::ReLU());
+  }
+  layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
+  layers_->push_back(Conv(widths[0], kImageChannels, 7, 1, 0, true));
+  layers_->push_back(nn::Tanh());
+  register_module("layers", layers_);
+}
+
+torch::Tensor DecoderImpl::forward(const torch::Tensor& z) { return layers_->forward(z); }
+
+GeneratorImpl::GeneratorImpl(const NetworkOptions& options) {
+  options.Check();
+  encoder = register_module("encoder", Encoder(options));
+  pose_tail = register_module("pose_tail", PoseTail(options));
+  conditioning = register_module("conditioning", PoseConditioning(options));
+  decoder = register_module("decoder", Decoder(options));
+  InitWeights(*this, options);
+  pose_tail->ResetOutputBias();
+}
+
+RelativePose GeneratorImpl::Pose(const torch::Tensor& first, const torch::Tensor& second) {
+  CheckFrames(first, kImageChannels, "Generator::Pose (first frame)");
+  CheckFrames(second, kImageChannels, "Generator::Pose (second frame)");
+  return pose_tail->forward(encoder->forward(torch::cat({first, second}, 1)));
+}
+
+torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::Tensor& pose7) {
+  CheckFrames(frame, kImageChannels, "Generator::Translate");
+  const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));
+  return decoder->forward(conditioning->forward(z, pose7));
+}
+
+DiscriminatorImpl::DiscriminatorImpl(const NetworkOptions& options) {
+  options.Check();
+  const DiscriminatorOptions& d = options.discriminator;
+  const bool bias = UseBias(options.norm);
+  const auto width = [&](int i) { return d.base_width * std::min(1 << i, kMaxWidthMultiplier); };
+  const auto leaky = [] { return nn::LeakyReLU(nn::LeakyReLUOptions().negative_slope(kLeakySlope)); };
+  layers_ = nn::Sequential();
+  layers_->push_back(Conv(kImageChannels, width(0), 4, 2, 1, true));
+  layers_->push_back(leaky());
+  if (d.variant == "patchgan") {
+    // CycleGAN's NLayerDiscriminator: n_layers - 1 more stride-2 convs, one stride-1, the output.
+    for (int i = 1; i < d.n_layers; ++i) {
+      layers_->push_back(Conv(width(i - 1), width(i), 4, 2, 1, bias));
+      AddNorm(layers_, options.norm, width(i));
+      layers_->push_back(leaky());
+    }
+    layers_->push_back(Conv(width(d.n_layers - 1), width(d.n_layers), 4, 1, 1, bias));
+    AddNorm(layers_, options.norm, width(d.n_layers));
+    layers_->push_back(leaky());
+    layers_->push_back(Conv(width(d.n_layers), 1, 4, 1, 1, true));
+  } else {
+    // The authors' variant: n_layers more stride-2 blocks, ZeroPad(1, 0, 1, 0), Conv4x4 pad 1.
+    for (int i = 1; i <= d.n_layers; ++i) {
+      layers_->push_back(Conv(width(i - 1), width(i), 4, 2, 1, bias));
+      AddNorm(layers_, options.norm, width(i));
+      layers_->push_back(leaky());
+    }
+    layers_->push_back(nn::ZeroPad2d(nn::ZeroPad2dOptions({1, 0, 1, 0})));
+    layers_->push_back(Conv(width(d.n_layers), 1, 4, 1, 1, true));
+  }
+  register_module("layers", layers_);
+  InitWeights(*this, options);
+}
+
+torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& image) {
+  CheckFrames(image, kImageChannels, "Discriminator");
+  return layers_->forward(image);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+void InitWeights(torch::nn::Module& module, const NetworkOptions& options) {
+  if (options.init != "normal") return;
+  torch::NoGradGuard no_grad;
+  for (const auto& child : module.modules(/*include_self=*/true)) {
+    if (auto* conv = child->as<nn::Conv2d>()) {
+      conv->weight.normal_(0.0, options.init_gain);
+      if (conv->bias.defined()) conv->bias.zero_();
+    } else if (auto* linear = child->as<nn::Linear>()) {
+      linear->weight.normal_(0.0, options.init_gain);
+      if (linear->bias.defined()) linear->bias.zero_();
+    } else if (auto* bn = child->as<nn::BatchNorm2d>()) {
+      bn->weight.normal_(1.0, options.init_gain);
+      bn->bias.zero_();
+    }
+  }
+}
+
+FrozenParameters::FrozenParameters(const std::vector<torch::nn::Module*>& modules) {
+  for (torch::nn::Module* module : modules) {
+    for (torch::Tensor& p : module->parameters()) {
+      if (p.requires_grad()) {
+        p.requires_grad_(false);
+        frozen_.push_back(p);
+      }
+    }
+  }
+}
+
+FrozenParameters::~FrozenParameters() {
+  for (torch::Tensor& p : frozen_) p.requires_grad_(true);
+}
+
+}  // namespace bodyslam::cyclevo

@@ -1,0 +1,165 @@
+// The CycleVO networks as LibTorch modules (paper section 3.1, Fig. 2; DESIGN.md "CycleVO").
+//
+// Frames are NCHW RGB tensors scaled to [-1, 1]. A generator sees two frames concatenated to 6
+// channels: [f_prev, f_cur] to estimate their relative pose, [f, f] to translate one frame.
+//
+//   Generator g_ab(NetworkOptions{});
+//   RelativePose m12 = g_ab->Pose(f1, f2);          // prev_from_cur
+//   torch::Tensor fake2 = g_ab->Translate(f1, m12);  // f1 moved by m12: an estimate of f2
+//
+// Every module is device-agnostic: move it with `->to(device)` and feed tensors on that device.
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "bodyslam/models/cyclevo/options.h"
+
+namespace bodyslam::cyclevo {
+
+inline constexpr int kImageChannels = 3;  // RGB
+inline constexpr int kPoseDims = 7;       // t (3) + quaternion (4, w first)
+
+// A batch of relative poses from a pose tail. For G_AB on (f_prev, f_cur) it is `prev_from_cur`
+// (the current camera's pose in the previous camera's frame); for G_BA on (f_cur, f_prev) it is
+// `cur_from_prev`.
+struct RelativePose {
+  torch::Tensor t;  // [B, 3] unscaled translation
+  torch::Tensor q;  // [B, 4] unit quaternion (w, x, y, z) with w >= 0
+  torch::Tensor R;  // [B, 3, 3] rotation of q
+  torch::Tensor M;  // [B, 4, 4] = [R t; 0 0 0 1]
+
+  // The conditioning vector (t, q) [B, 7].
+  torch::Tensor Vector7() const { return torch::cat({t, q}, 1); }
+  RelativePose Detached() const { return {t.detach(), q.detach(), R.detach(), M.detach()}; }
+};
+
+// Builds a RelativePose from raw pose-tail outputs [B, 7] = (t, q unnormalised): q is normalised,
+// its sign chosen so that w >= 0 (q and -q are the same rotation; the conditioning must not see
+// the difference), and converted to R and M. Differentiable.
+RelativePose PoseFromVector7(const torch::Tensor& raw);
+// The same for given motion matrices [B, 4, 4] (e.g. a pose from PnP), q from R.
+RelativePose PoseFromMatrix(const torch::Tensor& M);
+// Identity motions (t = 0, q = (1, 0, 0, 0)) for a batch, as the identity loss uses.
+RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options);
+
+// x + block(x), block = [ReflectionPad(1), Conv3x3, Norm, ReLU, ReflectionPad(1), Conv3x3, Norm].
+class ResidualBlockImpl : public torch::nn::Module {
+ public:
+  ResidualBlockImpl(int channels, const std::string& norm);
+  torch::Tensor forward(const torch::Tensor& x);
+
+ private:
+  torch::nn::Sequential block_{nullptr};
+};
+TORCH_MODULE(ResidualBlock);
+
+// Encoder E: ReflectionPad(3), Conv7x7 6->w0, Norm, ReLU; per further width: Conv3x3 stride 2,
+// Norm, ReLU. [B, 6, H, W] -> z [B, w_last, H/4, W/4] for the paper's widths.
+class EncoderImpl : public torch::nn::Module {
+ public:
+  explicit EncoderImpl(const NetworkOptions& options);
+  torch::Tensor forward(const torch::Tensor& pair);
+
+ private:
+  torch::nn::Sequential layers_{nullptr};
+};
+TORCH_MODULE(Encoder);
+
+// Pose tail P: Conv3x3 stride 2 w_last->pose_conv_width, ReLU, global average pool,
+// Linear->pose_hidden, ReLU, Linear->7, then PoseFromVector7. The final Linear's bias starts at
+// the identity motion (t = 0, q = (1, 0, 0, 0)) so the first quaternions are far from 0.
+class PoseTailImpl : public torch::nn::Module {
+ public:
+  explicit PoseTailImpl(const NetworkOptions& options);
+  RelativePose forward(const torch::Tensor& z);
+  // The raw 7 outputs before normalisation [B, 7].
+  torch::Tensor Raw(const torch::Tensor& z);
+  // Sets the final Linear's bias to the identity motion (done at construction and after
+  // InitWeights).
+  void ResetOutputBias();
+
+ private:
+  torch::nn::Conv2d conv_{nullptr};
+  torch::nn::Linear hidden_{nullptr}, out_{nullptr};
+};
+TORCH_MODULE(PoseTail);
+
+// Pose conditioning: the 7-vector (t, q) tiled over z's grid as 7 extra channels, then a 1x1 conv
+// back to z's width. z [B, C, h, w], pose7 [B, 7] -> [B, C, h, w].
+class PoseConditioningImpl : public torch::nn::Module {
+ public:
+  explicit PoseConditioningImpl(const NetworkOptions& options);
+  torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& pose7);
+
+ private:
+  torch::nn::Conv2d fuse_{nullptr};
+};
+TORCH_MODULE(PoseConditioning);
+
+// Decoder G: residual blocks at the bottleneck width; per encoder downsampling one x2 upsampling
+// (nearest + Conv3x3 + ReLU, halving the width back along encoder_widths); ReflectionPad(3),
+// Conv7x7 ->3, Tanh. [B, w_last, h, w] -> [B, 3, H, W] in [-1, 1].
+class DecoderImpl : public torch::nn::Module {
+ public:
+  explicit DecoderImpl(const NetworkOptions& options);
+  torch::Tensor forward(const torch::Tensor& z);
+
+ private:
+  torch::nn::Sequential layers_{nullptr};
+};
+TORCH_MODULE(Decoder);
+
+// One CycleVO generator (G_AB or G_BA) with its own E, P, conditioning and G.
+class GeneratorImpl : public torch::nn::Module {
+ public:
+  explicit GeneratorImpl(const NetworkOptions& options);
+
+  // Pose mode: P(E([first, second])). For G_AB on (f_prev, f_cur): prev_from_cur.
+  RelativePose Pose(const torch::Tensor& first, const torch::Tensor& second);
+  // Translate mode: G(cond(E([frame, frame]), pose7)); pose7 is [B, 7] = (t, q with w first).
+  torch::Tensor Translate(const torch::Tensor& frame, const torch::Tensor& pose7);
+  torch::Tensor Translate(const torch::Tensor& frame, const RelativePose& pose) {
+    return Translate(frame, pose.Vector7());
+  }
+
+  Encoder encoder{nullptr};
+  PoseTail pose_tail{nullptr};
+  PoseConditioning conditioning{nullptr};
+  Decoder decoder{nullptr};
+};
+TORCH_MODULE(Generator);
+
+// PatchGAN discriminator with LSGAN targets (no sigmoid): [B, 3, H, W] -> patch scores
+// [B, 1, h, w]. See DiscriminatorOptions::variant for the two layouts.
+class DiscriminatorImpl : public torch::nn::Module {
+ public:
+  explicit DiscriminatorImpl(const NetworkOptions& options);
+  torch::Tensor forward(const torch::Tensor& image);
+
+ private:
+  torch::nn::Sequential layers_{nullptr};
+};
+TORCH_MODULE(Discriminator);
+
+// Applies options.init to every Conv2d/Linear of `module`: `normal` draws weights from
+// N(0, init_gain) and zeroes biases, `torch` keeps LibTorch's defaults. Called by the
+// constructors of Generator (which then resets the pose tail's identity bias) and Discriminator.
+void InitWeights(torch::nn::Module& module, const NetworkOptions& options);
+
+// Sets requires_grad = false on every parameter of the given modules that requires it, and
+// restores them on destruction. Used to keep the discriminators out of the generator's graph
+// (CycleGAN's set_requires_grad), so a generator backward never touches their gradients.
+class FrozenParameters {
+ public:
+  explicit FrozenParameters(const std::vector<torch::nn::Module*>& modules);
+  ~FrozenParameters();
+  FrozenParameters(const FrozenParameters&) = delete;
+  FrozenParameters& operator=(const FrozenParameters&) = delete;
+
+ private:
+  std::vector<torch::Tensor> frozen_;
+};
+
+}  // namespace bodyslam::cyclevo

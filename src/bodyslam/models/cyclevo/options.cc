@@ -1,0 +1,90 @@
+#include "bodyslam/models/cyclevo/options.h"
+
+#include <algorithm>
+
+namespace bodyslam::cyclevo {
+
+void DiscriminatorOptions::Visit(OptionVisitor& v) {
+  v.Choice("variant", variant, {"patchgan", "authors"},
+           "PatchGAN variant: CycleGAN's NLayerDiscriminator (70x70 for n_layers 3) or the "
+           "authors' code's one.");
+  v.Field("base_width", base_width, "Channels of the first discriminator conv.");
+  v.Field("n_layers", n_layers, "Stride-2 layers after the first conv (3 = 70x70 PatchGAN).");
+}
+
+void DiscriminatorOptions::Check() const {
+  CheckOption(variant == "patchgan" || variant == "authors", "variant",
+              "must be patchgan or authors");
+  CheckOption(base_width >= 1, "base_width", "must be >= 1");
+  CheckOption(n_layers >= 1 && n_layers <= 6, "n_layers", "must be in [1, 6]");
+}
+
+void NetworkOptions::Visit(OptionVisitor& v) {
+  v.Field("crop", crop, "Side of the square centre crop fed to the networks (pixels).");
+  v.Field("encoder_widths", encoder_widths,
+          "Encoder channels: after the 7x7 conv, then after each stride-2 conv.");
+  v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");
+  v.Field("pose_conv_width", pose_conv_width, "Channels of the pose tail's stride-2 conv.");
+  v.Field("pose_hidden", pose_hidden, "Hidden units of the pose tail's MLP.");
+  v.Choice("norm", norm, {"instance", "batch", "none"}, "Normalisation layer after convs.");
+  v.Choice("init", init, {"normal", "torch"},
+           "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
+  v.Field("init_gain", init_gain, "Standard deviation of the `normal` init.");
+  v.Section("discriminator", discriminator, "PatchGAN discriminators D_A, D_B.");
+}
+
+void NetworkOptions::Check() const {
+  CheckOption(encoder_widths.size() >= 2, "encoder_widths",
+              "needs at least 2 entries (the 7x7 conv and one stride-2 conv)");
+  CheckOption(std::all_of(encoder_widths.begin(), encoder_widths.end(),
+                          [](int w) { return w >= 1; }),
+              "encoder_widths", "every width must be >= 1");
+  CheckOption(encoder_widths.size() <= 6, "encoder_widths", "at most 6 entries");
+  const int divisor = 1 << Downsamplings();
+  CheckOption(crop >= divisor && crop % divisor == 0, "crop",
+              Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(),
+                  " for ", encoder_widths.size(), " encoder widths), got ", crop));
+  CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
+  CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
+  CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
+  CheckOption(norm == "instance" || norm == "batch" || norm == "none", "norm",
+              "must be instance, batch or none");
+  CheckOption(init == "normal" || init == "torch", "init", "must be normal or torch");
+  CheckOption(init_gain > 0, "init_gain", "must be > 0");
+  CheckSection("discriminator", discriminator);
+  // The discriminator's stride-2 convs must leave at least a 2x2 grid for its 4x4 convs.
+  const int d_strides = discriminator.n_layers + (discriminator.variant == "authors" ? 1 : 0);
+  CheckOption(crop >> d_strides >= 2, "discriminator.n_layers",
+              Str("too many stride-2 layers (", d_strides, ") for crop ", crop));
+}
+
+void LossOptions::Visit(OptionVisitor& v) {
+  v.Field("lambda1", lambda1, "Weight of the image-cycle L1 loss (paper eq. 1).");
+  v.Field("lambda2", lambda2, "Weight of the pose-cycle loss (paper eq. 1-2); 0 = ablation.");
+  v.Field("adversarial_weight", adversarial_weight, "Weight of each LSGAN generator term.");
+  v.Field("identity_weight", identity_weight,
+          "Weight of the identity loss (0 = paper; the authors' code uses 5).");
+  v.Choice("rotation_loss", rotation_loss, {"chordal", "chordal_squared", "quaternion"},
+           "Rotation term of the pose cycle: ||R - R_hat||_F (paper), its square, or the "
+           "authors' quaternion distance.");
+  v.Choice("translation_loss", translation_loss, {"l1", "mse_cosine"},
+           "Translation term of the pose cycle: summed L1 (paper) or MSE + cosine (authors).");
+  v.Field("detach_targets", detach_targets,
+          "Detach the real pair's poses in the pose cycle (paper: no).");
+}
+
+void LossOptions::Check() const {
+  CheckOption(lambda1 >= 0, "lambda1", Str("must be >= 0, got ", lambda1));
+  CheckOption(lambda2 >= 0, "lambda2", Str("must be >= 0, got ", lambda2));
+  CheckOption(adversarial_weight >= 0, "adversarial_weight",
+              Str("must be >= 0, got ", adversarial_weight));
+  CheckOption(identity_weight >= 0, "identity_weight",
+              Str("must be >= 0, got ", identity_weight));
+  CheckOption(rotation_loss == "chordal" || rotation_loss == "chordal_squared" ||
+                  rotation_loss == "quaternion",
+              "rotation_loss", "must be chordal, chordal_squared or quaternion");
+  CheckOption(translation_loss == "l1" || translation_loss == "mse_cosine", "translation_loss",
+              "must be l1 or mse_cosine");
+}
+
+}  // namespace bodyslam::cyclevo

@@ -1,0 +1,88 @@
+// Options of the CycleVO networks and losses (paper section 3.1; DESIGN.md "CycleVO").
+//
+// Torch-free on purpose: the config system, the CLI and the docs include this header.
+// Defaults are the paper's architecture and objective (eq. 1-4); the authors' public Python code
+// differs in a few places, which are available behind switches (see LossOptions).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bodyslam/core/options.h"
+
+namespace bodyslam::cyclevo {
+
+// The two PatchGAN discriminators D_A (judges previous frames) and D_B (judges current frames).
+struct DiscriminatorOptions {
+  // `patchgan`: CycleGAN's NLayerDiscriminator (n_layers stride-2 4x4 convs, then two stride-1
+  // 4x4 convs; n_layers = 3 is the 70x70 PatchGAN). `authors`: the authors' code's variant
+  // (n_layers + 1 stride-2 4x4 convs, ZeroPad(1,0,1,0), a 4x4 conv; output H/2^(n_layers+1)).
+  std::string variant = "patchgan";
+  // Channels of the first conv; doubled after every stride-2 conv, capped at 8x.
+  int base_width = 64;
+  // Number of stride-2 layers after the first (patchgan); see `variant` for `authors`.
+  int n_layers = 3;
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+};
+
+struct NetworkOptions {
+  // Side of the square centre crop the networks see (pixels). Must be divisible by
+  // 2^(len(encoder_widths) - 1) so the decoder restores the input size exactly.
+  int crop = 128;
+  // Encoder channels: the first after the 7x7 conv, then one stride-2 3x3 conv per further entry.
+  // The decoder mirrors them back. Paper: 64, 128, 256 (z is 256 x crop/4 x crop/4).
+  std::vector<int> encoder_widths = {64, 128, 256};
+  // Residual blocks of the decoder G at the bottleneck width.
+  int residual_blocks = 9;
+  // Channels of the pose tail's stride-2 3x3 conv (512 in the paper's architecture).
+  int pose_conv_width = 512;
+  // Hidden units of the pose tail's first Linear (Linear 512->128->7).
+  int pose_hidden = 128;
+  // Normalisation after convs: `instance` (CycleGAN's InstanceNorm2d, no affine), `batch`, `none`.
+  std::string norm = "instance";
+  // Weight initialisation: `normal` (CycleGAN: N(0, init_gain) weights, zero biases) or `torch`
+  // (LibTorch's default Kaiming-uniform, as the authors' code leaves it).
+  std::string init = "normal";
+  double init_gain = 0.02;
+  DiscriminatorOptions discriminator;
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+
+  // Number of stride-2 convs in the encoder (= x2 upsamplings in the decoder).
+  int Downsamplings() const { return static_cast<int>(encoder_widths.size()) - 1; }
+  // Side of the latent grid z for a `crop` input.
+  int LatentSize() const { return crop >> Downsamplings(); }
+};
+
+struct LossOptions {
+  // Weight of the image-cycle L1 loss, L_cycImg = L1(rec1, f1) + L1(rec2, f2) (eq. 1). The paper
+  // gives no number; 10 is CycleGAN's lambda and the literal factor in the authors' code.
+  double lambda1 = 10.0;
+  // Weight of the pose-cycle loss L_cycPose (eq. 1-2). The paper gives no number either: its
+  // ablation (Fig. 5) only contrasts lambda2 != 0 with lambda2 = 0. The authors' code multiplies
+  // the image- and pose-cycle terms by the same factor, so the default equals lambda1.
+  double lambda2 = 10.0;
+  // Weight of each adversarial term, L_adv(G) and L_adv(F) (1 in eq. 1).
+  double adversarial_weight = 1.0;
+  // Weight of the identity loss (0 = off, the paper). The authors' code uses 5 with
+  // L_idt = (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2, I the identity motion.
+  double identity_weight = 0.0;
+  // Rotation term of L_cycPose: `chordal` = ||R - R_hat||_F per sample (eq. 3, the paper),
+  // `chordal_squared` = ||R - R_hat||_F^2, `quaternion` = ||q - q_hat||_2 of the unit quaternions
+  // (the authors' code).
+  std::string rotation_loss = "chordal";
+  // Translation term of L_cycPose: `l1` = sum_i |t_i - t_hat_i| per sample (eq. 4, the paper),
+  // `mse_cosine` = mean_i (t_i - t_hat_i)^2 + (1 - cos(t, t_hat)) per sample (authors' variant).
+  std::string translation_loss = "l1";
+  // Detach the pose-cycle targets (the poses of the real pair). The paper and the authors' code
+  // let the gradient flow into both sides.
+  bool detach_targets = false;
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+};
+
+}  // namespace bodyslam::cyclevo

@@ -1,0 +1,270 @@
+// Primitive layers, the BEiT backbone and the MiDaS DPT decoder.
+#include <cmath>
+
+#include "bodyslam/models/zoe/layers.h"
+
+namespace bodyslam::zoe {
+
+namespace F = torch::nn::functional;
+
+namespace {
+template <typename T>
+std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name, std::shared_ptr<T> child) {
+  return parent.register_module(name, std::move(child));
+}
+std::shared_ptr<Holder> AddHolder(torch::nn::Module& parent, const std::string& name) {
+  return Add(parent, name, std::make_shared<Holder>());
+}
+torch::Tensor Bilinear(const torch::Tensor& x, std::vector<int64_t> size, bool align_corners) {
+  return F::interpolate(x, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(align_corners));
+}
+}  // namespace
+
+// ---- primitives -------------------------------------------------------------------------------
+
+Conv::Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride_, int64_t padding_, bool has_bias)
+    : stride(stride_), padding(padding_) {
+  weight = register_parameter("weight", torch::empty({out, in, kernel, kernel}));
+  if (has_bias) bias = register_parameter("bias", torch::empty({out}));
+}
+torch::Tensor Conv::forward(const torch::Tensor& x) const {
+  return torch::conv2d(x, weight, bias, {stride, stride}, {padding, padding});
+}
+
+ConvTranspose::ConvTranspose(int64_t in, int64_t out, int64_t kernel, int64_t stride_) : stride(stride_) {
+  weight = register_parameter("weight", torch::empty({in, out, kernel, kernel}));
+  bias = register_parameter("bias", torch::empty({out}));
+}
+torch::Tensor ConvTranspose::forward(const torch::Tensor& x) const {
+  return torch::conv_transpose2d(x, weight, bias, {stride, stride});
+}
+
+Linear::Linear(int64_t in, int64_t out, bool has_bias) {
+  weight = register_parameter("weight", torch::empty({out, in}));
+  if (has_bias) bias = register_parameter("bias", torch::empty({out}));
+}
+torch::Tensor Linear::forward(const torch::Tensor& x) const { return torch::linear(x, weight, bias); }
+
+LayerNorm::LayerNorm(int64_t dim_, double eps_) : dim(dim_), eps(eps_) {
+  weight = register_parameter("weight", torch::empty({dim}));
+  bias = register_parameter("bias", torch::empty({dim}));
+}
+torch::Tensor LayerNorm::forward(const torch::Tensor& x) const {
+  return torch::layer_norm(x, {dim}, weight, bias, eps);
+}
+
+// ---- BEiT ---------------------------------------------------------------------------------------
+
+torch::Tensor RelativePositionIndex(int64_t h, int64_t w) {
+  const int64_t n = h * w;
+  const int64_t num_relative_distance = (2 * h - 1) * (2 * w - 1) + 3;
+  auto index = torch::zeros({n + 1, n + 1}, torch::kLong);
+  auto a = index.accessor<int64_t, 2>();
+  for (int64_t i = 0; i < n; ++i) {
+    for (int64_t j = 0; j < n; ++j) {
+      const int64_t dy = i / w - j / w + h - 1;
+      const int64_t dx = i % w - j % w + w - 1;
+      a[i + 1][j + 1] = dy * (2 * w - 1) + dx;
+    }
+  }
+  for (int64_t j = 0; j <= n; ++j) a[0][j] = num_relative_distance - 3;  // cls -> token
+  for (int64_t i = 0; i <= n; ++i) a[i][0] = num_relative_distance - 2;  // token -> cls
+  a[0][0] = num_relative_distance - 1;                                   // cls -> cls
+  return index;
+}
+
+BeitAttention::BeitAttention(const BeitConfig& c)
+    : num_heads(c.num_heads), head_dim(c.embed_dim / c.num_heads), window(c.pretrain_window) {
+  scale = std::pow(static_cast<double>(head_dim), -0.5);
+  const int64_t e = c.embed_dim;
+  q_bias = register_parameter("q_bias", torch::empty({e}));
+  v_bias = register_parameter("v_bias", torch::empty({e}));
+  const int64_t rows = (2 * window[0] - 1) * (2 * window[1] - 1) + 3;
+  relative_position_bias_table = register_parameter("relative_position_bias_table", torch::empty({rows, num_heads}));
+  qkv = Add(*this, "qkv", std::make_shared<Linear>(e, 3 * e, false));
+  proj = Add(*this, "proj", std::make_shared<Linear>(e, e));
+}
+
+torch::Tensor BeitAttention::RelPosBias(int64_t grid_h, int64_t grid_w) {
+  const int64_t old_h = 2 * window[0] - 1, old_w = 2 * window[1] - 1;
+  const int64_t new_h = 2 * grid_h - 1, new_w = 2 * grid_w - 1;
+  const int64_t old_sub = old_h * old_w;
+  const auto& table = relative_position_bias_table;
+  // As MiDaS: reshape(1, old_width, old_height, -1) (the pretrain windows are square), resize the
+  // (2h-1) x (2w-1) sub-table bilinearly (align_corners=False), append the 3 cls rows.
+  auto sub = table.slice(0, 0, old_sub).reshape({1, old_w, old_h, -1}).permute({0, 3, 1, 2});
+  sub = Bilinear(sub, {new_h, new_w}, false);
+  sub = sub.permute({0, 2, 3, 1}).reshape({new_h * new_w, -1});
+  const auto new_table = torch::cat({sub, table.slice(0, old_sub)});
+  auto& index = index_cache[{grid_h, grid_w}];
+  if (!index.defined() || index.device() != table.device()) {
+    index = RelativePositionIndex(grid_h, grid_w).to(table.device());
+  }
+  const int64_t n = grid_h * grid_w + 1;
+  auto bias = new_table.index_select(0, index.view(-1)).view({n, n, -1});
+  return bias.permute({2, 0, 1}).contiguous().unsqueeze(0);
+}
+
+torch::Tensor BeitAttention::forward(const torch::Tensor& x, int64_t grid_h, int64_t grid_w) {
+  const int64_t b = x.size(0), n = x.size(1);
+  const auto qkv_bias = torch::cat({q_bias, torch::zeros_like(v_bias), v_bias});
+  auto t = torch::linear(x, qkv->weight, qkv_bias).reshape({b, n, 3, num_heads, -1}).permute({2, 0, 3, 1, 4});
+  auto q = t[0] * scale;
+  auto k = t[1];
+  auto v = t[2];
+  auto attn = torch::matmul(q, k.transpose(-2, -1)) + RelPosBias(grid_h, grid_w);
+  attn = attn.softmax(-1);
+  auto out = torch::matmul(attn, v).transpose(1, 2).reshape({b, n, -1});
+  return proj->forward(out);
+}
+
+BeitBlock::BeitBlock(const BeitConfig& c) {
+  const int64_t e = c.embed_dim;
+  gamma_1 = register_parameter("gamma_1", torch::empty({e}));
+  gamma_2 = register_parameter("gamma_2", torch::empty({e}));
+  norm1 = Add(*this, "norm1", std::make_shared<LayerNorm>(e, c.layer_norm_eps));
+  attn = Add(*this, "attn", std::make_shared<BeitAttention>(c));
+  norm2 = Add(*this, "norm2", std::make_shared<LayerNorm>(e, c.layer_norm_eps));
+  mlp = AddHolder(*this, "mlp");
+  fc1 = Add(*mlp, "fc1", std::make_shared<Linear>(e, c.mlp_hidden));
+  fc2 = Add(*mlp, "fc2", std::make_shared<Linear>(c.mlp_hidden, e));
+}
+
+torch::Tensor BeitBlock::forward(const torch::Tensor& x, int64_t grid_h, int64_t grid_w) {
+  auto y = x + gamma_1 * attn->forward(norm1->forward(x), grid_h, grid_w);
+  return y + gamma_2 * fc2->forward(torch::gelu(fc1->forward(norm2->forward(y))));
+}
+
+Beit::Beit(const BeitConfig& c) : config(c) {
+  cls_token = register_parameter("cls_token", torch::empty({1, 1, c.embed_dim}));
+  auto patch_embed = AddHolder(*this, "patch_embed");
+  patch_proj = Add(*patch_embed, "proj", std::make_shared<Conv>(c.in_chans, c.embed_dim, c.patch_size, c.patch_size));
+  auto blocks_holder = AddHolder(*this, "blocks");
+  for (int i = 0; i < c.depth; ++i) {
+    blocks.push_back(Add(*blocks_holder, std::to_string(i), std::make_shared<BeitBlock>(c)));
+  }
+}
+
+std::array<torch::Tensor, 4> Beit::forward(const torch::Tensor& x) {
+  // MiDaS: the window is the input size // 16 (patch size), whatever the pretrain size.
+  const int64_t grid_h = x.size(2) / config.patch_size, grid_w = x.size(3) / config.patch_size;
+  auto t = patch_proj->forward(x).flatten(2).transpose(1, 2);
+  t = torch::cat({cls_token.expand({t.size(0), -1, -1}), t}, 1);
+  std::array<torch::Tensor, 4> hooked;
+  const int last = *std::max_element(config.hooks.begin(), config.hooks.end());
+  for (int i = 0; i <= last; ++i) {
+    t = blocks[i]->forward(t, grid_h, grid_w);
+    for (int k = 0; k < 4; ++k) {
+      if (config.hooks[k] == i) hooked[k] = t;
+    }
+  }
+  return hooked;
+}
+
+// ---- DPT ------------------------------------------------------------------------------------------
+
+Reassemble::Reassemble(int stage_, int64_t vit_features, int64_t features) : stage(stage_) {
+  auto readout_holder = AddHolder(*this, "0");
+  auto project_holder = AddHolder(*readout_holder, "project");
+  readout = Add(*project_holder, "0", std::make_shared<Linear>(2 * vit_features, vit_features));
+  project = Add(*this, "3", std::make_shared<Conv>(vit_features, features, 1));
+  if (stage == 1) up = Add(*this, "4", std::make_shared<ConvTranspose>(features, features, 4, 4));
+  if (stage == 2) up = Add(*this, "4", std::make_shared<ConvTranspose>(features, features, 2, 2));
+  if (stage == 4) down = Add(*this, "4", std::make_shared<Conv>(features, features, 3, 2, 1));
+}
+
+torch::Tensor Reassemble::forward(const torch::Tensor& tokens, int64_t grid_h, int64_t grid_w) const {
+  // ProjectReadout: cat(patch tokens, cls token expanded) -> Linear(2E, E) -> exact GELU.
+  const auto patches = tokens.slice(1, 1);
+  const auto cls = tokens.select(1, 0).unsqueeze(1).expand_as(patches);
+  auto y = torch::gelu(readout->forward(torch::cat({patches, cls}, -1)));
+  y = y.transpose(1, 2);
+  y = y.reshape({y.size(0), y.size(1), grid_h, grid_w});
+  y = project->forward(y);
+  if (up) y = up->forward(y);
+  if (down) y = down->forward(y);
+  return y;
+}
+
+ResidualConvUnit::ResidualConvUnit(int64_t features) {
+  conv1 = Add(*this, "conv1", std::make_shared<Conv>(features, features, 3, 1, 1));
+  conv2 = Add(*this, "conv2", std::make_shared<Conv>(features, features, 3, 1, 1));
+}
+torch::Tensor ResidualConvUnit::forward(const torch::Tensor& x) const {
+  auto out = conv1->forward(torch::relu(x));
+  out = conv2->forward(torch::relu(out));
+  return out + x;
+}
+
+FusionBlock::FusionBlock(int64_t features) {
+  out_conv = Add(*this, "out_conv", std::make_shared<Conv>(features, features, 1));
+  rcu1 = Add(*this, "resConfUnit1", std::make_shared<ResidualConvUnit>(features));
+  rcu2 = Add(*this, "resConfUnit2", std::make_shared<ResidualConvUnit>(features));
+}
+torch::Tensor FusionBlock::forward(const torch::Tensor& x0, const std::optional<torch::Tensor>& x1,
+                                   const std::optional<std::array<int64_t, 2>>& size) const {
+  auto out = x0;
+  if (x1) out = out + rcu1->forward(*x1);
+  out = rcu2->forward(out);
+  // With align_corners=True the scale_factor 2 path only fixes the output size (floor(2 * in)).
+  const std::vector<int64_t> target = size ? std::vector<int64_t>{(*size)[0], (*size)[1]}
+                                           : std::vector<int64_t>{2 * out.size(2), 2 * out.size(3)};
+  out = Bilinear(out, target, true);
+  return out_conv->forward(out);
+}
+
+Dpt::Dpt(const BeitConfig& bc, const DptConfig& dc) : beit_config(bc), non_negative(dc.non_negative) {
+  auto pretrained = AddHolder(*this, "pretrained");
+  beit = Add(*pretrained, "model", std::make_shared<Beit>(bc));
+  for (int i = 0; i < 4; ++i) {
+    reassemble[i] = Add(*pretrained, "act_postprocess" + std::to_string(i + 1),
+                        std::make_shared<Reassemble>(i + 1, bc.embed_dim, dc.reassemble_features[i]));
+  }
+  auto scratch = AddHolder(*this, "scratch");
+  for (int i = 0; i < 4; ++i) {
+    layer_rn[i] = Add(*scratch, "layer" + std::to_string(i + 1) + "_rn",
+                      std::make_shared<Conv>(dc.reassemble_features[i], dc.features, 3, 1, 1, false));
+  }
+  for (int i = 0; i < 4; ++i) {
+    refinenet[i] = Add(*scratch, "refinenet" + std::to_string(i + 1), std::make_shared<FusionBlock>(dc.features));
+  }
+  auto output_conv = AddHolder(*scratch, "output_conv");
+  head0 = Add(*output_conv, "0", std::make_shared<Conv>(dc.features, dc.features / 2, 3, 1, 1));
+  head2 = Add(*output_conv, "2", std::make_shared<Conv>(dc.features / 2, dc.head_features_2, 3, 1, 1));
+  head4 = Add(*output_conv, "4", std::make_shared<Conv>(dc.head_features_2, 1, 1));
+}
+
+DptOutputs Dpt::forward(const torch::Tensor& x, Trace* trace) {
+  const int64_t grid_h = x.size(2) / beit_config.patch_size, grid_w = x.size(3) / beit_config.patch_size;
+  const auto tokens = beit->forward(x);
+  std::array<torch::Tensor, 4> rn;
+  for (int i = 0; i < 4; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "beit_tokens_block%02d", beit_config.hooks[i]);
+    Record(trace, name, tokens[i]);
+    const auto layer = reassemble[i]->forward(tokens[i], grid_h, grid_w);
+    Record(trace, "reassembled_" + std::to_string(i + 1), layer);
+    rn[i] = layer_rn[i]->forward(layer);
+    Record(trace, "layer" + std::to_string(i + 1) + "_rn", rn[i]);
+  }
+  auto size_of = [](const torch::Tensor& t) { return std::array<int64_t, 2>{t.size(2), t.size(3)}; };
+  DptOutputs out;
+  out.l4_rn = rn[3];
+  const auto path4 = refinenet[3]->forward(rn[3], std::nullopt, size_of(rn[2]));
+  const auto path3 = refinenet[2]->forward(path4, rn[2], size_of(rn[1]));
+  const auto path2 = refinenet[1]->forward(path3, rn[1], size_of(rn[0]));
+  const auto path1 = refinenet[0]->forward(path2, rn[0], std::nullopt);
+  out.r = {path4, path3, path2, path1};
+  for (int i = 0; i < 4; ++i) Record(trace, "refinenet" + std::to_string(4 - i), out.r[i]);
+  auto h = head0->forward(path1);
+  h = Bilinear(h, {2 * h.size(2), 2 * h.size(3)}, true);
+  out.out_conv = torch::relu(head2->forward(h));
+  Record(trace, "head_out_conv", out.out_conv);
+  auto depth = head4->forward(out.out_conv);
+  if (non_negative) depth = torch::relu(depth);
+  out.rel_depth = depth.squeeze(1);
+  Record(trace, "rel_depth", out.rel_depth);
+  return out;
+}
+
+}  // namespace bodyslam::zoe

@@ -1,0 +1,417 @@
+#include "bodyslam/sim/synth.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/file_util.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/core/timer.h"
+#include "bodyslam/geometry/pose.h"
+#include "bodyslam/io/image_io.h"
+#include "bodyslam/io/ply.h"
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/io/video.h"
+#include "bodyslam/sim/noise.h"
+#include "bodyslam/sim/render.h"
+#include "bodyslam/sim/tube.h"
+
+namespace bodyslam::sim {
+
+void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
+  v.Field("frames", frames, "Number of frames to render.");
+  v.Field("width", width, "Image width in pixels.");
+  v.Field("height", height, "Image height in pixels.");
+  v.Field("fx", fx, "Focal length in x, pixels.");
+  v.Field("fy", fy, "Focal length in y, pixels.");
+  v.Field("cx", cx, "Principal point x in pixels; negative = (width - 1) / 2.");
+  v.Field("cy", cy, "Principal point y in pixels; negative = (height - 1) / 2.");
+  v.Field("seed", seed, "Seed of the scene, the trajectory and the sensor noise.");
+  v.Field("fps", fps, "Frame rate: timestamps are frame / fps; also the video's rate.");
+  v.Field("speed", speed, "Camera motion along the centreline, metres per frame (1-4 mm typical).");
+  v.Field("wobble_deg", wobble_deg, "Amplitude of the camera's slow rotation wobble, degrees.");
+  v.Field("wobble_period", wobble_period, "Typical period of the rotation wobble, frames.");
+  v.Field("camera_offset", camera_offset,
+          "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
+  v.Field("curvature", curvature,
+          "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
+  v.Field("bend_wavelength", bend_wavelength, "Typical wavelength of the centreline's bends, m.");
+  v.Field("radius_min", radius_min, "Smallest lumen radius (before folds), m.");
+  v.Field("radius_max", radius_max, "Largest lumen radius, m.");
+  v.Field("radius_wavelength", radius_wavelength, "Typical length over which the radius varies, m.");
+  v.Field("fold_amplitude", fold_amplitude,
+          "Depth of the haustral folds, fraction of the radius (0 = no folds).");
+  v.Field("fold_spacing", fold_spacing, "Distance between haustral folds, m.");
+  v.Field("fold_sharpness", fold_sharpness, "Fold profile exponent (1..32): higher = thinner folds.");
+  v.Field("triangularity", triangularity,
+          "Triangular cross-section (the three taeniae), fraction of the radius.");
+  v.Field("deformation_amplitude", deformation_amplitude,
+          "Peristaltic wall motion, fraction of the radius (0 = rigid; mesh.ply is then t = 0).");
+  v.Field("deformation_period", deformation_period, "Period of the wall motion, seconds.");
+  v.Field("texture_contrast", texture_contrast, "Contrast of the mucosa mottling (0..1).");
+  v.Field("vessel_density", vessel_density, "Fraction of the wall showing vessels (0..1).");
+  v.Field("vessel_contrast", vessel_contrast, "Darkness of the vessels (0..1).");
+  v.Field("light_intensity", light_intensity,
+          "Exposure: linear brightness of a white wall facing the camera at 10 mm.");
+  v.Field("light_falloff", light_falloff,
+          "Exponent of the light's distance falloff (2 = inverse square).");
+  v.Field("specular_strength", specular_strength, "Weight of the Blinn-Phong highlights.");
+  v.Field("specular_shininess", specular_shininess, "Blinn-Phong exponent (sharpness of highlights).");
+  v.Field("bump_strength", bump_strength,
+          "Shading-only micro relief of the mucosa (0..1; breaks highlights into glints).");
+  v.Field("vignetting", vignetting, "Brightness lost in the image corners (0..1).");
+  v.Field("noise_sigma", noise_sigma, "Gaussian sensor noise, fraction of full scale.");
+  v.Field("gamma", gamma, "Display gamma of the 8-bit images.");
+  v.Field("max_depth", max_depth,
+          "Rays stop at this z-depth, m; beyond it depth is 0 (invalid) and the pixel black.");
+  v.Field("depth_unit_m", depth_unit_m, "Metres per unit of the 16-bit depth PNGs.");
+  v.Field("mesh_resolution", mesh_resolution,
+          "Vertex spacing of mesh.ply along and around the tube, m.");
+  v.Field("video", video, "Also write rgb.mp4 (the rgb frames at fps).");
+}
+
+void SynthOptions::Check() const {
+  CheckOption(frames > 0, "frames", "must be > 0");
+  CheckOption(width > 0, "width", "must be > 0");
+  CheckOption(height > 0, "height", "must be > 0");
+  CheckOption(fx > 0, "fx", "must be > 0");
+  CheckOption(fy > 0, "fy", "must be > 0");
+  CheckOption(cx < 0 || cx <= width - 1, "cx", "must lie in the image (or be negative = centre)");
+  CheckOption(cy < 0 || cy <= height - 1, "cy", "must lie in the image (or be negative = centre)");
+  CheckOption(fps > 0, "fps", "must be > 0");
+  CheckOption(speed > 0 && speed <= 0.05, "speed", "must be in (0, 0.05] m per frame");
+  CheckOption(wobble_deg >= 0 && wobble_deg <= 30, "wobble_deg", "must be in [0, 30] degrees");
+  CheckOption(wobble_period > 0, "wobble_period", "must be > 0 frames");
+  CheckOption(camera_offset >= 0 && camera_offset < 0.5, "camera_offset", "must be in [0, 0.5)");
+  CheckOption(curvature >= 0, "curvature", "must be >= 0");
+  CheckOption(bend_wavelength > 0, "bend_wavelength", "must be > 0");
+  CheckOption(radius_min > 0, "radius_min", "must be > 0");
+  CheckOption(radius_max >= radius_min, "radius_max", "must be >= radius_min");
+  CheckOption(curvature * radius_max <= 0.7, "curvature",
+              Str("curvature * radius_max must be <= 0.7 (bends tighter than the tube is wide), got ",
+                  curvature * radius_max));
+  CheckOption(radius_wavelength > 0, "radius_wavelength", "must be > 0");
+  CheckOption(fold_amplitude >= 0 && fold_amplitude <= 0.6, "fold_amplitude", "must be in [0, 0.6]");
+  CheckOption(fold_spacing > 0, "fold_spacing", "must be > 0");
+  CheckOption(fold_sharpness >= 1 && fold_sharpness <= 32, "fold_sharpness", "must be in [1, 32]");
+  CheckOption(triangularity >= 0 && triangularity <= 0.3, "triangularity", "must be in [0, 0.3]");
+  CheckOption(deformation_amplitude >= 0 && deformation_amplitude <= 0.2, "deformation_amplitude",
+              "must be in [0, 0.2]");
+  CheckOption(deformation_period > 0, "deformation_period", "must be > 0 seconds");
+  // The camera must stay inside the narrowest lumen with a margin.
+  const double narrowest =
+      (1 - fold_amplitude) * (1 - triangularity) * (1 - deformation_amplitude);
+  CheckOption(narrowest - camera_offset >= 0.25, "camera_offset",
+              Str("camera_offset ", camera_offset, " leaves too little room in the narrowest lumen (",
+                  narrowest, " of the radius after folds, triangularity and deformation)"));
+  CheckOption(texture_contrast >= 0 && texture_contrast <= 1, "texture_contrast",
+              "must be in [0, 1]");
+  CheckOption(vessel_density >= 0 && vessel_density <= 1, "vessel_density", "must be in [0, 1]");
+  CheckOption(vessel_contrast >= 0 && vessel_contrast <= 1, "vessel_contrast", "must be in [0, 1]");
+  CheckOption(light_intensity > 0, "light_intensity", "must be > 0");
+  CheckOption(light_falloff >= 0 && light_falloff <= 4, "light_falloff", "must be in [0, 4]");
+  CheckOption(specular_strength >= 0, "specular_strength", "must be >= 0");
+  CheckOption(specular_shininess >= 1, "specular_shininess", "must be >= 1");
+  CheckOption(bump_strength >= 0 && bump_strength <= 1, "bump_strength", "must be in [0, 1]");
+  CheckOption(vignetting >= 0 && vignetting <= 1, "vignetting", "must be in [0, 1]");
+  CheckOption(noise_sigma >= 0 && noise_sigma <= 0.5, "noise_sigma", "must be in [0, 0.5]");
+  CheckOption(gamma > 0, "gamma", "must be > 0");
+  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+  CheckOption(max_depth > 0, "max_depth", "must be > 0");
+  CheckOption(max_depth <= 65535 * depth_unit_m, "max_depth",
+              Str("must fit the 16-bit depth PNGs: <= 65535 * depth_unit_m = ",
+                  65535 * depth_unit_m, " m"));
+  CheckOption(mesh_resolution >= 1e-4 && mesh_resolution <= 0.01, "mesh_resolution",
+              "must be in [0.0001, 0.01] m");
+}
+
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+// s of the first camera: leaves room behind it so nothing visible lies outside the tables.
+double FirstCameraS(const SynthOptions& o) { return 2.0 * o.radius_max + 0.005; }
+
+}  // namespace
+
+std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptions& o) {
+  SplitMix64 rng(MixSeed(static_cast<uint64_t>(o.seed), 2));
+  struct Wave {
+    double amplitude, k, phase;
+  };
+  auto make_waves = [&](int count, double period) {
+    std::vector<Wave> waves;
+    for (int i = 0; i < count; ++i) {
+      Wave w{rng.Uniform(0.5, 1.0), 2.0 * M_PI / (period * rng.Uniform(0.6, 1.6)),
+             rng.Uniform(0, 2.0 * M_PI)};
+      waves.push_back(w);
+    }
+    return waves;
+  };
+  auto eval = [](const std::vector<Wave>& waves, double x) {
+    double sum = 0, norm = 0;
+    for (const Wave& w : waves) {
+      sum += w.amplitude * std::sin(w.k * x + w.phase);
+      norm += w.amplitude;
+    }
+    return sum / norm;
+  };
+  const auto wob_x = make_waves(3, o.wobble_period);
+  const auto wob_y = make_waves(3, o.wobble_period);
+  const auto wob_z = make_waves(2, 1.5 * o.wobble_period);
+  const auto off_angle = make_waves(2, 0.15);  // metres of travel
+  const auto off_mag = make_waves(2, 0.1);
+
+  std::vector<CameraState> cams(o.frames);
+  const double s0 = FirstCameraS(o);
+  for (int k = 0; k < o.frames; ++k) {
+    CameraState& cam = cams[k];
+    cam.s = s0 + k * o.speed;
+    cam.time = k / o.fps;
+    const TubeScene::CentreFrame f = scene.Frame(cam.s);
+    const double psi = M_PI * eval(off_angle, cam.s) + 0.7;
+    const double mag =
+        o.camera_offset * scene.BaseRadius(cam.s) * (0.6 + 0.4 * eval(off_mag, cam.s));
+    const Eigen::Vector3d position = f.c + mag * (std::cos(psi) * f.n + std::sin(psi) * f.b);
+    Eigen::Matrix3d track;
+    track.col(0) = f.n;  // camera x
+    track.col(1) = f.b;  // camera y (= t x n, so x cross y = t)
+    track.col(2) = f.t;  // camera z: along the lumen
+    const double a = o.wobble_deg * kDegToRad;
+    const Eigen::Vector3d w(a * eval(wob_x, k), a * eval(wob_y, k), 0.5 * a * eval(wob_z, k));
+    Eigen::Matrix3d wobble = Eigen::Matrix3d::Identity();
+    if (w.norm() > 0) wobble = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    cam.scene_from_cam = geometry::MakePose(track * wobble, position);
+    const TubeScene::Local l = scene.Locate(position, cam.s, cam.time);
+    if (!l.valid || l.f < 0.1 * o.radius_min) {
+      throw Error(Str("sim: the camera of frame ", k,
+                      " would be (nearly) outside the lumen; lower sim.camera_offset or "
+                      "sim.fold_amplitude"));
+    }
+  }
+  return cams;
+}
+
+RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const CameraState& cam,
+                          uint64_t noise_seed) {
+  const int W = o.width, H = o.height;
+  const double cx = o.ResolvedCx(), cy = o.ResolvedCy();
+  RenderedFrame out;
+  out.bgr.create(H, W, CV_8UC3);
+  out.depth.create(H, W, CV_32FC1);
+  std::vector<double> row_smin(H, std::numeric_limits<double>::infinity());
+  std::vector<double> row_smax(H, -std::numeric_limits<double>::infinity());
+  const Eigen::Matrix3d R = cam.scene_from_cam.linear();
+  const Eigen::Vector3d origin = cam.scene_from_cam.translation();
+  const double corner2 = std::max(cx, W - 1 - cx) * std::max(cx, W - 1 - cx) +
+                         std::max(cy, H - 1 - cy) * std::max(cy, H - 1 - cy);
+  const double inv_gamma = 1.0 / o.gamma;
+  const Eigen::Vector3d spec_colour(1.0, 0.96, 0.90);
+  const double tex_r = 0.5 * (o.radius_min + o.radius_max);
+  constexpr double kReferenceDistance = 0.01;  // light_intensity is the brightness at 10 mm
+  constexpr double kBumpDelta = 1e-4;          // finite-difference step of the relief, m
+
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      SplitMix64 rng(MixSeed(noise_seed, static_cast<uint64_t>(v)));
+      auto* px = out.bgr.ptr<cv::Vec3b>(v);
+      auto* dp = out.depth.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        const Eigen::Vector3d dir = R * Eigen::Vector3d((u - cx) / o.fx, (v - cy) / o.fy, 1.0);
+        TubeScene::Hit hit;
+        Eigen::Vector3d colour = Eigen::Vector3d::Zero();
+        if (scene.Intersect(origin, dir, 1e-4, o.max_depth, cam.s, cam.time, &hit)) {
+          dp[u] = static_cast<float>(hit.z);
+          row_smin[v] = std::min(row_smin[v], hit.s);
+          row_smax[v] = std::max(row_smax[v], hit.s);
+          Eigen::Vector3d n = scene.Normal(hit.s, hit.theta, cam.time);
+          const Eigen::Vector3d to_light = origin - hit.point;
+          const double dist = to_light.norm();
+          const Eigen::Vector3d l = to_light / dist;
+          const double footprint = dist / (o.fx * std::max(0.2, n.dot(l)));
+          if (o.bump_strength > 0) {
+            const TubeScene::CentreFrame f = scene.Frame(hit.s);
+            const Eigen::Vector3d es = (f.t - f.t.dot(n) * n).normalized();
+            const Eigen::Vector3d et = n.cross(es);
+            const double dth = kBumpDelta / tex_r;
+            const double hs = (scene.Relief(hit.s + kBumpDelta, hit.theta, footprint) -
+                               scene.Relief(hit.s - kBumpDelta, hit.theta, footprint)) /
+                              (2 * kBumpDelta);
+            double ht = (scene.Relief(hit.s, hit.theta + dth, footprint) -
+                         scene.Relief(hit.s, hit.theta - dth, footprint)) /
+                        (2 * kBumpDelta);
+            // The sign of et relative to increasing theta does not matter for random relief.
+            n = (n - o.bump_strength * (hs * es + ht * et)).normalized();
+          }
+          const double ndl = std::max(0.0, n.dot(l));
+          const double irradiance =
+              o.light_intensity * std::pow(kReferenceDistance / dist, o.light_falloff);
+          const Eigen::Vector3d albedo = scene.AlbedoFiltered(hit.s, hit.theta, footprint);
+          // Light at the camera: the half vector is l itself.
+          const double spec = o.specular_strength * std::pow(ndl, o.specular_shininess);
+          colour = irradiance * (albedo * ndl + spec * spec_colour);
+        } else {
+          dp[u] = 0.0f;
+        }
+        const double r2 = ((u - cx) * (u - cx) + (v - cy) * (v - cy)) / corner2;
+        const double vignette = std::max(0.0, 1.0 - o.vignetting * r2 * std::sqrt(r2));
+        cv::Vec3b& p = px[u];
+        for (int c = 0; c < 3; ++c) {
+          // Soft shoulder (film-like) instead of a hard clip, then display gamma and noise.
+          const double exposed = 1.0 - std::exp(-colour[c] * vignette);
+          double y = std::pow(exposed, inv_gamma) + o.noise_sigma * rng.Gaussian();
+          y = std::clamp(y, 0.0, 1.0);
+          p[2 - c] = static_cast<uint8_t>(std::lround(255.0 * y));  // BGR
+        }
+      }
+    }
+  });
+  for (int v = 0; v < H; ++v) {
+    out.s_min = std::min(out.s_min, row_smin[v]);
+    out.s_max = std::max(out.s_max, row_smax[v]);
+  }
+  return out;
+}
+
+io::Mesh BuildMesh(const TubeScene& scene, const SynthOptions& o, double s_lo, double s_hi,
+                   const geometry::Pose3& world_from_scene) {
+  const double res = o.mesh_resolution;
+  s_lo = std::max(scene.s_min(), s_lo - 2 * res);
+  s_hi = std::min(scene.s_max(), s_hi + 2 * res);
+  const int ns = std::max(2, static_cast<int>(std::ceil((s_hi - s_lo) / res)) + 1);
+  const double r_big = o.radius_max * (1 + o.triangularity);
+  const int nt = std::max(16, static_cast<int>(std::ceil(2 * M_PI * r_big / res)));
+  io::Mesh mesh;
+  mesh.vertices.resize(static_cast<size_t>(ns) * nt);
+  mesh.normals.resize(mesh.vertices.size());
+  mesh.colors.resize(mesh.vertices.size());
+  const Eigen::Matrix3d Rw = world_from_scene.linear();
+  const double inv_gamma = 1.0 / o.gamma;
+  cv::parallel_for_(cv::Range(0, ns), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const double s = std::min(s_hi, s_lo + i * (s_hi - s_lo) / (ns - 1));
+      for (int j = 0; j < nt; ++j) {
+        const double th = 2 * M_PI * j / nt;
+        const size_t k = static_cast<size_t>(i) * nt + j;
+        mesh.vertices[k] = (world_from_scene * scene.Point(s, th, 0.0)).cast<float>();
+        mesh.normals[k] = (Rw * scene.Normal(s, th, 0.0)).cast<float>();
+        const Eigen::Vector3d a = scene.AlbedoFiltered(s, th, res);
+        for (int c = 0; c < 3; ++c) {
+          mesh.colors[k][c] = static_cast<uint8_t>(std::lround(255.0 * std::pow(a[c], inv_gamma)));
+        }
+      }
+    }
+  });
+  mesh.triangles.reserve(static_cast<size_t>(ns - 1) * nt * 2);
+  for (int i = 0; i + 1 < ns; ++i) {
+    for (int j = 0; j < nt; ++j) {
+      const int a = i * nt + j, b = i * nt + (j + 1) % nt, c = (i + 1) * nt + j,
+                d = (i + 1) * nt + (j + 1) % nt;
+      mesh.triangles.emplace_back(a, c, d);
+      mesh.triangles.emplace_back(a, d, b);
+    }
+  }
+  // Wind the triangles so their geometric normals agree with the (inward) vertex normals.
+  const Eigen::Vector3i& t0 = mesh.triangles.front();
+  const Eigen::Vector3f face = (mesh.vertices[t0[1]] - mesh.vertices[t0[0]])
+                                   .cross(mesh.vertices[t0[2]] - mesh.vertices[t0[0]]);
+  if (face.dot(mesh.normals[t0[0]]) < 0) {
+    for (auto& t : mesh.triangles) std::swap(t[1], t[2]);
+  }
+  return mesh;
+}
+
+SynthSummary RenderSynthetic(const SynthOptions& options, const std::filesystem::path& out) {
+  options.Check();
+  const SynthOptions& o = options;
+  Stopwatch watch;
+  EnsureDirectory(out);
+  const double length =
+      FirstCameraS(o) + (o.frames - 1) * o.speed + 1.3 * o.max_depth + 3 * o.radius_max;
+  const TubeScene scene(o, length);
+  const std::vector<CameraState> cams = MakeTrajectory(scene, o);
+  const geometry::Pose3 world_from_scene = geometry::InversePose(cams.front().scene_from_cam);
+
+  io::Intrinsics intr;
+  intr.width = o.width;
+  intr.height = o.height;
+  intr.fx = o.fx;
+  intr.fy = o.fy;
+  intr.cx = o.ResolvedCx();
+  intr.cy = o.ResolvedCy();
+  intr.depth_unit_m = o.depth_unit_m;
+  intr.fps = o.fps;
+  intr.num_frames = o.frames;
+  io::SequenceWriter writer(out, intr);
+  std::unique_ptr<io::VideoWriter> video;
+  if (o.video) {
+    video = std::make_unique<io::VideoWriter>(out / "rgb.mp4", o.fps, cv::Size(o.width, o.height));
+  }
+
+  SynthSummary summary;
+  summary.out = out;
+  summary.frames = o.frames;
+  summary.min_depth_m = std::numeric_limits<double>::infinity();
+  summary.max_depth_m = 0;
+  double s_lo = std::numeric_limits<double>::infinity(), s_hi = -s_lo;
+  int64_t invalid = 0;
+  Eigen::Vector3d prev_position = Eigen::Vector3d::Zero();
+  ProgressBar progress("synth", o.frames);
+  for (int k = 0; k < o.frames; ++k) {
+    const uint64_t noise_seed = MixSeed(static_cast<uint64_t>(o.seed), 3, static_cast<uint64_t>(k));
+    RenderedFrame frame = RenderFrame(scene, o, cams[k], noise_seed);
+    s_lo = std::min(s_lo, frame.s_min);
+    s_hi = std::max(s_hi, frame.s_max);
+    for (int v = 0; v < frame.depth.rows; ++v) {
+      const float* d = frame.depth.ptr<float>(v);
+      for (int u = 0; u < frame.depth.cols; ++u) {
+        if (d[u] > 0) {
+          summary.min_depth_m = std::min(summary.min_depth_m, static_cast<double>(d[u]));
+          summary.max_depth_m = std::max(summary.max_depth_m, static_cast<double>(d[u]));
+        } else {
+          ++invalid;
+        }
+      }
+    }
+    geometry::Pose3 world_from_cam = geometry::Pose3::Identity();
+    if (k > 0) {
+      world_from_cam = world_from_scene * cams[k].scene_from_cam;
+      summary.path_length_m += (world_from_cam.translation() - prev_position).norm();
+    }
+    prev_position = world_from_cam.translation();
+    writer.Add(frame.bgr, frame.depth, k / o.fps, world_from_cam);
+    if (video) video->Write(frame.bgr);
+    progress.Update(k + 1);
+  }
+  progress.Finish();
+  if (!(s_hi > s_lo)) {  // nothing hit at all (e.g. a tiny max_depth): mesh around the path
+    s_lo = cams.front().s;
+    s_hi = cams.back().s;
+  }
+  const io::Mesh mesh = BuildMesh(scene, o, s_lo, s_hi, world_from_scene);
+  io::WritePly(out / "mesh.ply", mesh);
+  summary.mesh_vertices = static_cast<int>(mesh.vertices.size());
+  summary.mesh_triangles = static_cast<int>(mesh.triangles.size());
+  if (video) video->Close();
+  writer.Finish();
+  if (!std::isfinite(summary.min_depth_m)) summary.min_depth_m = 0;
+  summary.invalid_fraction =
+      static_cast<double>(invalid) / (static_cast<double>(o.frames) * o.width * o.height);
+  summary.seconds = watch.Seconds();
+  log::Info("synth: ", o.frames, " frames (", o.width, "x", o.height, ") in ", out.string(), ", ",
+            summary.seconds, " s (", o.frames / summary.seconds, " frames/s); path ",
+            summary.path_length_m, " m; depth ", summary.min_depth_m, "..", summary.max_depth_m,
+            " m, ", 100.0 * summary.invalid_fraction, "% beyond max_depth; mesh ",
+            summary.mesh_vertices, " vertices");
+  return summary;
+}
+
+}  // namespace bodyslam::sim

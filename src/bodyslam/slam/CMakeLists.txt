@@ -1,0 +1,11 @@
+# slam/: one library per part; the frame loop (bodyslam_slam) links them all.
+#   map/       TSDF volume, marching cubes, mesh/cloud/preview    (bodyslam_slam_map)
+#   filter/    scale UKF                                           (bodyslam_slam_filter)
+#   odometry/  feature PnP and dense RGB-D odometry (scale source) (bodyslam_slam_odometry)
+#   graph/     keyframes, loop detection, Ceres pose graph          (bodyslam_slam_graph)
+#   loop/      the frame loop of `bodyslam infer`                  (bodyslam_slam)
+foreach(sub map filter odometry graph loop)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
+    add_subdirectory(${sub})
+  endif()
+endforeach()

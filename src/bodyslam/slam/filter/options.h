@@ -1,0 +1,60 @@
+// Options of the scale filter (config section `ukf`). Equation numbers (F1)..(F8) refer to the
+// comments in propagator.h (process model), updater.h (measurement model) and ukf.h (sigma points).
+#pragma once
+
+#include <string>
+
+#include "bodyslam/core/options.h"
+
+namespace bodyslam::slam {
+
+struct UkfOptions {
+  // `paper`: state t (3), prediction t_k = s_{k-1} u_k with s carried from the last update (F4).
+  // `scale`: state [t (3), log s], log s a random walk (F5). DESIGN.md makes `scale` the default.
+  std::string model = "scale";
+
+  // Merwe scaled sigma points (F1): spread alpha, prior-knowledge beta (2 = Gaussian), kappa.
+  // alpha = 1, kappa = 0 gives 2n points of weight 1/(2n) and a zero-weight centre for the mean:
+  // every covariance weight but the centre's is positive, so the covariances stay PSD.
+  double alpha = 1.0;
+  double beta = 2.0;
+  double kappa = 0.0;
+
+  // Scale (metres per network unit) used before the first measurement has initialised it.
+  double initial_scale = 1.0;
+  // Standard deviation of log s right after its initialisation from the first measurement,
+  // s_0 = |z_0| / |u_0| (`scale` model; the `paper` model carries s without an uncertainty).
+  double initial_log_scale_sigma = 0.3;
+
+  // Process noise Q on the predicted translation (F6), per axis:
+  // sigma_t = translation_sigma_rel * |t_pred| + translation_sigma_abs (metres). The relative
+  // part models CycleVO's direction and length errors, the absolute part keeps Q > 0 at rest.
+  double translation_sigma_rel = 0.15;
+  double translation_sigma_abs = 1e-4;
+  // Random-walk standard deviation of log s per frame (`scale` model, F5).
+  double log_scale_sigma = 0.02;
+
+  // Measurement noise R (F7): per-axis standard deviation (metres) of a measurement of nominal
+  // quality (reference_inliers inliers at reference_rmse_px reprojection RMSE).
+  double measurement_sigma = 5e-4;
+  // Scale R with the measurement's quality (F8); false = R fixed at measurement_sigma^2 I.
+  bool quality_scaling = true;
+  double reference_inliers = 100;
+  double reference_rmse_px = 1.0;
+  // Clamp of the quality factor of R (F8).
+  double min_noise_factor = 0.25;
+  double max_noise_factor = 100.0;
+
+  // Innovation gate: a measurement whose normalised innovation squared (chi-square, 3 dof)
+  // exceeds this is rejected and the step is prediction-only. 0 = no gate.
+  double gate_chi2 = 0.0;
+
+  // Translations shorter than this (in their units) carry no usable direction or scale.
+  double min_translation_norm = 1e-9;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  // Throws ConfigError naming the key of the first invalid value.
+  void Check() const;
+};
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,25 @@
+// State of the scale filter (OpenVINS-style split: State, Propagator, Updater, Options).
+#pragma once
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+namespace bodyslam::slam {
+
+struct ScaleFilterState {
+  // `paper` model: x = t (3), the current frame's metric translation `prev_from_cur`.
+  // `scale` model: x = [t (3), log s], s in metres per network unit.
+  Eigen::VectorXd x;
+  Eigen::MatrixXd P;
+  // Metres per network unit: the `paper` model's s_{k-1} = |t_{k-1}| / |u_{k-1}| from the last
+  // update (not part of x); the `scale` model's exp(x[3]), kept in sync.
+  double scale = 1.0;
+  // False until a measurement has set the scale (before, `scale` is UkfOptions::initial_scale).
+  bool scale_initialized = false;
+  int64_t steps = 0;    // Step() calls
+  int64_t updates = 0;  // steps whose measurement was applied
+  int64_t gated = 0;    // measurements rejected by the innovation gate
+};
+
+}  // namespace bodyslam::slam

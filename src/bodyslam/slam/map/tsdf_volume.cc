@@ -1,0 +1,669 @@
+#include "bodyslam/slam/map/tsdf_volume.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/core/utility.hpp>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/slam/map/block_hash.h"
+#include "bodyslam/slam/map/marching_cubes.h"
+
+namespace bodyslam::slam {
+
+void TsdfOptions::Visit(bodyslam::OptionVisitor& v) {
+  v.Field("voxel_size", voxel_size, "Voxel edge length, metres.");
+  v.Field("truncation", truncation,
+          "TSDF truncation distance, metres; 0 = 4 voxels (covers the voxel diagonal and depth "
+          "noise without thickening mm-thin folds).");
+  v.Field("min_depth", min_depth, "Depth pixels nearer than this (metres) are ignored.");
+  v.Field("max_depth", max_depth, "Depth pixels farther than this (metres) are ignored.");
+  v.Field("block_size", block_size, "Voxels per block edge (power of two, 2..32).");
+  v.Field("integrate_color", integrate_color, "Fuse colour (vertex colours of the mesh).");
+  v.Field("max_weight", max_weight,
+          "Cap of the per-voxel weight; 0 = no cap (keeps de-integration exact).");
+}
+
+void TsdfOptions::Check() const {
+  CheckOption(voxel_size > 0 && std::isfinite(voxel_size), "voxel_size", "must be > 0");
+  CheckOption(truncation >= 0 && std::isfinite(truncation), "truncation", "must be >= 0");
+  CheckOption(truncation == 0 || truncation >= voxel_size, "truncation",
+              Str("must be 0 (auto) or at least voxel_size (", voxel_size, ")"));
+  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
+  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
+  CheckOption(block_size >= 2 && block_size <= 32 && (block_size & (block_size - 1)) == 0,
+              "block_size", "must be a power of two in 2..32");
+  CheckOption(max_weight >= 0, "max_weight", "must be >= 0 (0 = no cap)");
+}
+
+namespace {
+
+// Voxel data of one block: tsdf[N], weight[N], then colour BGR [N][3] when fused.
+struct Block {
+  Eigen::Vector3i coord;
+  int32_t stamp = -1;  // the last frame that put this block in its update list
+  std::unique_ptr<float[]> data;
+};
+
+constexpr float kInitialTsdf = 1.0f;
+
+}  // namespace
+
+struct TsdfVolume::Impl {
+  TsdfOptions options;
+  float voxel = 0, trunc = 0;
+  int B = 8, shift = 3, N = 512;
+  bool color = true;
+  std::vector<Block> blocks;
+  BlockHash hash;
+  int32_t stamp = 0;
+
+  explicit Impl(const TsdfOptions& o) : options(o) {
+    o.Check();
+    voxel = float(o.voxel_size);
+    trunc = float(o.ResolvedTruncation());
+    B = o.block_size;
+    shift = 0;
+    while ((1 << shift) < B) ++shift;
+    N = B * B * B;
+    color = o.integrate_color;
+  }
+
+  int FloatsPerBlock() const { return N * (color ? 5 : 2); }
+
+  int32_t FindBlock(const Eigen::Vector3i& c) const { return hash.Find(PackBlockKey(c)); }
+
+  // Index of the block at c, created when absent; *created tells which.
+  int32_t GetOrCreate(const Eigen::Vector3i& c, bool* created) {
+    const auto [idx, inserted] = hash.Insert(PackBlockKey(c), int32_t(blocks.size()));
+    *created = inserted;
+    if (inserted) {
+      Block b;
+      b.coord = c;
+      const int n = FloatsPerBlock();
+      b.data.reset(new float[n]);
+      std::fill(b.data.get(), b.data.get() + N, kInitialTsdf);
+      std::fill(b.data.get() + N, b.data.get() + n, 0.0f);
+      blocks.push_back(std::move(b));
+    }
+    return idx;
+  }
+
+  // Removes block idx (swapping the last block into its slot).
+  void RemoveBlock(int32_t idx) {
+    hash.Erase(PackBlockKey(blocks[idx].coord));
+    const int32_t last = int32_t(blocks.size()) - 1;
+    if (idx != last) {
+      blocks[idx] = std::move(blocks[last]);
+      hash.Assign(PackBlockKey(blocks[idx].coord), idx);
+    }
+    blocks.pop_back();
+  }
+
+  void CheckFrame(const cv::Mat& depth, const cv::Mat& bgr, const io::Intrinsics& K) const {
+    if (depth.type() != CV_32FC1) throw Error("TSDF integrate: depth must be CV_32FC1 metres");
+    if (depth.cols != K.width || depth.rows != K.height) {
+      throw Error(Str("TSDF integrate: depth is ", depth.cols, "x", depth.rows,
+                      " but the intrinsics are ", K.width, "x", K.height));
+    }
+    if (!bgr.empty() && (bgr.type() != CV_8UC3 || bgr.size() != depth.size())) {
+      throw Error("TSDF integrate: colour must be empty or CV_8UC3 of the depth's size");
+    }
+    if (!(K.fx > 0 && K.fy > 0)) throw Error("TSDF integrate: intrinsics need fx, fy > 0");
+  }
+
+  // Collects (and with `allocate`, creates) the blocks that the truncation band around the
+  // frame's surface points passes through: a 3D DDA over the block grid along each valid pixel's
+  // ray segment with ray distance in [-trunc, +trunc] of its depth.
+  std::vector<int32_t> CollectBand(const cv::Mat& depth, const io::Intrinsics& K,
+                                   const geometry::Pose3& world_from_cam, bool allocate,
+                                   IntegrateStats* stats) {
+    ++stamp;
+    std::vector<int32_t> list;
+    const Eigen::Matrix3d R = world_from_cam.linear();
+    const Eigen::Vector3d t = world_from_cam.translation();
+    // Continuous block coordinates g = (x / voxel + 0.5) / B: block floor(g) holds voxel centres
+    // round(x / voxel) in [bB, bB + B - 1].
+    const double to_grid = 1.0 / (double(voxel) * B);
+    const Eigen::Matrix3d Rg = R * to_grid;
+    const Eigen::Vector3d tg = t * to_grid + Eigen::Vector3d::Constant(0.5 / B);
+    const float min_d = float(options.min_depth), max_d = float(options.max_depth);
+    const double ifx = 1.0 / K.fx, ify = 1.0 / K.fy;
+    // Recently seen keys, to skip most repeated lookups (neighbouring pixels share blocks).
+    constexpr int kCache = 8;
+    uint64_t recent[kCache];
+    std::fill(recent, recent + kCache, ~uint64_t{0});
+    int recent_pos = 0;
+    auto visit = [&](const Eigen::Vector3i& c) {
+      const uint64_t key = PackBlockKey(c);
+      for (int i = 0; i < kCache; ++i) {
+        if (recent[i] == key) return;
+      }
+      recent[recent_pos] = key;
+      recent_pos = (recent_pos + 1) % kCache;
+      int32_t idx;
+      if (allocate) {
+        bool created;
+        idx = GetOrCreate(c, &created);
+        stats->blocks_allocated += created;
+      } else {
+        idx = hash.Find(key);
+        if (idx == BlockHash::kNone) return;
+      }
+      Block& b = blocks[idx];
+      if (b.stamp != stamp) {
+        b.stamp = stamp;
+        list.push_back(idx);
+      }
+    };
+    for (int v = 0; v < depth.rows; ++v) {
+      const float* row = depth.ptr<float>(v);
+      const double yn = (v - K.cy) * ify;
+      for (int u = 0; u < depth.cols; ++u) {
+        const float d = row[u];
+        if (!(d >= min_d && d <= max_d)) continue;
+        ++stats->valid_pixels;
+        const Eigen::Vector3d ray((u - K.cx) * ifx, yn, 1.0);
+        const double dz = trunc / ray.norm();
+        const double z0 = std::max(double(d) - dz, 1e-6), z1 = double(d) + dz;
+        const Eigen::Vector3d g0 = Rg * (ray * z0) + tg, g1 = Rg * (ray * z1) + tg;
+        const Eigen::Vector3d dir = g1 - g0;
+        Eigen::Vector3i cell(int(std::floor(g0.x())), int(std::floor(g0.y())),
+                             int(std::floor(g0.z())));
+        const Eigen::Vector3i end(int(std::floor(g1.x())), int(std::floor(g1.y())),
+                                  int(std::floor(g1.z())));
+        Eigen::Vector3d t_max, t_delta;
+        Eigen::Vector3i step;
+        for (int a = 0; a < 3; ++a) {
+          if (dir[a] > 0) {
+            step[a] = 1;
+            t_delta[a] = 1.0 / dir[a];
+            t_max[a] = (cell[a] + 1 - g0[a]) * t_delta[a];
+          } else if (dir[a] < 0) {
+            step[a] = -1;
+            t_delta[a] = -1.0 / dir[a];
+            t_max[a] = (g0[a] - cell[a]) * t_delta[a];
+          } else {
+            step[a] = 0;
+            t_delta[a] = t_max[a] = std::numeric_limits<double>::infinity();
+          }
+        }
+        visit(cell);
+        for (int guard = 0; cell != end && guard < 64; ++guard) {
+          int a = t_max.x() < t_max.y() ? (t_max.x() < t_max.z() ? 0 : 2)
+                                        : (t_max.y() < t_max.z() ? 1 : 2);
+          if (t_max[a] > 1.0) break;
+          cell[a] += step[a];
+          t_max[a] += t_delta[a];
+          visit(cell);
+        }
+      }
+    }
+    return list;
+  }
+
+  // The per-voxel update of every listed block (in parallel); returns per-block "now empty".
+  IntegrateStats Update(const cv::Mat& depth, const cv::Mat& bgr, const io::Intrinsics& K,
+                        const geometry::Pose3& world_from_cam, float weight) {
+    CheckFrame(depth, bgr, K);
+    IntegrateStats stats;
+    const bool remove = weight < 0;
+    std::vector<int32_t> list = CollectBand(depth, K, world_from_cam, !remove, &stats);
+    stats.blocks_updated = int64_t(list.size());
+    stats.voxels_visited = stats.blocks_updated * N;
+
+    const geometry::Pose3 cam_from_world = geometry::InversePose(world_from_cam);
+    const Eigen::Matrix3f R = cam_from_world.linear().cast<float>();
+    const Eigen::Vector3f t = cam_from_world.translation().cast<float>();
+    const Eigen::Vector3f dx = R.col(0) * voxel, dy = R.col(1) * voxel, dz = R.col(2) * voxel;
+    const float fx = float(K.fx), fy = float(K.fy), cx = float(K.cx), cy = float(K.cy);
+    const float W = float(depth.cols) - 0.5f, H = float(depth.rows) - 0.5f;
+    const float min_d = float(options.min_depth), max_d = float(options.max_depth);
+    const float inv_trunc = 1.0f / trunc;
+    const float max_w = options.max_weight > 0 ? float(options.max_weight)
+                                               : std::numeric_limits<float>::infinity();
+    const float reset_w = 1e-4f * std::abs(weight);
+    const bool use_color = color && !bgr.empty();
+    const size_t dstep = depth.step1();
+    const float* dptr = depth.ptr<float>();
+    const uint8_t* cptr = use_color ? bgr.ptr<uint8_t>() : nullptr;
+    const size_t cstep = use_color ? bgr.step1() : 0;
+    const int Bn = B, Nn = N;
+
+    std::vector<int64_t> updated(list.size(), 0);
+    std::vector<uint8_t> empty(list.size(), 0);
+    cv::parallel_for_(cv::Range(0, int(list.size())), [&](const cv::Range& range) {
+      for (int li = range.start; li < range.end; ++li) {
+        Block& b = blocks[list[li]];
+        float* T = b.data.get();
+        float* Wt = T + Nn;
+        float* C = color ? T + 2 * Nn : nullptr;
+        const Eigen::Vector3f base = (b.coord * Bn).cast<float>() * voxel;
+        const Eigen::Vector3f p0 = R * base + t;
+        int64_t n_updated = 0;
+        int i = 0;
+        for (int z = 0; z < Bn; ++z) {
+          for (int y = 0; y < Bn; ++y) {
+            Eigen::Vector3f p = p0 + float(z) * dz + float(y) * dy;
+            for (int x = 0; x < Bn; ++x, ++i, p += dx) {
+              if (p.z() <= 0) continue;
+              const float iz = 1.0f / p.z();
+              const float xn = p.x() * iz, yn = p.y() * iz;
+              const float uf = fx * xn + cx, vf = fy * yn + cy;
+              if (!(uf >= -0.5f && uf < W && vf >= -0.5f && vf < H)) continue;
+              const int iu = int(uf + 0.5f), iv = int(vf + 0.5f);
+              const float d = dptr[size_t(iv) * dstep + iu];
+              if (!(d >= min_d && d <= max_d)) continue;
+              const float sdf = (d - p.z()) * std::sqrt(1.0f + xn * xn + yn * yn);
+              if (sdf < -trunc) continue;
+              const float obs = std::min(1.0f, sdf * inv_trunc);
+              const float w_old = Wt[i];
+              if (remove && w_old <= 0) continue;
+              const float w_new = w_old + weight;
+              ++n_updated;
+              if (w_new <= reset_w) {
+                T[i] = kInitialTsdf;
+                Wt[i] = 0;
+                if (C) C[3 * i] = C[3 * i + 1] = C[3 * i + 2] = 0;
+                continue;
+              }
+              const float inv_w = 1.0f / w_new;
+              T[i] = (T[i] * w_old + obs * weight) * inv_w;
+              if (use_color) {
+                const uint8_t* px = cptr + size_t(iv) * cstep + 3 * size_t(iu);
+                float* c = C + 3 * i;
+                c[0] = (c[0] * w_old + px[0] * weight) * inv_w;
+                c[1] = (c[1] * w_old + px[1] * weight) * inv_w;
+                c[2] = (c[2] * w_old + px[2] * weight) * inv_w;
+              }
+              Wt[i] = std::min(w_new, max_w);
+            }
+          }
+        }
+        updated[li] = n_updated;
+        // Blocks with no observed voxel are freed: emptied by Deintegrate, or allocated for
+        // this frame's band while none of their voxel centres met the update's tests.
+        if (remove || n_updated == 0) {
+          bool all_zero = true;
+          for (int k = 0; k < Nn && all_zero; ++k) all_zero = Wt[k] == 0;
+          empty[li] = all_zero;
+        }
+      }
+    });
+    for (int64_t n : updated) stats.voxels_updated += n;
+    std::vector<int32_t> dead;
+    for (size_t li = 0; li < list.size(); ++li) {
+      if (empty[li]) dead.push_back(list[li]);
+    }
+    // Descending, so that the block swapped into a freed slot is always one that stays.
+    std::sort(dead.rbegin(), dead.rend());
+    for (int32_t idx : dead) RemoveBlock(idx);
+    if (remove) {
+      stats.blocks_freed = int64_t(dead.size());
+    } else {
+      stats.blocks_allocated -= int64_t(dead.size());
+    }
+    return stats;
+  }
+
+  // ---- Surface extraction --------------------------------------------------------------------
+
+  // The 27 blocks around one block, for voxel access at local coordinates in [-B, 2B).
+  struct Neighborhood {
+    const Impl* v;
+    std::array<const Block*, 27> nb;
+    Neighborhood(const Impl* volume, const Block& center) : v(volume) {
+      for (int dz = -1; dz <= 1; ++dz) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int32_t idx = v->FindBlock(center.coord + Eigen::Vector3i(dx, dy, dz));
+            nb[(dx + 1) + 3 * (dy + 1) + 9 * (dz + 1)] =
+                idx == BlockHash::kNone ? nullptr : &v->blocks[idx];
+          }
+        }
+      }
+    }
+    // Voxel offset in its block, and the block (nullptr when absent).
+    const Block* Locate(int x, int y, int z, int* offset) const {
+      const int bx = x >> v->shift, by = y >> v->shift, bz = z >> v->shift;  // -1, 0 or 1
+      const int m = v->B - 1;
+      *offset = ((z & m) * v->B + (y & m)) * v->B + (x & m);
+      return nb[(bx + 1) + 3 * (by + 1) + 9 * (bz + 1)];
+    }
+    // tsdf of an observed voxel; false when unobserved.
+    bool Tsdf(int x, int y, int z, float* value) const {
+      int off;
+      const Block* b = Locate(x, y, z, &off);
+      if (!b || b->data[v->N + off] <= 0) return false;
+      *value = b->data[off];
+      return true;
+    }
+    // Central-difference gradient (one-sided where a neighbour is unobserved).
+    Eigen::Vector3f Gradient(int x, int y, int z, float center) const {
+      Eigen::Vector3f g;
+      const int p[3] = {x, y, z};
+      for (int a = 0; a < 3; ++a) {
+        int lo[3] = {p[0], p[1], p[2]}, hi[3] = {p[0], p[1], p[2]};
+        --lo[a];
+        ++hi[a];
+        float fl, fh;
+        const bool has_l = Tsdf(lo[0], lo[1], lo[2], &fl), has_h = Tsdf(hi[0], hi[1], hi[2], &fh);
+        if (has_l && has_h) {
+          g[a] = 0.5f * (fh - fl);
+        } else if (has_h) {
+          g[a] = fh - center;
+        } else if (has_l) {
+          g[a] = center - fl;
+        } else {
+          g[a] = 0;
+        }
+      }
+      return g;
+    }
+  };
+
+  // Crossing-edge vertices of every block: per block, edge -> vertex index (local to the block,
+  // -1 = none) for the three edges leaving each voxel in +x, +y, +z, and the vertices.
+  struct BlockVertices {
+    std::vector<int32_t> edge_vertex;  // [N * 3]
+    std::vector<Eigen::Vector3f> positions, normals;
+    std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;
+  };
+
+  std::vector<BlockVertices> ExtractVertices() const {
+    std::vector<BlockVertices> out(blocks.size());
+    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
+      for (int bi = range.start; bi < range.end; ++bi) {
+        const Block& b = blocks[bi];
+        const Neighborhood nbh(this, b);
+        BlockVertices& bv = out[bi];
+        bv.edge_vertex.assign(size_t(N) * 3, -1);
+        const float* T = b.data.get();
+        const float* Wt = T + N;
+        const Eigen::Vector3i base = b.coord * B;
+        int i = 0;
+        for (int z = 0; z < B; ++z) {
+          for (int y = 0; y < B; ++y) {
+            for (int x = 0; x < B; ++x, ++i) {
+              if (Wt[i] <= 0) continue;
+              const float f0 = T[i];
+              for (int a = 0; a < 3; ++a) {
+                const int xn = x + (a == 0), yn = y + (a == 1), zn = z + (a == 2);
+                int off;
+                const Block* nb = nbh.Locate(xn, yn, zn, &off);
+                if (!nb || nb->data[N + off] <= 0) continue;
+                const float f1 = nb->data[off];
+                if ((f0 < 0) == (f1 < 0)) continue;
+                const float s = f0 / (f0 - f1);  // in [0, 1]
+                Eigen::Vector3f pos = (base + Eigen::Vector3i(x, y, z)).cast<float>();
+                pos[a] += s;
+                const Eigen::Vector3f g0 = nbh.Gradient(x, y, z, f0);
+                const Eigen::Vector3f g1 = nbh.Gradient(xn, yn, zn, f1);
+                Eigen::Vector3f n = (1 - s) * g0 + s * g1;
+                const float len = n.norm();
+                n = len > 0 ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
+                bv.edge_vertex[size_t(i) * 3 + a] = int32_t(bv.positions.size());
+                bv.positions.push_back(pos * voxel);
+                bv.normals.push_back(n);
+                if (color) {
+                  const float* c0 = T + 2 * N + 3 * i;
+                  const float* c1 = nb->data.get() + 2 * N + 3 * off;
+                  Eigen::Matrix<uint8_t, 3, 1> rgb;
+                  for (int k = 0; k < 3; ++k) {  // stored BGR -> RGB
+                    const float c = (1 - s) * c0[2 - k] + s * c1[2 - k];
+                    rgb[k] = uint8_t(std::clamp(std::lround(c), 0L, 255L));
+                  }
+                  bv.colors.push_back(rgb);
+                }
+              }
+            }
+          }
+        }
+      }
+    });
+    return out;
+  }
+
+  io::Mesh Mesh(bool triangles) const {
+    std::vector<BlockVertices> verts = ExtractVertices();
+    std::vector<int64_t> offset(blocks.size() + 1, 0);
+    for (size_t bi = 0; bi < blocks.size(); ++bi) {
+      offset[bi + 1] = offset[bi] + int64_t(verts[bi].positions.size());
+    }
+    const int64_t total = offset.back();
+    io::Mesh mesh;
+    mesh.vertices.resize(size_t(total));
+    mesh.normals.resize(size_t(total));
+    if (color) mesh.colors.resize(size_t(total));
+    for (size_t bi = 0; bi < blocks.size(); ++bi) {
+      std::copy(verts[bi].positions.begin(), verts[bi].positions.end(),
+                mesh.vertices.begin() + offset[bi]);
+      std::copy(verts[bi].normals.begin(), verts[bi].normals.end(),
+                mesh.normals.begin() + offset[bi]);
+      if (color) {
+        std::copy(verts[bi].colors.begin(), verts[bi].colors.end(),
+                  mesh.colors.begin() + offset[bi]);
+      }
+    }
+    if (!triangles) return mesh;
+
+    const MarchingCubesTables& mc = GetMarchingCubesTables();
+    std::vector<std::vector<Eigen::Vector3i>> block_tris(blocks.size());
+    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
+      for (int bi = range.start; bi < range.end; ++bi) {
+        const Block& b = blocks[bi];
+        // This block and its +x/+y/+z neighbours (the cells' corners reach one voxel out).
+        const Block* nb[8];
+        int32_t nb_index[8];
+        for (int c = 0; c < 8; ++c) {
+          const Eigen::Vector3i d(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+          nb_index[c] = c == 0 ? bi : FindBlock(b.coord + d);
+          nb[c] = nb_index[c] == BlockHash::kNone ? nullptr : &blocks[nb_index[c]];
+        }
+        auto& tris = block_tris[bi];
+        const int m = B - 1;
+        for (int z = 0; z < B; ++z) {
+          for (int y = 0; y < B; ++y) {
+            for (int x = 0; x < B; ++x) {
+              int cube = 0;
+              bool ok = true;
+              int corner_block[8], corner_off[8];
+              for (int c = 0; c < 8 && ok; ++c) {
+                const int cx = x + (c & 1), cy = y + ((c >> 1) & 1), cz = z + ((c >> 2) & 1);
+                const int which = (cx > m) | ((cy > m) << 1) | ((cz > m) << 2);
+                const Block* blk = nb[which];
+                const int off = ((cz & m) * B + (cy & m)) * B + (cx & m);
+                if (!blk || blk->data[N + off] <= 0) {
+                  ok = false;
+                  break;
+                }
+                corner_block[c] = which;
+                corner_off[c] = off;
+                if (blk->data[off] < 0) cube |= 1 << c;
+              }
+              if (!ok || cube == 0 || cube == 255) continue;
+              const auto& row = mc.triangles[cube];
+              for (int k = 0; row[k] >= 0; k += 3) {
+                Eigen::Vector3i tri;
+                for (int j = 0; j < 3; ++j) {
+                  const int e = row[k + j];
+                  const int c0 = EdgeCorner(e, 0);
+                  const int which = corner_block[c0];
+                  const int32_t vi = verts[nb_index[which]].edge_vertex[size_t(corner_off[c0]) * 3 + e / 4];
+                  tri[j] = int(offset[nb_index[which]] + vi);
+                }
+                tris.push_back(tri);
+              }
+            }
+          }
+        }
+      }
+    });
+    size_t n_tris = 0;
+    for (const auto& t : block_tris) n_tris += t.size();
+    mesh.triangles.reserve(n_tris);
+    for (const auto& t : block_tris) mesh.triangles.insert(mesh.triangles.end(), t.begin(), t.end());
+
+    // Drop vertices no triangle uses (crossing edges of cells with an unobserved corner).
+    std::vector<int32_t> remap(size_t(total), -1);
+    for (const auto& tri : mesh.triangles) {
+      for (int j = 0; j < 3; ++j) remap[size_t(tri[j])] = 0;
+    }
+    int32_t next = 0;
+    for (int64_t i = 0; i < total; ++i) {
+      if (remap[size_t(i)] < 0) continue;
+      remap[size_t(i)] = next;
+      mesh.vertices[size_t(next)] = mesh.vertices[size_t(i)];
+      mesh.normals[size_t(next)] = mesh.normals[size_t(i)];
+      if (color) mesh.colors[size_t(next)] = mesh.colors[size_t(i)];
+      ++next;
+    }
+    mesh.vertices.resize(size_t(next));
+    mesh.normals.resize(size_t(next));
+    if (color) mesh.colors.resize(size_t(next));
+    for (auto& tri : mesh.triangles) {
+      for (int j = 0; j < 3; ++j) tri[j] = remap[size_t(tri[j])];
+    }
+    return mesh;
+  }
+};
+
+TsdfVolume::TsdfVolume(const TsdfOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+TsdfVolume::~TsdfVolume() = default;
+TsdfVolume::TsdfVolume(TsdfVolume&&) noexcept = default;
+TsdfVolume& TsdfVolume::operator=(TsdfVolume&&) noexcept = default;
+
+IntegrateStats TsdfVolume::Integrate(const cv::Mat& depth_m, const cv::Mat& bgr,
+                                     const io::Intrinsics& K,
+                                     const geometry::Pose3& world_from_cam, float weight) {
+  if (!(weight > 0)) throw Error(Str("TSDF integrate: weight must be > 0, got ", weight));
+  return impl_->Update(depth_m, bgr, K, world_from_cam, weight);
+}
+
+IntegrateStats TsdfVolume::Deintegrate(const cv::Mat& depth_m, const cv::Mat& bgr,
+                                       const io::Intrinsics& K,
+                                       const geometry::Pose3& world_from_cam, float weight) {
+  if (!(weight > 0)) throw Error(Str("TSDF deintegrate: weight must be > 0, got ", weight));
+  return impl_->Update(depth_m, bgr, K, world_from_cam, -weight);
+}
+
+void TsdfVolume::Reintegrate(const cv::Mat& depth_m, const cv::Mat& bgr,
+                             const io::Intrinsics& K,
+                             const geometry::Pose3& old_world_from_cam,
+                             const geometry::Pose3& new_world_from_cam, float weight) {
+  Deintegrate(depth_m, bgr, K, old_world_from_cam, weight);
+  Integrate(depth_m, bgr, K, new_world_from_cam, weight);
+}
+
+void TsdfVolume::IntegrateSdf(const std::function<double(const Eigen::Vector3d&)>& sdf,
+                              const Eigen::AlignedBox3d& box, float weight,
+                              const Eigen::Vector3f& rgb) {
+  if (!(weight > 0)) throw Error(Str("TSDF IntegrateSdf: weight must be > 0, got ", weight));
+  Impl& m = *impl_;
+  const Eigen::Vector3i lo = (box.min() / m.voxel).array().ceil().cast<int>();
+  const Eigen::Vector3i hi = (box.max() / m.voxel).array().floor().cast<int>();
+  if ((hi.array() < lo.array()).any()) return;
+  auto block_of = [&m](int i) { return i >> m.shift; };
+  const float max_w = m.options.max_weight > 0 ? float(m.options.max_weight)
+                                               : std::numeric_limits<float>::infinity();
+  std::vector<float> values(size_t(m.N));
+  for (int bz = block_of(lo.z()); bz <= block_of(hi.z()); ++bz) {
+    for (int by = block_of(lo.y()); by <= block_of(hi.y()); ++by) {
+      for (int bx = block_of(lo.x()); bx <= block_of(hi.x()); ++bx) {
+        const Eigen::Vector3i bc(bx, by, bz);
+        bool near = false;
+        int i = 0;
+        for (int z = 0; z < m.B; ++z) {
+          for (int y = 0; y < m.B; ++y) {
+            for (int x = 0; x < m.B; ++x, ++i) {
+              const Eigen::Vector3i v = bc * m.B + Eigen::Vector3i(x, y, z);
+              if ((v.array() < lo.array()).any() || (v.array() > hi.array()).any()) {
+                values[size_t(i)] = std::numeric_limits<float>::quiet_NaN();
+                continue;
+              }
+              const float s = float(sdf(v.cast<double>() * double(m.voxel)));
+              values[size_t(i)] = s;
+              near = near || std::abs(s) < m.trunc;
+            }
+          }
+        }
+        if (!near) continue;
+        bool created;
+        Block& b = m.blocks[m.GetOrCreate(bc, &created)];
+        float* T = b.data.get();
+        float* Wt = T + m.N;
+        for (int k = 0; k < m.N; ++k) {
+          const float s = values[size_t(k)];
+          if (!(s >= -m.trunc)) continue;  // NaN (outside the box) or too far behind
+          const float obs = std::min(1.0f, s / m.trunc);
+          const float w_new = Wt[k] + weight;
+          T[k] = (T[k] * Wt[k] + obs * weight) / w_new;
+          if (m.color) {
+            float* c = T + 2 * m.N + 3 * k;
+            for (int j = 0; j < 3; ++j) c[j] = (c[j] * Wt[k] + rgb[2 - j] * weight) / w_new;
+          }
+          Wt[k] = std::min(w_new, max_w);
+        }
+      }
+    }
+  }
+}
+
+io::Mesh TsdfVolume::ExtractMesh() const { return impl_->Mesh(true); }
+io::Mesh TsdfVolume::ExtractPointCloud() const { return impl_->Mesh(false); }
+
+void TsdfVolume::ForEachVoxel(const std::function<void(const Eigen::Vector3i&, float, float,
+                                                       const Eigen::Vector3f&)>& fn) const {
+  const Impl& m = *impl_;
+  for (const Block& b : m.blocks) {
+    const float* T = b.data.get();
+    int i = 0;
+    for (int z = 0; z < m.B; ++z) {
+      for (int y = 0; y < m.B; ++y) {
+        for (int x = 0; x < m.B; ++x, ++i) {
+          const float w = T[m.N + i];
+          if (w == 0) continue;
+          const Eigen::Vector3f c = m.color ? Eigen::Vector3f(T[2 * m.N + 3 * i],
+                                                              T[2 * m.N + 3 * i + 1],
+                                                              T[2 * m.N + 3 * i + 2])
+                                            : Eigen::Vector3f::Zero();
+          fn(b.coord * m.B + Eigen::Vector3i(x, y, z), T[i], w, c);
+        }
+      }
+    }
+  }
+}
+
+bool TsdfVolume::Query(const Eigen::Vector3d& point, float* tsdf, float* weight) const {
+  const Impl& m = *impl_;
+  const Eigen::Vector3i v = (point / m.voxel).array().round().cast<int>();
+  const Eigen::Vector3i bc(v.x() >> m.shift, v.y() >> m.shift, v.z() >> m.shift);
+  const int32_t idx = m.FindBlock(bc);
+  if (idx == BlockHash::kNone) return false;
+  const int msk = m.B - 1;
+  const int off = ((v.z() & msk) * m.B + (v.y() & msk)) * m.B + (v.x() & msk);
+  const float* T = m.blocks[idx].data.get();
+  if (T[m.N + off] <= 0) return false;
+  if (tsdf) *tsdf = T[off];
+  if (weight) *weight = T[m.N + off];
+  return true;
+}
+
+void TsdfVolume::Clear() {
+  impl_->blocks.clear();
+  impl_->hash.Clear();
+}
+
+size_t TsdfVolume::num_blocks() const { return impl_->blocks.size(); }
+
+size_t TsdfVolume::memory_bytes() const {
+  return impl_->blocks.size() * (sizeof(Block) + sizeof(float) * size_t(impl_->FloatsPerBlock())) +
+         impl_->hash.memory_bytes();
+}
+
+const TsdfOptions& TsdfVolume::options() const { return impl_->options; }
+double TsdfVolume::truncation() const { return impl_->trunc; }
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,62 @@
+// Options of CycleVO's training data (config section `data`).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "bodyslam/core/options.h"
+
+namespace bodyslam::training {
+
+struct DataOptions {
+  // Training sources: sequence folders (rgb/ + intrinsics.yaml) or video files, in any mix.
+  std::vector<std::filesystem::path> train;
+  // Validation sequences (with groundtruth.txt): CycleVO's chained poses are scored against them.
+  std::vector<std::filesystem::path> val;
+  // Side of the square centre crop fed to the networks (pixels); the paper uses 128.
+  int crop = 128;
+  // Resize so the shorter image side has this many pixels before cropping (0 = no resize: the
+  // paper crops the original frames, which keeps the receptive field undistorted).
+  int resize_shorter = 0;
+  // Pair step: frame i is paired with frame i + step (1 = consecutive frames).
+  int step = 1;
+  // Random horizontal flip and brightness/contrast jitter, identical for both frames of a pair.
+  bool augment = false;
+  // Background threads that decode and crop; the network never waits on I/O when > 0.
+  int workers = 2;
+  // Batches prepared ahead of the trainer.
+  int prefetch = 4;
+  // Memory for cropped frames kept after their first decode (MiB; 0 = no cache). Random access
+  // into videos is slow, so small and medium datasets are decoded once.
+  int cache_mb = 1024;
+  // A frame that cannot be read: `fail` stops with the frame's file, `skip` logs it, uses the
+  // next pair instead and records it in the run's skipped_frames.txt.
+  std::string bad_frames = "fail";
+
+  void Visit(OptionVisitor& v) {
+    v.Field("train", train, "Training sources: sequence folders or video files (any mix).");
+    v.Field("val", val, "Validation sequences with groundtruth.txt.");
+    v.Field("crop", crop, "Side of the square centre crop (pixels); the paper uses 128.");
+    v.Field("resize_shorter", resize_shorter,
+            "Resize the shorter side to this before cropping (0 = crop the original frame).");
+    v.Field("step", step, "Pair step: frame i with frame i + step.");
+    v.Field("augment", augment, "Random flip and brightness/contrast jitter (same for both frames).");
+    v.Field("workers", workers, "Background decode/crop threads (0 = in the training thread).");
+    v.Field("prefetch", prefetch, "Batches prepared ahead.");
+    v.Field("cache_mb", cache_mb, "MiB of cropped frames cached after first decode (0 = none).");
+    v.Choice("bad_frames", bad_frames, {"fail", "skip"},
+             "Unreadable frame: fail naming it, or skip it and record it.");
+  }
+  void Check() const {
+    CheckOption(crop >= 8, "crop", Str("must be >= 8, got ", crop));
+    CheckOption(resize_shorter == 0 || resize_shorter >= crop, "resize_shorter",
+                Str("must be 0 or >= crop (", crop, "), got ", resize_shorter));
+    CheckOption(step >= 1, "step", Str("must be >= 1, got ", step));
+    CheckOption(workers >= 0, "workers", "must be >= 0");
+    CheckOption(prefetch >= 1, "prefetch", "must be >= 1");
+    CheckOption(cache_mb >= 0, "cache_mb", "must be >= 0");
+  }
+};
+
+}  // namespace bodyslam::training

@@ -1,0 +1,3 @@
+bodyslam_add_test(eval
+  SOURCES conformance_test.cc
+  DEPS bodyslam::eval)

@@ -1,0 +1,231 @@
+#include "bodyslam/slam/map/tsdf_volume.h"
+
+#include <cmath>
+#include <map>
+#include <tuple>
+
+#include <gtest/gtest.h>
+
+#include "bodyslam/core/error.h"
+#include "map_test_util.h"
+
+namespace bodyslam::slam {
+namespace {
+
+using testing::LookAt;
+using testing::MakeIntrinsics;
+using testing::MeshTopology;
+using testing::RenderSphereDepth;
+
+TEST(TsdfOptions, CheckNamesTheKey) {
+  TsdfOptions o;
+  EXPECT_NO_THROW(o.Check());
+  EXPECT_DOUBLE_EQ(o.ResolvedTruncation(), 0.004);
+  o.block_size = 6;
+  try {
+    o.Check();
+    FAIL() << "block_size 6 accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "block_size");
+  }
+  o = TsdfOptions();
+  o.voxel_size = 0;
+  EXPECT_THROW(TsdfVolume{o}, ConfigError);
+  o = TsdfOptions();
+  o.max_depth = o.min_depth;
+  EXPECT_THROW(o.Check(), ConfigError);
+}
+
+TEST(TsdfVolume, RejectsMismatchedFrames) {
+  TsdfVolume volume;
+  const io::Intrinsics K = MakeIntrinsics(32, 24, 30);
+  const geometry::Pose3 I = geometry::Pose3::Identity();
+  EXPECT_THROW(volume.Integrate(cv::Mat(24, 32, CV_64F, cv::Scalar(0.05)), {}, K, I), Error);
+  EXPECT_THROW(volume.Integrate(cv::Mat(20, 32, CV_32F, cv::Scalar(0.05)), {}, K, I), Error);
+  EXPECT_THROW(volume.Integrate(cv::Mat(24, 32, CV_32F, cv::Scalar(0.05)),
+                                cv::Mat(24, 32, CV_8UC1, cv::Scalar(0)), K, I),
+               Error);
+  EXPECT_THROW(volume.Integrate(cv::Mat(24, 32, CV_32F, cv::Scalar(0.05)), {}, K, I, 0.0f), Error);
+  EXPECT_EQ(volume.num_blocks(), 0u);
+}
+
+// A frontal plane: every voxel column projects to pixels of one depth d, so the ray-distance
+// sdf (d - z) |ray| crosses zero exactly at z = d; the vertices lie on the plane up to float
+// rounding (1e-6 relative). The colour of a constant image comes back unchanged.
+TEST(TsdfVolume, FrontalPlaneVerticesOnThePlaneWithItsColour) {
+  TsdfOptions o;
+  TsdfVolume volume(o);
+  const io::Intrinsics K = MakeIntrinsics(64, 48, 50);
+  const double plane_z = 0.0403;  // between voxel centres
+  const cv::Mat depth(K.height, K.width, CV_32F, cv::Scalar(plane_z));
+  const cv::Mat bgr(K.height, K.width, CV_8UC3, cv::Scalar(30, 100, 200));
+  for (int i = 0; i < 3; ++i) {
+    geometry::Pose3 world_from_cam = geometry::Pose3::Identity();
+    world_from_cam.translation() = Eigen::Vector3d(0.0007 * i, -0.0004 * i, 0);
+    const IntegrateStats s = volume.Integrate(depth, bgr, K, world_from_cam);
+    EXPECT_EQ(s.valid_pixels, K.width * K.height);
+    EXPECT_GT(s.voxels_updated, 0);
+    EXPECT_EQ(s.voxels_visited, s.blocks_updated * 512);
+  }
+  const io::Mesh mesh = volume.ExtractMesh();
+  ASSERT_GT(mesh.vertices.size(), 1000u);
+  ASSERT_EQ(mesh.colors.size(), mesh.vertices.size());
+  double max_dz = 0;
+  Eigen::Vector3f lo = mesh.vertices[0], hi = lo;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    max_dz = std::max(max_dz, std::abs(mesh.vertices[i].z() - plane_z));
+    lo = lo.cwiseMin(mesh.vertices[i]);
+    hi = hi.cwiseMax(mesh.vertices[i]);
+    EXPECT_EQ(mesh.colors[i], (Eigen::Matrix<uint8_t, 3, 1>(200, 100, 30))) << "vertex " << i;
+    EXPECT_NEAR(mesh.normals[i].z(), -1.0, 1e-3) << "normal of vertex " << i << " faces the camera";
+  }
+  EXPECT_LT(max_dz, 1e-3 * o.voxel_size);
+  // The surface spans the field of view at that depth (half-width = 31.5 / 50 * z).
+  EXPECT_NEAR(hi.x() - lo.x(), 63.0 / 50 * plane_z, 3 * o.voxel_size);
+  EXPECT_NEAR(hi.y() - lo.y(), 47.0 / 50 * plane_z, 3 * o.voxel_size);
+  const auto topo = MeshTopology(mesh);
+  EXPECT_EQ(topo.nonmanifold_edges, 0);
+  EXPECT_EQ(topo.misoriented_edges, 0);
+  EXPECT_GT(volume.memory_bytes(), volume.num_blocks() * 512 * 20);
+}
+
+// Cameras all around a sphere (Fibonacci directions).
+std::vector<geometry::Pose3> SphereViews(int n, double distance) {
+  std::vector<geometry::Pose3> poses;
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double y = 1 - 2 * (i + 0.5) / n, r = std::sqrt(1 - y * y), phi = golden * i;
+    const Eigen::Vector3d eye = distance * Eigen::Vector3d(r * std::cos(phi), y, r * std::sin(phi));
+    poses.push_back(LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d(0.3, 1, 0.2)));
+  }
+  return poses;
+}
+
+// Depth maps of a sphere (R = 15 voxels) from 30 viewpoints: the fused surface is closed and
+// lies on the sphere. Error sources: the nearest-pixel depth lookup (a voxel's ray is up to half a
+// pixel, 0.2 mm here, from its pixel's ray; on a slanted surface that changes the depth by
+// 0.2 mm x tan(incidence), averaged over views with alternating signs), the projective sdf's
+// curvature bias (the sphere curves away from the ray: O(sdf^2 / R)) and the h^2 / 8R
+// interpolation bound. Thresholds: mean |r - R| < 0.05 voxel, max < 0.3 voxel.
+TEST(TsdfVolume, SphereFromManyViewsIsClosedAndAccurate) {
+  TsdfOptions o;
+  o.integrate_color = false;
+  TsdfVolume volume(o);
+  const io::Intrinsics K = MakeIntrinsics(96, 96, 100);
+  const double R = 0.015;
+  for (const auto& pose : SphereViews(30, 0.06)) {
+    volume.Integrate(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), R), {}, K, pose);
+  }
+  const io::Mesh mesh = volume.ExtractMesh();
+  ASSERT_GT(mesh.vertices.size(), 2000u);
+  const auto topo = MeshTopology(mesh);
+  EXPECT_EQ(topo.boundary_edges, 0);
+  EXPECT_EQ(topo.nonmanifold_edges, 0);
+  EXPECT_EQ(topo.misoriented_edges, 0);
+  double sum = 0, max_err = 0;
+  int inward = 0;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3d p = mesh.vertices[i].cast<double>();
+    const double err = std::abs(p.norm() - R);
+    sum += err;
+    max_err = std::max(max_err, err);
+    inward += mesh.normals[i].cast<double>().dot(p.normalized()) < 0.9;
+  }
+  const double mean_err = sum / double(mesh.vertices.size());
+  RecordProperty("mean_err_voxels", std::to_string(mean_err / o.voxel_size));
+  RecordProperty("max_err_voxels", std::to_string(max_err / o.voxel_size));
+  EXPECT_LT(mean_err, 0.05 * o.voxel_size);
+  EXPECT_LT(max_err, 0.3 * o.voxel_size);
+  EXPECT_EQ(inward, 0) << "normals point outwards";
+  EXPECT_EQ(int64_t(mesh.vertices.size()) - topo.edges + int64_t(mesh.triangles.size()), 2);
+}
+
+using VoxelMap = std::map<std::tuple<int, int, int>, std::pair<float, float>>;
+VoxelMap Snapshot(const TsdfVolume& volume) {
+  VoxelMap m;
+  volume.ForEachVoxel([&m](const Eigen::Vector3i& v, float tsdf, float w, const Eigen::Vector3f&) {
+    m[{v.x(), v.y(), v.z()}] = {tsdf, w};
+  });
+  return m;
+}
+
+void ExpectSameVolume(const VoxelMap& a, const VoxelMap& b) {
+  ASSERT_EQ(a.size(), b.size());
+  int differ = 0;
+  for (const auto& [key, value] : a) {
+    const auto it = b.find(key);
+    if (it == b.end() || std::abs(it->second.first - value.first) > 1e-5f ||
+        std::abs(it->second.second - value.second) > 1e-5f) {
+      ++differ;
+    }
+  }
+  EXPECT_EQ(differ, 0);
+}
+
+TEST(TsdfVolume, DeintegrateRestoresThePreviousVolume) {
+  TsdfVolume volume;
+  const io::Intrinsics K = MakeIntrinsics(96, 96, 100);
+  const auto views = SphereViews(6, 0.06);
+  cv::Mat bgr(K.height, K.width, CV_8UC3);
+  cv::randu(bgr, 0, 255);
+  std::vector<cv::Mat> depths;
+  for (const auto& pose : views) depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
+
+  volume.Integrate(depths[0], bgr, K, views[0]);
+  volume.Integrate(depths[1], bgr, K, views[1]);
+  const VoxelMap after_two = Snapshot(volume);
+  const size_t blocks_two = volume.num_blocks();
+  for (int i = 2; i < 6; ++i) volume.Integrate(depths[i], bgr, K, views[i], 0.5f + i);
+  EXPECT_GT(volume.num_blocks(), blocks_two);
+  for (int i = 5; i >= 2; --i) volume.Deintegrate(depths[i], bgr, K, views[i], 0.5f + i);
+  EXPECT_EQ(volume.num_blocks(), blocks_two);
+  ExpectSameVolume(after_two, Snapshot(volume));
+
+  volume.Deintegrate(depths[1], bgr, K, views[1]);
+  const IntegrateStats s = volume.Deintegrate(depths[0], bgr, K, views[0]);
+  EXPECT_GT(s.blocks_freed, 0);
+  EXPECT_EQ(volume.num_blocks(), 0u);
+  EXPECT_TRUE(volume.ExtractMesh().vertices.empty());
+}
+
+TEST(TsdfVolume, ReintegrateMovesAFrameToItsNewPose) {
+  const io::Intrinsics K = MakeIntrinsics(96, 96, 100);
+  const auto views = SphereViews(4, 0.06);
+  std::vector<cv::Mat> depths;
+  for (const auto& pose : views) depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
+  TsdfVolume reference, moved;
+  for (int i = 0; i < 4; ++i) reference.Integrate(depths[i], {}, K, views[i]);
+  // Frame 2 first fused with a wrong pose (3 mm off, 4 degrees), then corrected.
+  Eigen::Matrix<double, 6, 1> xi;
+  xi << 0.003, -0.001, 0.002, 0.05, -0.03, 0.02;
+  const geometry::Pose3 wrong = views[2] * geometry::ExpSE3(xi);
+  for (int i = 0; i < 4; ++i) moved.Integrate(depths[i], {}, K, i == 2 ? wrong : views[i]);
+  EXPECT_NE(moved.num_blocks(), reference.num_blocks());
+  moved.Reintegrate(depths[2], {}, K, wrong, views[2]);
+  EXPECT_EQ(moved.num_blocks(), reference.num_blocks());
+  ExpectSameVolume(Snapshot(reference), Snapshot(moved));
+}
+
+TEST(TsdfVolume, IgnoresDepthOutsideRangeAndBehindTheSurface) {
+  TsdfOptions o;
+  o.max_depth = 0.1;
+  TsdfVolume volume(o);
+  const io::Intrinsics K = MakeIntrinsics(32, 24, 30);
+  cv::Mat depth(K.height, K.width, CV_32F, cv::Scalar(0.2));  // beyond max_depth
+  depth.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  const IntegrateStats s = volume.Integrate(depth, {}, K, geometry::Pose3::Identity());
+  EXPECT_EQ(s.valid_pixels, 0);
+  EXPECT_EQ(volume.num_blocks(), 0u);
+  depth.setTo(0.05);
+  volume.Integrate(depth, {}, K, geometry::Pose3::Identity());
+  float tsdf, w;
+  EXPECT_TRUE(volume.Query(Eigen::Vector3d(0, 0, 0.049), &tsdf, &w));
+  EXPECT_NEAR(tsdf, 0.25, 1e-3);  // 1 mm in front, truncation 4 mm
+  EXPECT_TRUE(volume.Query(Eigen::Vector3d(0, 0, 0.053), &tsdf, &w));
+  EXPECT_NEAR(tsdf, -0.75, 1e-3);
+  EXPECT_FALSE(volume.Query(Eigen::Vector3d(0, 0, 0.055), &tsdf, &w)) << "beyond -truncation";
+  EXPECT_FALSE(volume.Query(Eigen::Vector3d(0, 0, 0.02), &tsdf, &w)) << "far in front: no block";
+}
+
+}  // namespace
+}  // namespace bodyslam::slam

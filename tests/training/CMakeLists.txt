@@ -1,0 +1,2 @@
+bodyslam_add_test(training PART data SOURCES pair_dataset_test.cc
+  DEPS bodyslam::training_data bodyslam::io)

@@ -1,0 +1,181 @@
+#include "bodyslam/training/pair_dataset.h"
+
+#include <fstream>
+#include <set>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/io/video.h"
+#include "support/test_support.h"
+
+namespace bodyslam::training {
+namespace {
+namespace fs = std::filesystem;
+
+// A sequence whose frame i is filled with value (i * 7) % 256 in channel B and i in G, so each
+// crop identifies its frame.
+fs::path MakeSequence(const fs::path& dir, int frames, int width = 64, int height = 48) {
+  io::Intrinsics intr;
+  intr.width = width;
+  intr.height = height;
+  intr.fx = intr.fy = 50;
+  intr.cx = (width - 1) / 2.0;
+  intr.cy = (height - 1) / 2.0;
+  io::SequenceWriter writer(dir, intr);
+  for (int i = 0; i < frames; ++i) {
+    cv::Mat bgr(height, width, CV_8UC3, cv::Scalar((i * 7) % 256, i, 200));
+    bgr.at<cv::Vec3b>(0, 0) = cv::Vec3b(1, 2, 3);  // a corner pixel outside any centre crop
+    writer.Add(bgr, {}, i / 30.0, std::nullopt);
+  }
+  writer.Finish();
+  return dir;
+}
+
+int FrameOf(const uint8_t* rgb) { return rgb[1]; }  // G channel = frame index
+
+DataOptions Small() {
+  DataOptions o;
+  o.crop = 32;
+  o.workers = 2;
+  o.prefetch = 3;
+  return o;
+}
+
+TEST(PairDataset, PairsAndCrops) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 10);
+  DataOptions o = Small();
+  o.step = 2;
+  PairDataset dataset({seq}, o);
+  ASSERT_EQ(dataset.size(), 8u);  // (0,2) ... (7,9)
+  std::vector<uint8_t> a(32 * 32 * 3), b(32 * 32 * 3);
+  dataset.Load(3, 0, a.data(), b.data());
+  EXPECT_EQ(FrameOf(a.data()), 3);
+  EXPECT_EQ(FrameOf(b.data()), 5);
+  EXPECT_EQ(a[0], 200);  // R first: RGB order
+  EXPECT_EQ(a[2], (3 * 7) % 256);
+}
+
+TEST(PairDataset, CropLargerThanFrameIsConfigError) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 4);
+  DataOptions o = Small();
+  o.crop = 64;  // frames are 64x48
+  try {
+    PairDataset dataset({seq}, o);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "data.crop");
+    EXPECT_NE(std::string(e.what()).find("64x48"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PairDataset, VideoAndFolderMix) {
+  const fs::path dir = testing::TempDir();
+  const fs::path seq = MakeSequence(dir / "seq", 6);
+  {
+    io::VideoWriter writer(dir / "clip.mp4", 30, cv::Size(64, 48));
+    for (int i = 0; i < 5; ++i) writer.Write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(0, i * 40, 0)));
+    writer.Close();
+  }
+  io::Intrinsics intr;
+  intr.width = 64;
+  intr.height = 48;
+  intr.fx = intr.fy = 50;
+  intr.cx = 31.5;
+  intr.cy = 23.5;
+  io::WriteIntrinsics(dir / "clip.mp4.intrinsics.yaml", intr);
+  PairDataset dataset({seq, dir / "clip.mp4"}, Small());
+  EXPECT_EQ(dataset.size(), 5u + 4u);
+  std::vector<uint8_t> a(32 * 32 * 3), b(32 * 32 * 3);
+  dataset.Load(5 + 2, 0, a.data(), b.data());  // video pair (2, 3)
+  EXPECT_NEAR(a[1], 80, 12);
+  EXPECT_NEAR(b[1], 120, 12);
+}
+
+TEST(PairLoader, DeterministicAndResumable) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 25);
+  DataOptions o = Small();
+  PairDataset dataset({seq}, o);  // 24 pairs; batch 4 -> 6 batches per epoch
+  std::vector<std::vector<int64_t>> full;
+  {
+    PairLoader loader(dataset, 4, 7, 0);
+    EXPECT_EQ(loader.batches_per_epoch(), 6);
+    for (int s = 0; s < 14; ++s) {
+      PairBatch batch = loader.Next();
+      EXPECT_EQ(batch.step, s);
+      EXPECT_EQ(batch.epoch, s / 6);
+      for (int k = 0; k < 4; ++k)
+        EXPECT_EQ(FrameOf(batch.prev.data() + k * 32 * 32 * 3), dataset.pair(batch.pair_ids[k]).prev);
+      full.push_back(batch.pair_ids);
+    }
+  }
+  // Each epoch visits every pair once.
+  std::set<int64_t> epoch0;
+  for (int s = 0; s < 6; ++s) epoch0.insert(full[s].begin(), full[s].end());
+  EXPECT_EQ(epoch0.size(), 24u);
+  EXPECT_NE(full[0], full[6]);  // epochs are shuffled differently
+
+  // Resuming at step 9 with no worker threads gives the same batches.
+  DataOptions sync = o;
+  sync.workers = 0;
+  PairDataset dataset2({seq}, sync);
+  PairLoader resumed(dataset2, 4, 7, 9);
+  for (int s = 9; s < 14; ++s) EXPECT_EQ(resumed.Next().pair_ids, full[s]) << "step " << s;
+}
+
+TEST(PairLoader, RanksSplitTheGlobalBatch) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 17);
+  PairDataset dataset({seq}, Small());
+  PairLoader r0(dataset, 2, 3, 0, 0, 2), r1(dataset, 2, 3, 0, 1, 2);
+  std::set<int64_t> seen;
+  for (int s = 0; s < 4; ++s) {
+    for (auto id : r0.Next().pair_ids) EXPECT_TRUE(seen.insert(id).second);
+    for (auto id : r1.Next().pair_ids) EXPECT_TRUE(seen.insert(id).second);
+  }
+  EXPECT_EQ(seen.size(), 16u);
+}
+
+TEST(PairLoader, BadFrameFailsNamingItOrIsSkipped) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 12);
+  {
+    std::ofstream corrupt(seq / "rgb" / "000005.png", std::ios::trunc);
+    corrupt << "not a png";
+  }
+  DataOptions o = Small();
+  o.cache_mb = 0;
+  PairDataset dataset({seq}, o);
+  std::vector<uint8_t> a(32 * 32 * 3), b(32 * 32 * 3);
+  try {
+    dataset.Load(4, 0, a.data(), b.data());  // pair (4, 5)
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rgb/000005.png"), std::string::npos) << e.what();
+  }
+  o.bad_frames = "skip";
+  PairDataset skipping({seq}, o);
+  skipping.Load(4, 0, a.data(), b.data());  // falls through to (5,6) -> bad, then (6, 7)
+  EXPECT_EQ(FrameOf(a.data()), 6);
+  ASSERT_FALSE(skipping.skipped().empty());
+  EXPECT_NE(skipping.skipped()[0].find("rgb/000005.png"), std::string::npos);
+}
+
+TEST(PairLoader, AugmentationIsSeededAndSharedByThePair) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 6);
+  DataOptions o = Small();
+  o.augment = true;
+  PairDataset dataset({seq}, o);
+  std::vector<uint8_t> a1(32 * 32 * 3), b1(32 * 32 * 3), a2(32 * 32 * 3), b2(32 * 32 * 3);
+  dataset.Load(1, 42, a1.data(), b1.data());
+  dataset.Load(1, 42, a2.data(), b2.data());
+  EXPECT_EQ(a1, a2);
+  EXPECT_EQ(b1, b2);
+  bool differs = false;
+  for (uint64_t seed = 0; seed < 8 && !differs; ++seed) {
+    dataset.Load(1, seed, a2.data(), b2.data());
+    differs = a1 != a2;
+  }
+  EXPECT_TRUE(differs);
+}
+
+}  // namespace
+}  // namespace bodyslam::training
