@@ -2,11 +2,11 @@
 // ../shared/data/evo_reference/ and ../shared/data/scared_poses/. Every value is the one printed
 // in that folder's EXPECTED.md (computed there with evo's own code, commit 26d0953, and with
 // EndoDAC's evaluate_pose.py procedure); a value agrees when it rounds to the printed digits.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <iomanip>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "bodyslam/eval/trajectory_metrics.h"
 #include "bodyslam/io/trajectory.h"
@@ -25,22 +25,21 @@ namespace fs = std::filesystem;
   const int decimals = dot == std::string::npos ? 0 : static_cast<int>(printed.size() - dot - 1);
   const double half_unit = 0.5 * std::pow(10.0, -decimals);
   if (std::abs(ours - expected) <= half_unit * (1 + 1e-9)) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure()
-         << "ours " << std::setprecision(17) << ours << " vs printed " << printed
-         << " (tolerance " << half_unit << ")";
+  return ::testing::AssertionFailure() << "ours " << std::setprecision(17) << ours << " vs printed "
+                                       << printed << " (tolerance " << half_unit << ")";
 }
 
 // For the 16-digit KITTI figures: within 1e-9 relative (EXPECTED.md's rule).
 ::testing::AssertionResult MatchesRelative(double ours, double expected, double rel = 1e-9) {
   if (std::abs(ours - expected) <= rel * std::abs(expected)) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "ours " << std::setprecision(17) << ours << " vs "
-                                       << expected << " (rel " << (ours - expected) / expected
-                                       << ")";
+  return ::testing::AssertionFailure()
+         << "ours " << std::setprecision(17) << ours << " vs " << expected << " (rel "
+         << (ours - expected) / expected << ")";
 }
 
 TrajectoryEvalResult Evaluate(const fs::path& gt, const fs::path& est, io::TrajectoryFormat format,
-                         const std::string& align, double delta = 1,
-                         const std::string& unit = "frames") {
+                              const std::string& align, double delta = 1,
+                              const std::string& unit = "frames") {
   TrajectoryEvalOptions o;
   o.align = align;
   o.delta = delta;
@@ -114,11 +113,12 @@ TEST(EvoConformance, Kitti00) {
   EXPECT_TRUE(MatchesRelative(orb.ate_stats.rmse, 1.3034497145650266));
   EXPECT_TRUE(MatchesRelative(Evaluate(gt, d / "KITTI_00_SPTAM.txt", kitti, "se3").ate_stats.rmse,
                               3.738487907582613));
-  EXPECT_TRUE(MatchesRelative(Evaluate(gt, d / "KITTI_00_ORB.txt", kitti, "none", 10, "m").rte_stats.rmse,
-                              0.22626134329310163));
-  EXPECT_TRUE(MatchesRelative(
-      Evaluate(gt, d / "KITTI_00_SPTAM.txt", kitti, "none", 10, "m").rte_stats.rmse,
-      0.27607109043606004));
+  EXPECT_TRUE(
+      MatchesRelative(Evaluate(gt, d / "KITTI_00_ORB.txt", kitti, "none", 10, "m").rte_stats.rmse,
+                      0.22626134329310163));
+  EXPECT_TRUE(
+      MatchesRelative(Evaluate(gt, d / "KITTI_00_SPTAM.txt", kitti, "none", 10, "m").rte_stats.rmse,
+                      0.27607109043606004));
 }
 
 struct ScaredExpected {
@@ -126,6 +126,8 @@ struct ScaredExpected {
   const char *scale, *ate_rmse, *ate_std, *rte_rmse, *rte_std, *rre_rmse, *rre_std;
   const char *snippet_mean, *snippet_std;
 };
+
+void PrintTo(const ScaredExpected& x, std::ostream* os) { *os << "sequence " << x.sequence; }
 
 class ScaredConformance : public ::testing::TestWithParam<ScaredExpected> {};
 
@@ -155,7 +157,10 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(ScaredExpected{1, "230.4735", "1.337691", "0.470734", "0.164278", "0.110750",
                                      "0.130523", "0.077845", "0.0776", "0.0536"},
                       ScaredExpected{2, "250.9336", "2.882572", "1.267377", "0.109521", "0.060324",
-                                     "0.133563", "0.080500", "0.0487", "0.0285"}));
+                                     "0.133563", "0.080500", "0.0487", "0.0285"}),
+    [](const ::testing::TestParamInfo<ScaredExpected>& info) {
+      return "Sequence" + std::to_string(info.param.sequence);
+    });
 
 }  // namespace
 }  // namespace bodyslam::eval

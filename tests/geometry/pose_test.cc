@@ -1,8 +1,8 @@
 #include "bodyslam/geometry/pose.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/geometry/rotation.h"
@@ -38,7 +38,8 @@ TEST(Pose, InverseAndOrthonormalize) {
   drifted.linear() *= 1.001;
   drifted.linear()(0, 1) += 1e-3;
   const Pose3 fixed = Orthonormalize(drifted);
-  EXPECT_LT((fixed.linear().transpose() * fixed.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_LT((fixed.linear().transpose() * fixed.linear() - Eigen::Matrix3d::Identity()).norm(),
+            1e-12);
   EXPECT_NEAR(fixed.linear().determinant(), 1.0, 1e-12);
   EXPECT_EQ(fixed.translation(), p.translation());
   EXPECT_LT(RotationDistance(fixed, p), 2e-3);

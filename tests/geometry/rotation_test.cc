@@ -1,9 +1,9 @@
 #include "bodyslam/geometry/rotation.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "support/test_support.h"
 
@@ -116,9 +116,9 @@ TEST(Rotation, RotationAngleMatchesArccosForm) {
     const double c = std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0);
     EXPECT_NEAR(RotationAngle(R), std::acos(c), 1e-10);
   }
-  EXPECT_NEAR(RotationAngleBetween(ExpSO3(Eigen::Vector3d(0, 0, 0.3)),
-                                   ExpSO3(Eigen::Vector3d(0, 0, 0.5))),
-              0.2, 1e-14);
+  EXPECT_NEAR(
+      RotationAngleBetween(ExpSO3(Eigen::Vector3d(0, 0, 0.3)), ExpSO3(Eigen::Vector3d(0, 0, 0.5))),
+      0.2, 1e-14);
 }
 
 TEST(Rotation, ProjectToSO3OfNoisyRotation) {

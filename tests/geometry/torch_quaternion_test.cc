@@ -21,10 +21,11 @@ Eigen::Matrix3d ToEigen(const torch::Tensor& R) {
 torch::Tensor TestQuaternionsWxyz() {
   torch::Tensor q = torch::randn({200, 4}, kDouble);
   q = q / q.norm(2, -1, true);
-  const torch::Tensor special = torch::tensor(
-      {1.0, 0.0, 0.0, 0.0,  0.0, 1.0, 0.0, 0.0,  0.0, 0.0, 1.0, 0.0,  0.0, 0.0, 0.0, 1.0,
-       0.0, 0.6, 0.8, 0.0,  1e-9, 0.0, 0.0, 1.0,  0.5, 0.5, 0.5, 0.5},
-      kDouble).reshape({-1, 4});
+  const torch::Tensor special =
+      torch::tensor({1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,  0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+                     0.0, 1.0, 0.0, 0.6, 0.8, 0.0, 1e-9, 0.0, 0.0, 1.0, 0.5, 0.5, 0.5, 0.5},
+                    kDouble)
+          .reshape({-1, 4});
   q = torch::cat({q, special / special.norm(2, -1, true)}, 0);
   return torch::where(q.select(-1, 0).unsqueeze(-1) < 0, -q, q);
 }
@@ -35,8 +36,9 @@ TEST(TorchQuaternion, AgreesWithEigen) {
   const torch::Tensor R = QuaternionWxyzToRotation(q);
   ASSERT_EQ(R.sizes(), (std::vector<int64_t>{q.size(0), 3, 3}));
   for (int64_t i = 0; i < q.size(0); ++i) {
-    const Eigen::Quaterniond qe = QuaternionFromWxyz(q[i][0].item<double>(), q[i][1].item<double>(),
-                                                     q[i][2].item<double>(), q[i][3].item<double>());
+    const Eigen::Quaterniond qe =
+        QuaternionFromWxyz(q[i][0].item<double>(), q[i][1].item<double>(), q[i][2].item<double>(),
+                           q[i][3].item<double>());
     EXPECT_LT((ToEigen(R[i]) - qe.toRotationMatrix()).norm(), 1e-12) << "sample " << i;
   }
   // The x-first variant is the same rotation with the components reordered.
@@ -118,9 +120,10 @@ TEST(TorchQuaternion, GradientsMatchFiniteDifferences) {
             torch::randn({6, 4}, kDouble), 1e-7);
   // Matrix -> quaternion at rotations exercising each of Shepperd's four cases (largest of w, x,
   // y, z), perturbed in all 9 entries (the function is smooth off SO(3) too).
-  const torch::Tensor q = torch::tensor({0.9, 0.1, -0.3, 0.2,  0.1, 0.9, 0.3, -0.2,
-                                         0.2, -0.1, 0.9, 0.3,  0.3, 0.2, -0.1, 0.9},
-                                        kDouble).reshape({4, 4});
+  const torch::Tensor q = torch::tensor({0.9, 0.1, -0.3, 0.2, 0.1, 0.9, 0.3, -0.2, 0.2, -0.1, 0.9,
+                                         0.3, 0.3, 0.2, -0.1, 0.9},
+                                        kDouble)
+                              .reshape({4, 4});
   const torch::Tensor R = QuaternionWxyzToRotation(q);
   GradCheck(RotationToQuaternionWxyz, R, 1e-7);
 }

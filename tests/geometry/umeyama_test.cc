@@ -1,8 +1,8 @@
 #include "bodyslam/geometry/umeyama.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/geometry/rotation.h"

@@ -1,9 +1,9 @@
 #include "bodyslam/io/image_io.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "bodyslam/core/error.h"

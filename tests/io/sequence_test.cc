@@ -1,6 +1,7 @@
 #include "bodyslam/io/sequence.h"
 
 #include <gtest/gtest.h>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "bodyslam/core/error.h"
@@ -44,8 +45,8 @@ void WriteTestSequence(const fs::path& dir, int n, bool depth, bool poses) {
   SequenceWriter writer(dir, intr);
   for (int i = 0; i < n; ++i) {
     const cv::Mat bgr(intr.height, intr.width, CV_8UC3, cv::Scalar(i, 2 * i, 3 * i));
-    const cv::Mat d = depth ? cv::Mat(intr.height, intr.width, CV_32FC1, cv::Scalar(0.01 * (i + 1)))
-                            : cv::Mat();
+    const cv::Mat d =
+        depth ? cv::Mat(intr.height, intr.width, CV_32FC1, cv::Scalar(0.01 * (i + 1))) : cv::Mat();
     std::optional<geometry::Pose3> pose;
     if (poses) {
       pose = geometry::MakePose(geometry::ExpSO3(Eigen::Vector3d(0, 0.01 * i, 0)),
@@ -110,7 +111,8 @@ TEST(Intrinsics, MissingOrInvalidValuesNameFileAndKey) {
   WriteFileAtomic(p, "width: 320\nheight: -4\nfx: 1\nfy: 180\ncx: 159.5\ncy: 1\n");
   msg = ErrorMessage([&] { ReadIntrinsics(p); });
   EXPECT_NE(msg.find("'height'"), std::string::npos) << msg;
-  WriteFileAtomic(p, "width: 320\nheight: 4\nfx: 1\nfy: 180\ncx: 159.5\ncy: 1\ndistortion: [1, 2]\n");
+  WriteFileAtomic(p,
+                  "width: 320\nheight: 4\nfx: 1\nfy: 180\ncx: 159.5\ncy: 1\ndistortion: [1, 2]\n");
   msg = ErrorMessage([&] { ReadIntrinsics(p); });
   EXPECT_NE(msg.find("'distortion'"), std::string::npos) << msg;
   WriteFileAtomic(p, "width: [320\n");

@@ -1,6 +1,7 @@
 #include "bodyslam/io/video.h"
 
 #include <gtest/gtest.h>
+
 #include <opencv2/imgproc.hpp>
 
 #include "bodyslam/core/error.h"

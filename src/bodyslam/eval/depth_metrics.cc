@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -34,8 +33,8 @@ bool IsDepthFile(const fs::path& p) {
 }
 
 struct DepthFolder {
-  fs::path dir;            // folder holding the files
-  double unit_m = 1e-3;    // 16-bit PNG unit
+  fs::path dir;                           // folder holding the files
+  double unit_m = 1e-3;                   // 16-bit PNG unit
   std::map<std::string, fs::path> files;  // stem -> path
 };
 
@@ -83,37 +82,53 @@ cv::Mat ReadDepthAny(const fs::path& path, double unit_m, const std::string& nam
 
 void DepthEvalOptions::Visit(OptionVisitor& v) {
   v.Choice("preset", preset, {"none", "hamlyn", "scared"},
-           "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm], none = min_depth/max_depth.");
-  v.Field("min_depth", min_depth, "Lower depth bound in metres (mask gt > min, clamp pred).");
-  v.Field("max_depth", max_depth, "Upper depth bound in metres (mask gt < max, clamp pred).");
-  v.Field("median_scale", median_scale, "Per-image median scaling of the prediction.");
+           "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm), none 1 mm - 80 m.");
+  v.Field("min_depth", min_depth,
+          "Lower depth bound in metres (mask gt > min, clamp pred); -1 = preset.");
+  v.Field("max_depth", max_depth,
+          "Upper depth bound in metres (mask gt < max, clamp pred); -1 = preset.");
+  v.Choice("median_scaling", median_scaling, {"auto", "on", "off"},
+           "Per-image median scaling of the prediction (auto = on for presets, off for none).");
   v.Field("pred_scale", pred_scale, "Fixed factor applied to predictions before median scaling.");
 }
 
 void DepthEvalOptions::Check() const {
   CheckOption(preset == "none" || preset == "hamlyn" || preset == "scared", "preset",
               "must be none, hamlyn or scared");
-  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
-  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
+  CheckOption(min_depth >= 0 || min_depth == -1, "min_depth", "must be >= 0 (or -1 = preset)");
+  CheckOption(max_depth > 0 || max_depth == -1, "max_depth", "must be > 0 (or -1 = preset)");
+  const DepthEvalOptions r = Resolved();
+  CheckOption(r.max_depth > r.min_depth, "max_depth",
+              Str("must be > min_depth (", r.min_depth, " m)"));
   CheckOption(pred_scale > 0, "pred_scale", "must be > 0");
+  CheckOption(median_scaling == "auto" || median_scaling == "on" || median_scaling == "off",
+              "median_scaling", "must be auto, on or off");
+}
+
+bool DepthEvalOptions::MedianScale() const {
+  if (median_scaling == "auto") return preset != "none";
+  return median_scaling == "on";
 }
 
 DepthEvalOptions DepthEvalOptions::Resolved() const {
   DepthEvalOptions o = *this;
+  double lo = 1e-3, hi = 80.0;  // monodepth2's KITTI defaults
   if (preset == "hamlyn") {
-    o.min_depth = 1e-3;  // 1 mm
-    o.max_depth = 0.3;   // 300 mm
+    lo = 1e-3;  // 1 mm
+    hi = 0.3;   // 300 mm
   } else if (preset == "scared") {
-    o.min_depth = 1e-6;  // the peers' MIN_DEPTH = 1e-3 in millimetres
-    o.max_depth = 0.15;  // 150 mm
+    lo = 1e-6;  // the peers' MIN_DEPTH = 1e-3 in millimetres: only gt = 0 is masked
+    hi = 0.15;  // 150 mm
   }
+  if (o.min_depth < 0) o.min_depth = lo;
+  if (o.max_depth < 0) o.max_depth = hi;
   return o;
 }
 
 std::optional<DepthErrors> ComputeDepthErrors(const cv::Mat& gt_in, const cv::Mat& pred_in,
                                               const DepthEvalOptions& options) {
+  options.Check();
   const DepthEvalOptions o = options.Resolved();
-  o.Check();
   if (gt_in.empty() || pred_in.empty()) throw Error("depth metrics: empty depth map");
   if (gt_in.channels() != 1 || pred_in.channels() != 1) {
     throw Error("depth metrics: depth maps must have one channel");
@@ -140,7 +155,7 @@ std::optional<DepthErrors> ComputeDepthErrors(const cv::Mat& gt_in, const cv::Ma
   if (g.empty()) return std::nullopt;
   DepthErrors e;
   e.valid_pixels = g.size();
-  if (o.median_scale) {
+  if (o.MedianScale()) {
     e.scale_ratio = Median(g) / Median(p);
     for (double& v : p) v *= e.scale_ratio;
   }
@@ -210,7 +225,8 @@ DepthEvalResult EvaluateDepthFolders(const fs::path& gt_dir, const fs::path& pre
       throw Error(Str(gt_name, ": no prediction named ", stem, ".* in ", pred.dir));
     }
     const cv::Mat g = ReadDepthAny(gt_path, gt.unit_m, gt_name);
-    const cv::Mat p = ReadDepthAny(it->second, pred.unit_m, fs::relative(it->second, pred_dir).string());
+    const cv::Mat p =
+        ReadDepthAny(it->second, pred.unit_m, fs::relative(it->second, pred_dir).string());
     const auto e = ComputeDepthErrors(g, p, options);
     if (!e) {
       log::Warn(gt_name, ": no ground-truth pixel inside the depth range; image skipped");

@@ -3,11 +3,10 @@
 #pragma once
 
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "bodyslam/core/options.h"
 
@@ -27,17 +26,23 @@ struct DepthErrors {
 
 struct DepthEvalOptions {
   // hamlyn = 1-300 mm; scared = SCARED as its peers evaluate it: MIN_DEPTH = 1e-3 mm, MAX_DEPTH
-  // = 150 mm (so only gt == 0 is masked at the bottom); none = min_depth/max_depth as given.
+  // = 150 mm (so only gt == 0 is masked at the bottom); none = monodepth2's 1e-3 m - 80 m.
   std::string preset = "none";
-  double min_depth = 1e-3;  // metres; gt must be > min_depth (and predictions are clamped to it)
-  double max_depth = 80.0;  // metres; gt must be < max_depth (and predictions are clamped to it)
-  bool median_scale = true;  // per image: pred *= median(gt) / median(pred) on the masked pixels
-  double pred_scale = 1.0;   // fixed factor applied before median scaling (pred_depth_scale_factor)
+  // Metres; gt must be > min_depth and < max_depth, predictions are clamped to [min, max].
+  // < 0 = from the preset (none: monodepth2's 1e-3 and 80); a value >= 0 overrides the preset.
+  double min_depth = -1;
+  double max_depth = -1;
+  // Per image: pred *= median(gt) / median(pred) on the masked pixels. auto = on for the presets
+  // (hamlyn, scared), off for none.
+  std::string median_scaling = "auto";
+  double pred_scale = 1.0;  // fixed factor applied before median scaling (pred_depth_scale_factor)
 
   void Visit(OptionVisitor& v);
   void Check() const;
-  // The options with the preset's min/max filled in (preset none: unchanged).
+  // The options with min/max resolved against the preset.
   DepthEvalOptions Resolved() const;
+  // Whether median scaling applies (median_scaling resolved against the preset).
+  bool MedianScale() const;
 };
 
 // Errors of one image. gt and pred: single-channel float or double depth in metres; pred is
@@ -52,7 +57,7 @@ struct DepthImageResult {
 };
 struct DepthEvalResult {
   std::vector<DepthImageResult> per_image;
-  DepthErrors mean;  // arithmetic means over images (valid_pixels summed, scale_ratio median)
+  DepthErrors mean;    // arithmetic means over images (valid_pixels summed, scale_ratio median)
   size_t skipped = 0;  // images with no valid pixel
 };
 

@@ -2,10 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/file_util.h"
@@ -25,12 +24,17 @@ const std::vector<std::string> kDepthMetrics = {"abs_rel", "sq_rel", "rmse", "rm
                                                 "a1",      "a2",     "a3"};
 
 std::string MetricLabel(const std::string& key) {
-  static const std::map<std::string, std::string> kLabels = {
-      {"ate", "ATE (m)"},          {"rte", "RTE (m)"},        {"rre_deg", "RRE (deg)"},
-      {"ape_rot_deg", "APE rotation (deg)"},                    {"abs_rel", "AbsRel"},
-      {"sq_rel", "SqRel"},         {"rmse", "depth RMSE (m)"}, {"rmse_log", "RMSE log"},
-      {"a1", "\xce\xb4 < 1.25"},   {"a2", "\xce\xb4 < 1.25\xc2\xb2"},
-      {"a3", "\xce\xb4 < 1.25\xc2\xb3"}};
+  static const std::map<std::string, std::string> kLabels = {{"ate", "ATE (m)"},
+                                                             {"rte", "RTE (m)"},
+                                                             {"rre_deg", "RRE (deg)"},
+                                                             {"ape_rot_deg", "APE rotation (deg)"},
+                                                             {"abs_rel", "AbsRel"},
+                                                             {"sq_rel", "SqRel"},
+                                                             {"rmse", "depth RMSE (m)"},
+                                                             {"rmse_log", "RMSE log"},
+                                                             {"a1", "\xce\xb4 < 1.25"},
+                                                             {"a2", "\xce\xb4 < 1.25\xc2\xb2"},
+                                                             {"a3", "\xce\xb4 < 1.25\xc2\xb3"}};
   const auto it = kLabels.find(key);
   return it == kLabels.end() ? key : it->second;
 }
@@ -102,8 +106,7 @@ void AddJsonFile(const fs::path& path, const CompareInputOptions& options, Metho
   } catch (const json::exception& e) {
     throw Error(Str(path.string(), ": not valid JSON (", e.what(), ")"));
   }
-  const std::string name = path.parent_path().filename().string() + "/" +
-                           path.filename().string();
+  const std::string name = path.parent_path().filename().string() + "/" + path.filename().string();
   try {
     if (j.contains("ate") && j["ate"].is_object()) {
       AddTrajectoryJson(j, name, options.samples, into);
@@ -165,8 +168,9 @@ void AddCompareInput(const fs::path& input, const CompareInputOptions& options,
   }
   if (gt.empty()) gt = options.gt;
   if (gt.empty()) {
-    throw Error(Str(input.string(), ": no ground truth (groundtruth.txt or gt.txt in the folder, "
-                                    "or --gt FILE)"));
+    throw Error(Str(input.string(),
+                    ": no ground truth (groundtruth.txt or gt.txt in the folder, "
+                    "or --gt FILE)"));
   }
   TrajectoryEvalOptions o;
   o.align = options.align;
@@ -257,22 +261,34 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
   // summary.json
   json j;
   j["methods"] = json::array();
-  for (const auto& m : methods) j["methods"].push_back({{"label", m.label}, {"sources", m.sources}});
+  for (const auto& m : methods)
+    j["methods"].push_back({{"label", m.label}, {"sources", m.sources}});
   j["summary"] = json::array();
   for (const auto& r : summary.rows) {
-    j["summary"].push_back({{"metric", r.metric}, {"method", r.method}, {"n", r.n},
-                            {"median", r.median}, {"q1", r.q1}, {"q3", r.q3},
-                            {"iqr", r.q3 - r.q1}, {"mean", r.mean}, {"sd", NanToNull(r.sd)}});
+    j["summary"].push_back({{"metric", r.metric},
+                            {"method", r.method},
+                            {"n", r.n},
+                            {"median", r.median},
+                            {"q1", r.q1},
+                            {"q3", r.q3},
+                            {"iqr", r.q3 - r.q1},
+                            {"mean", r.mean},
+                            {"sd", NanToNull(r.sd)}});
   }
   j["tests"] = json::object();
   for (const auto& [metric, tests] : summary.tests) {
     for (const auto& t : tests) {
       j["tests"][metric].push_back(
-          {{"a", t.a}, {"b", t.b},
-           {"student", {{"t", NanToNull(t.student.t)}, {"df", NanToNull(t.student.df)},
-                        {"p", NanToNull(t.student.p)}}},
-           {"welch", {{"t", NanToNull(t.welch.t)}, {"df", NanToNull(t.welch.df)},
-                      {"p", NanToNull(t.welch.p)}}},
+          {{"a", t.a},
+           {"b", t.b},
+           {"student",
+            {{"t", NanToNull(t.student.t)},
+             {"df", NanToNull(t.student.df)},
+             {"p", NanToNull(t.student.p)}}},
+           {"welch",
+            {{"t", NanToNull(t.welch.t)},
+             {"df", NanToNull(t.welch.df)},
+             {"p", NanToNull(t.welch.p)}}},
            {"shapiro_a", {{"w", NanToNull(t.normal_a.w)}, {"p", NanToNull(t.normal_a.p)}}},
            {"shapiro_b", {{"w", NanToNull(t.normal_b.w)}, {"p", NanToNull(t.normal_b.p)}}},
            {"levene_mean", {{"w", NanToNull(t.levene_mean.w)}, {"p", NanToNull(t.levene_mean.p)}}},
@@ -284,7 +300,8 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
 
   // summary.md
   std::ostringstream md;
-  md << "| metric | method | n | median | IQR (q1 - q3) | mean \xc2\xb1 SD |\n|---|---|---|---|---|---|\n";
+  md << "| metric | method | n | median | IQR (q1 - q3) | mean \xc2\xb1 SD "
+        "|\n|---|---|---|---|---|---|\n";
   for (const auto& r : summary.rows) {
     md << "| " << r.metric << " | " << r.method << " | " << r.n << " | " << Fmt(r.median) << " | "
        << Fmt(r.q3 - r.q1) << " (" << Fmt(r.q1) << " - " << Fmt(r.q3) << ") | " << Fmt(r.mean)
@@ -317,8 +334,7 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
     std::ostringstream plots;
     int count = 0;
     for (const auto& key : keys) {
-      if (std::find(summary.metrics.begin(), summary.metrics.end(), key) ==
-          summary.metrics.end()) {
+      if (std::find(summary.metrics.begin(), summary.metrics.end(), key) == summary.metrics.end()) {
         continue;
       }
       std::vector<BoxSeries> series;
@@ -329,7 +345,8 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
       plots << BoxPlotSvg(MetricLabel(key), MetricLabel(key), series);
       ++count;
     }
-    if (count > 0) h << "<h2>" << heading << "</h2>\n<div class=\"plots\">" << plots.str() << "</div>\n";
+    if (count > 0)
+      h << "<h2>" << heading << "</h2>\n<div class=\"plots\">" << plots.str() << "</div>\n";
   };
   box_section(kTrajectoryMetrics, "Trajectory errors");
   box_section(kDepthMetrics, "Depth errors");
@@ -342,45 +359,6 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
     }
   }
   box_section(others, "Other metrics");
-
-  // Summary table.
-  h << "<h2>Summary</h2>\n<table><tr><th class=\"l\">metric</th><th class=\"l\">method</th>"
-    << "<th>n</th><th>median</th><th>IQR</th><th>q1 &ndash; q3</th><th>mean &plusmn; SD</th></tr>\n";
-  for (const auto& r : summary.rows) {
-    h << "<tr><td class=\"l\">" << XmlEscape(MetricLabel(r.metric)) << "</td><td class=\"l\">"
-      << XmlEscape(r.method) << "</td><td>" << r.n << "</td><td>" << Fmt(r.median) << "</td><td>"
-      << Fmt(r.q3 - r.q1) << "</td><td>" << Fmt(r.q1) << " &ndash; " << Fmt(r.q3) << "</td><td>"
-      << Fmt(r.mean) << " &plusmn; " << Fmt(r.sd) << "</td></tr>\n";
-  }
-  h << "</table>\n";
-
-  // Pairwise tests.
-  if (!summary.tests.empty()) {
-    h << "<h2>Pairwise tests</h2>\n<p class=\"note\">Two-sided p-values; bold: p &lt; "
-      << options.alpha << ". Student: pooled variance; Welch: Welch&ndash;Satterthwaite df; "
-      << "Shapiro&ndash;Wilk: Royston's AS R94; Levene: mean-centred; Brown&ndash;Forsythe: "
-      << "median-centred.</p>\n<table><tr><th class=\"l\">metric</th><th class=\"l\">A</th>"
-      << "<th class=\"l\">B</th><th>Student t</th><th>p</th><th>Welch t</th><th>df</th>"
-      << "<th>p</th><th>SW W (A)</th><th>p</th><th>SW W (B)</th><th>p</th><th>Levene W</th>"
-      << "<th>p</th><th>B&ndash;F W</th><th>p</th></tr>\n";
-    for (const auto& key : summary.metrics) {
-      const auto it = summary.tests.find(key);
-      if (it == summary.tests.end()) continue;
-      for (const auto& t : it->second) {
-        h << "<tr><td class=\"l\">" << XmlEscape(MetricLabel(key)) << "</td><td class=\"l\">"
-          << XmlEscape(t.a) << "</td><td class=\"l\">" << XmlEscape(t.b) << "</td><td>"
-          << Fmt(t.student.t, 4) << "</td><td>" << FmtP(t.student.p, options.alpha) << "</td><td>"
-          << Fmt(t.welch.t, 4) << "</td><td>" << Fmt(t.welch.df, 4) << "</td><td>"
-          << FmtP(t.welch.p, options.alpha) << "</td><td>" << Fmt(t.normal_a.w, 4) << "</td><td>"
-          << FmtP(t.normal_a.p, options.alpha) << "</td><td>" << Fmt(t.normal_b.w, 4)
-          << "</td><td>" << FmtP(t.normal_b.p, options.alpha) << "</td><td>"
-          << Fmt(t.levene_mean.w, 4) << "</td><td>" << FmtP(t.levene_mean.p, options.alpha)
-          << "</td><td>" << Fmt(t.levene_median.w, 4) << "</td><td>"
-          << FmtP(t.levene_median.p, options.alpha) << "</td></tr>\n";
-      }
-    }
-    h << "</table>\n";
-  }
 
   // Trajectories and ATE over time.
   constexpr size_t kMaxTracksPerMethod = 4;
@@ -408,10 +386,50 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
   }
   if (!ate_lines.empty()) {
     h << "<h2>ATE over time</h2>\n<div class=\"plots\">"
-      << LinePlotSvg("APE translation over time", "time since first pose (s)", "ATE (m)",
-                     ate_lines, false, 900, 340)
+      << LinePlotSvg("APE translation over time", "time since first pose (s)", "ATE (m)", ate_lines,
+                     false, 900, 340)
       << "</div>\n";
   }
+  // Summary table.
+  h << "<h2>Summary</h2>\n<table><tr><th class=\"l\">metric</th><th class=\"l\">method</th>"
+    << "<th>n</th><th>median</th><th>IQR</th><th>q1 &ndash; q3</th><th>mean &plusmn; "
+       "SD</th></tr>\n";
+  for (const auto& r : summary.rows) {
+    h << "<tr><td class=\"l\">" << XmlEscape(MetricLabel(r.metric)) << "</td><td class=\"l\">"
+      << XmlEscape(r.method) << "</td><td>" << r.n << "</td><td>" << Fmt(r.median) << "</td><td>"
+      << Fmt(r.q3 - r.q1) << "</td><td>" << Fmt(r.q1) << " &ndash; " << Fmt(r.q3) << "</td><td>"
+      << Fmt(r.mean) << " &plusmn; " << Fmt(r.sd) << "</td></tr>\n";
+  }
+  h << "</table>\n";
+
+  // Pairwise tests.
+  if (!summary.tests.empty()) {
+    h << "<h2>Pairwise tests</h2>\n<p class=\"note\">Two-sided p-values; bold: p &lt; "
+      << options.alpha << ". Student: pooled variance; Welch: Welch&ndash;Satterthwaite df; "
+      << "Shapiro&ndash;Wilk: Royston's AS R94; Levene: mean-centred; Brown&ndash;Forsythe: "
+      << "median-centred.</p>\n<table><tr><th class=\"l\">metric</th><th class=\"l\">A</th>"
+      << "<th class=\"l\">B</th><th>Student t</th><th>p</th><th>Welch t</th><th>df</th>"
+      << "<th>p</th><th>SW W (A)</th><th>p</th><th>SW W (B)</th><th>p</th><th>Levene W</th>"
+      << "<th>p</th><th>B&ndash;F W</th><th>p</th></tr>\n";
+    for (const auto& key : summary.metrics) {
+      const auto it = summary.tests.find(key);
+      if (it == summary.tests.end()) continue;
+      for (const auto& t : it->second) {
+        h << "<tr><td class=\"l\">" << XmlEscape(MetricLabel(key)) << "</td><td class=\"l\">"
+          << XmlEscape(t.a) << "</td><td class=\"l\">" << XmlEscape(t.b) << "</td><td>"
+          << Fmt(t.student.t, 4) << "</td><td>" << FmtP(t.student.p, options.alpha) << "</td><td>"
+          << Fmt(t.welch.t, 4) << "</td><td>" << Fmt(t.welch.df, 4) << "</td><td>"
+          << FmtP(t.welch.p, options.alpha) << "</td><td>" << Fmt(t.normal_a.w, 4) << "</td><td>"
+          << FmtP(t.normal_a.p, options.alpha) << "</td><td>" << Fmt(t.normal_b.w, 4) << "</td><td>"
+          << FmtP(t.normal_b.p, options.alpha) << "</td><td>" << Fmt(t.levene_mean.w, 4)
+          << "</td><td>" << FmtP(t.levene_mean.p, options.alpha) << "</td><td>"
+          << Fmt(t.levene_median.w, 4) << "</td><td>" << FmtP(t.levene_median.p, options.alpha)
+          << "</td></tr>\n";
+      }
+    }
+    h << "</table>\n";
+  }
+
   h << "</body></html>\n";
   WriteFileAtomic(out_dir / "report.html", h.str());
   return summary;

@@ -5,12 +5,11 @@
 // WriteComparisonReport with a list of MethodSamples.
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "bodyslam/eval/statistics.h"
 
@@ -18,10 +17,10 @@ namespace bodyslam::eval {
 
 // One trajectory of a method for the plots: associated ground truth and aligned estimate.
 struct TrackSamples {
-  std::string name;                  // e.g. the sequence or run folder
+  std::string name;  // e.g. the sequence or run folder
   std::vector<double> timestamps;
   std::vector<Eigen::Vector3d> gt_xyz, est_xyz;
-  std::vector<double> ate;           // per pose (same length as timestamps), may be empty
+  std::vector<double> ate;  // per pose (same length as timestamps), may be empty
 };
 
 // The samples of one method. Metric keys in use: trajectory "ate", "rte", "rre_deg",
@@ -41,8 +40,8 @@ struct MetricSummary {
 };
 
 struct ComparisonSummary {
-  std::vector<std::string> metrics;  // in report order
-  std::vector<MetricSummary> rows;   // metric-major, methods in input order
+  std::vector<std::string> metrics;                         // in report order
+  std::vector<MetricSummary> rows;                          // metric-major, methods in input order
   std::map<std::string, std::vector<PairwiseTests>> tests;  // metric -> all method pairs
 };
 
@@ -64,7 +63,7 @@ struct CompareInputOptions {
   // frames: per pose / pair / image errors from the JSON's "errors" / "per_image" (falls back to
   // runs when a JSON has none); runs: one sample per input (its rmse, or depth mean).
   std::string samples = "frames";
-  std::filesystem::path gt;  // ground truth for run folders that carry none
+  std::filesystem::path gt;    // ground truth for run folders that carry none
   std::string align = "sim3";  // for run folders evaluated on the fly
   double max_diff = 0.01;
 };

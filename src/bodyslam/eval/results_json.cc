@@ -8,14 +8,15 @@ namespace {
 using nlohmann::json;
 
 json StatsJson(const ErrorStats& s) {
-  return json{{"rmse", s.rmse},     {"mean", s.mean}, {"median", s.median}, {"std", s.std},
-              {"min", s.min},       {"max", s.max},   {"n", s.n}};
+  return json{{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+              {"std", s.std},   {"min", s.min},   {"max", s.max},
+              {"n", s.n}};
 }
 
 json DepthJson(const DepthErrors& e) {
-  return json{{"abs_rel", e.abs_rel}, {"sq_rel", e.sq_rel}, {"rmse", e.rmse},
-              {"rmse_log", e.rmse_log}, {"a1", e.a1},       {"a2", e.a2},
-              {"a3", e.a3}};
+  return json{
+      {"abs_rel", e.abs_rel}, {"sq_rel", e.sq_rel}, {"rmse", e.rmse}, {"rmse_log", e.rmse_log},
+      {"a1", e.a1},           {"a2", e.a2},         {"a3", e.a3}};
 }
 
 }  // namespace
@@ -37,11 +38,11 @@ std::string TrajectoryResultJson(const TrajectoryEvalResult& r,
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) rot.push_back(r.alignment.rotation(a, b));
   }
-  j["alignment"] = {{"scale", r.alignment.scale},
-                    {"rotation", rot},
-                    {"translation",
-                     {r.alignment.translation.x(), r.alignment.translation.y(),
-                      r.alignment.translation.z()}}};
+  j["alignment"] = {
+      {"scale", r.alignment.scale},
+      {"rotation", rot},
+      {"translation",
+       {r.alignment.translation.x(), r.alignment.translation.y(), r.alignment.translation.z()}}};
   if (options.per_sample) {
     json t = json::array(), gt = json::array(), est = json::array();
     for (size_t k = 0; k < r.ref.size(); ++k) {
@@ -53,8 +54,8 @@ std::string TrajectoryResultJson(const TrajectoryEvalResult& r,
     }
     json pairs = json::array();
     for (const auto& [a, b] : r.rpe_pairs) pairs.push_back({a, b});
-    j["errors"] = {{"timestamps", t}, {"ate", r.ate},         {"ape_rot_deg", r.ape_rot_deg},
-                   {"rpe_pairs", pairs}, {"rte", r.rte},      {"rre_deg", r.rre_deg}};
+    j["errors"] = {{"timestamps", t},    {"ate", r.ate}, {"ape_rot_deg", r.ape_rot_deg},
+                   {"rpe_pairs", pairs}, {"rte", r.rte}, {"rre_deg", r.rre_deg}};
     if (r.protocol == "snippet5") j["errors"]["snippet_scales"] = r.snippet_scales;
     j["trajectory"] = {{"timestamps", t}, {"gt_xyz", gt}, {"est_xyz", est}};
   }

@@ -22,7 +22,8 @@ struct TrajectoryJsonOptions {
   std::string delta_unit = "frames";
 };
 
-// Pretty-printed JSON text (2-space indent; numbers in the shortest form that round-trips, NaN as null).
+// Pretty-printed JSON text (2-space indent; numbers in the shortest form that round-trips, NaN as
+// null).
 std::string TrajectoryResultJson(const TrajectoryEvalResult& result,
                                  const TrajectoryJsonOptions& options = {});
 std::string DepthResultJson(const DepthEvalResult& result);

@@ -1,12 +1,11 @@
 #include "bodyslam/eval/statistics.h"
 
 #include <algorithm>
-#include <cmath>
-#include <limits>
-
 #include <boost/math/distributions/fisher_f.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <boost/math/distributions/students_t.hpp>
+#include <cmath>
+#include <limits>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/eval/error_stats.h"
@@ -24,8 +23,8 @@ double TwoSidedP(double t, double df) {
 
 void CheckSamples(const std::vector<double>& a, const std::vector<double>& b, const char* test) {
   if (a.size() < 2 || b.size() < 2) {
-    throw Error(Str(test, ": needs at least 2 values per sample (got ", a.size(), " and ",
-                    b.size(), ")"));
+    throw Error(
+        Str(test, ": needs at least 2 values per sample (got ", a.size(), " and ", b.size(), ")"));
   }
 }
 
@@ -127,8 +126,10 @@ NormalityResult ShapiroWilk(std::vector<double> x) {
   std::vector<double> coef(n, 0.0);
   for (int i = 0; i < n; ++i) {
     const int j = n - 1 - i;
-    if (i < j) coef[i] = -a[1 + i];
-    else if (i > j) coef[i] = a[1 + j];
+    if (i < j)
+      coef[i] = -a[1 + i];
+    else if (i > j)
+      coef[i] = a[1 + j];
   }
   double sa = 0, sx = 0;
   for (int i = 0; i < n; ++i) {

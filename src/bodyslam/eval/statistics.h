@@ -9,9 +9,9 @@
 namespace bodyslam::eval {
 
 struct TTestResult {
-  double t = 0;    // (mean(a) - mean(b)) / standard error
-  double df = 0;   // degrees of freedom
-  double p = 1;    // two-sided p-value
+  double t = 0;   // (mean(a) - mean(b)) / standard error
+  double df = 0;  // degrees of freedom
+  double p = 1;   // two-sided p-value
   double mean_a = 0, mean_b = 0;
 };
 
@@ -33,7 +33,7 @@ struct NormalityResult {
 NormalityResult ShapiroWilk(std::vector<double> x);
 
 struct LeveneResult {
-  double w = 0;           // the statistic, F-distributed under H0
+  double w = 0;  // the statistic, F-distributed under H0
   double df1 = 0, df2 = 0;
   double p = 1;
 };

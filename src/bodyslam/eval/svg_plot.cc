@@ -77,11 +77,20 @@ std::string XmlEscape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -168,8 +177,8 @@ std::string BoxPlotSvg(const std::string& title, const std::string& y_label,
     // Whiskers and caps.
     s << "<line x1=\"" << Px(cx) << "\" x2=\"" << Px(cx) << "\" y1=\"" << Px(Y(b.whisker_low))
       << "\" y2=\"" << Px(Y(b.q1)) << "\" stroke=\"#333\"/>"
-      << "<line x1=\"" << Px(cx) << "\" x2=\"" << Px(cx) << "\" y1=\"" << Px(Y(b.q3))
-      << "\" y2=\"" << Px(Y(b.whisker_high)) << "\" stroke=\"#333\"/>";
+      << "<line x1=\"" << Px(cx) << "\" x2=\"" << Px(cx) << "\" y1=\"" << Px(Y(b.q3)) << "\" y2=\""
+      << Px(Y(b.whisker_high)) << "\" stroke=\"#333\"/>";
     for (double w : {b.whisker_low, b.whisker_high}) {
       s << "<line x1=\"" << Px(cx - box_w / 4) << "\" x2=\"" << Px(cx + box_w / 4) << "\" y1=\""
         << Px(Y(w)) << "\" y2=\"" << Px(Y(w)) << "\" stroke=\"#333\"/>";
@@ -185,8 +194,8 @@ std::string BoxPlotSvg(const std::string& title, const std::string& y_label,
       << "\" stroke-width=\"2.5\"/>";
     // Mean marker and outliers.
     const double my = Y(b.mean);
-    s << "<path d=\"M" << Px(cx) << " " << Px(my - 4) << " L" << Px(cx + 4) << " " << Px(my)
-      << " L" << Px(cx) << " " << Px(my + 4) << " L" << Px(cx - 4) << " " << Px(my)
+    s << "<path d=\"M" << Px(cx) << " " << Px(my - 4) << " L" << Px(cx + 4) << " " << Px(my) << " L"
+      << Px(cx) << " " << Px(my + 4) << " L" << Px(cx - 4) << " " << Px(my)
       << " Z\" fill=\"#777\"/>";
     for (double o : b.outliers) {
       s << "<circle cx=\"" << Px(cx) << "\" cy=\"" << Px(Y(o)) << "\" r=\"2.2\" fill=\"none\" "
@@ -236,24 +245,23 @@ std::string LinePlotSvg(const std::string& title, const std::string& x_label,
   auto Y = [&](double v) { return y0 - (v - ylo) / (yhi - ylo) * (y0 - y1); };
   for (double t : Ticks(ylo, yhi)) {
     s << "<line x1=\"" << Px(x0) << "\" x2=\"" << Px(x1) << "\" y1=\"" << Px(Y(t)) << "\" y2=\""
-      << Px(Y(t)) << "\" stroke=\"#e6e6e6\"/><text x=\"" << Px(x0 - 5) << "\" y=\""
-      << Px(Y(t) + 4) << "\" text-anchor=\"end\">" << Num(t) << "</text>";
+      << Px(Y(t)) << "\" stroke=\"#e6e6e6\"/><text x=\"" << Px(x0 - 5) << "\" y=\"" << Px(Y(t) + 4)
+      << "\" text-anchor=\"end\">" << Num(t) << "</text>";
   }
   for (double t : Ticks(xlo, xhi)) {
-    s << "<line x1=\"" << Px(X(t)) << "\" x2=\"" << Px(X(t)) << "\" y1=\"" << Px(y0)
-      << "\" y2=\"" << Px(y1) << "\" stroke=\"#e6e6e6\"/><text x=\"" << Px(X(t)) << "\" y=\""
-      << Px(y0 + 14) << "\" text-anchor=\"middle\">" << Num(t) << "</text>";
+    s << "<line x1=\"" << Px(X(t)) << "\" x2=\"" << Px(X(t)) << "\" y1=\"" << Px(y0) << "\" y2=\""
+      << Px(y1) << "\" stroke=\"#e6e6e6\"/><text x=\"" << Px(X(t)) << "\" y=\"" << Px(y0 + 14)
+      << "\" text-anchor=\"middle\">" << Num(t) << "</text>";
   }
   s << "<rect x=\"" << Px(x0) << "\" y=\"" << Px(y1) << "\" width=\"" << Px(x1 - x0)
     << "\" height=\"" << Px(y0 - y1) << "\" fill=\"none\" stroke=\"#333\"/>";
-  s << "<text x=\"" << Px((x0 + x1) / 2) << "\" y=\"" << Px(y0 + 32)
-    << "\" text-anchor=\"middle\">" << XmlEscape(x_label) << "</text>";
+  s << "<text x=\"" << Px((x0 + x1) / 2) << "\" y=\"" << Px(y0 + 32) << "\" text-anchor=\"middle\">"
+    << XmlEscape(x_label) << "</text>";
   s << "<text transform=\"translate(14," << Px((y0 + y1) / 2) << ") rotate(-90)\" "
     << "text-anchor=\"middle\">" << XmlEscape(y_label) << "</text>";
   for (size_t i = 0; i < series.size(); ++i) {
     const LineSeries& l = series[i];
-    const std::string color =
-        SeriesColor(l.color_index >= 0 ? l.color_index : static_cast<int>(i));
+    const std::string color = SeriesColor(l.color_index >= 0 ? l.color_index : static_cast<int>(i));
     std::ostringstream d;
     bool pen_up = true;
     for (size_t k = 0; k < std::min(l.x.size(), l.y.size()); ++k) {
@@ -265,14 +273,14 @@ std::string LinePlotSvg(const std::string& title, const std::string& x_label,
       pen_up = false;
     }
     s << "<path d=\"" << d.str() << "\" fill=\"none\" stroke=\"" << color
-      << "\" stroke-width=\"1.6\"" << (l.dashed ? " stroke-dasharray=\"5 3\"" : "")
-      << "><title>" << XmlEscape(l.label) << "</title></path>";
+      << "\" stroke-width=\"1.6\"" << (l.dashed ? " stroke-dasharray=\"5 3\"" : "") << "><title>"
+      << XmlEscape(l.label) << "</title></path>";
     // Legend, two entries per row under the x label.
     const double lx = x0 + (i % 2) * (x1 - x0) / 2, ly = y0 + 46 + (i / 2) * 13;
     s << "<line x1=\"" << Px(lx) << "\" x2=\"" << Px(lx + 18) << "\" y1=\"" << Px(ly - 4)
       << "\" y2=\"" << Px(ly - 4) << "\" stroke=\"" << color << "\" stroke-width=\"2\""
-      << (l.dashed ? " stroke-dasharray=\"5 3\"" : "") << "/><text x=\"" << Px(lx + 22)
-      << "\" y=\"" << Px(ly) << "\">" << XmlEscape(l.label) << "</text>";
+      << (l.dashed ? " stroke-dasharray=\"5 3\"" : "") << "/><text x=\"" << Px(lx + 22) << "\" y=\""
+      << Px(ly) << "\">" << XmlEscape(l.label) << "</text>";
   }
   s << "</svg>";
   return s.str();

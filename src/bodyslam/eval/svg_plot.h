@@ -27,7 +27,7 @@ struct BoxSeries {
 // One box per series, labelled under the axis; a grey diamond marks the mean. Empty series are
 // drawn as a labelled gap ("no data").
 std::string BoxPlotSvg(const std::string& title, const std::string& y_label,
-                       const std::vector<BoxSeries>& series, int width = 440, int height = 340);
+                       const std::vector<BoxSeries>& series, int width = 420, int height = 340);
 
 struct LineSeries {
   std::string label;
@@ -39,7 +39,7 @@ struct LineSeries {
 // trajectories); y_up: larger y drawn higher (false draws image-style, y growing downwards).
 std::string LinePlotSvg(const std::string& title, const std::string& x_label,
                         const std::string& y_label, const std::vector<LineSeries>& series,
-                        bool equal_aspect = false, int width = 440, int height = 340);
+                        bool equal_aspect = false, int width = 420, int height = 340);
 
 // The colour of series i (a fixed, colour-blind-friendly palette).
 std::string SeriesColor(int i);

@@ -185,7 +185,8 @@ SnippetResult SnippetAte(const io::Trajectory& ref, const io::Trajectory& est, i
   for (size_t i = 0; i + 1 < num_rel; ++i) {
     const size_t end = std::min(num_rel, i + track);
     // dump_xyz / dump_r: chain from the identity.
-    std::vector<Eigen::Matrix4d> g(1, Eigen::Matrix4d::Identity()), p(1, Eigen::Matrix4d::Identity());
+    std::vector<Eigen::Matrix4d> g(1, Eigen::Matrix4d::Identity()),
+        p(1, Eigen::Matrix4d::Identity());
     for (size_t k = i; k < end; ++k) {
       g.push_back(g.back() * rel_gt[k]);
       p.push_back(p.back() * rel_pred[k]);
@@ -210,8 +211,7 @@ SnippetResult SnippetAte(const io::Trajectory& ref, const io::Trajectory& est, i
     // compute_re(pred_rs, gt_rs): R = pred_k inv(gt_k), angle = atan2(|skew|, trace - 1).
     double re = 0;
     for (size_t k = 0; k < n; ++k) {
-      const Eigen::Matrix3d R =
-          p[k].topLeftCorner<3, 3>() * g[k].topLeftCorner<3, 3>().inverse();
+      const Eigen::Matrix3d R = p[k].topLeftCorner<3, 3>() * g[k].topLeftCorner<3, 3>().inverse();
       const double sn = std::sqrt((R(0, 1) - R(1, 0)) * (R(0, 1) - R(1, 0)) +
                                   (R(1, 2) - R(2, 1)) * (R(1, 2) - R(2, 1)) +
                                   (R(0, 2) - R(2, 0)) * (R(0, 2) - R(2, 0)));
@@ -239,8 +239,8 @@ TrajectoryEvalResult EvaluateTrajectory(const io::Trajectory& ref, const io::Tra
 
   // Alignment (evo PoseTrajectory3D.align: umeyama(est positions, ref positions)).
   if (options.align != "none") {
-    r.alignment = geometry::Umeyama(Positions(est_assoc), Positions(r.ref),
-                                    options.align == "sim3");
+    r.alignment =
+        geometry::Umeyama(Positions(est_assoc), Positions(r.ref), options.align == "sim3");
   }
   r.scale = r.alignment.scale;
   const Eigen::Matrix3d& Ra = r.alignment.rotation;

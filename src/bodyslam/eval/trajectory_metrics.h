@@ -47,8 +47,9 @@ struct TrajectoryEvalOptions {
   std::string delta_unit = "frames";  // frames | m
   double max_diff = 0.01;             // association window (s)
   double time_offset = 0.0;           // added to the estimate's timestamps before association
-  bool pairs_from_reference = false;  // RPE pairs from the reference's path (evo --pairs_from_reference)
-  int snippet_length = 5;             // poses per snippet for protocol snippet5
+  bool pairs_from_reference =
+      false;               // RPE pairs from the reference's path (evo --pairs_from_reference)
+  int snippet_length = 5;  // poses per snippet for protocol snippet5
 
   void Visit(OptionVisitor& v);
   void Check() const;
@@ -58,16 +59,16 @@ struct TrajectoryEvalOptions {
 struct TrajectoryEvalResult {
   std::string protocol = "evo";
   std::string align = "sim3";
-  geometry::Sim3 alignment;       // est -> ref similarity applied (identity for none)
-  double scale = 1.0;             // alignment.scale (snippet5: median of the snippet scales)
-  size_t pairs = 0;               // associated poses
-  io::Trajectory ref;             // associated reference poses
-  io::Trajectory est_aligned;     // associated estimate, aligned
-  std::vector<double> ate;        // APE translation per associated pose (snippet5: per snippet)
+  geometry::Sim3 alignment;         // est -> ref similarity applied (identity for none)
+  double scale = 1.0;               // alignment.scale (snippet5: median of the snippet scales)
+  size_t pairs = 0;                 // associated poses
+  io::Trajectory ref;               // associated reference poses
+  io::Trajectory est_aligned;       // associated estimate, aligned
+  std::vector<double> ate;          // APE translation per associated pose (snippet5: per snippet)
   std::vector<double> ape_rot_deg;  // APE rotation angle per associated pose
   std::vector<std::pair<size_t, size_t>> rpe_pairs;  // indices into ref / est_aligned
-  std::vector<double> rte;        // RPE translation per pair
-  std::vector<double> rre_deg;    // RPE rotation angle per pair (snippet5: per snippet, compute_re)
+  std::vector<double> rte;                           // RPE translation per pair
+  std::vector<double> rre_deg;  // RPE rotation angle per pair (snippet5: per snippet, compute_re)
   std::vector<double> snippet_scales;  // snippet5 only
   ErrorStats ate_stats, ape_rot_stats, rte_stats, rre_stats;
 };

@@ -17,6 +17,12 @@ class ConfigSource;
 
 namespace bodyslam::exe {
 
+// Thrown by a command that finished without an error but must exit non-zero (e.g. a training run
+// stopped by SIGINT exits 130 after writing its checkpoint).
+struct ExitWith {
+  int code;
+};
+
 // `--config FILE` and repeatable `--set key.path=value`, shared by every command.
 struct ConfigArgs {
   std::filesystem::path config;

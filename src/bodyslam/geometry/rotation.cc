@@ -1,9 +1,8 @@
 #include "bodyslam/geometry/rotation.h"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/SVD>
 
 namespace bodyslam::geometry {
 namespace {

@@ -20,9 +20,9 @@ Eigen::Matrix3d ExpSO3(const Eigen::Vector3d& w);
 
 // Rotation angle of R in radians, in [0, pi]. evo's `lie_algebra.so3_log_angle` (used by its APE
 // and RPE rotation metrics) is the norm of scipy's rotation vector; older evo used
-// arccos(clamp((trace(R) - 1) / 2, -1, 1)). Both equal atan2(|vee(R - R^T)| / 2, (trace(R) - 1) / 2)
-// for a rotation matrix, which is what this computes: it agrees with the arccos form to ~1e-8 rad
-// and, unlike arccos, keeps full precision near 0 and pi.
+// arccos(clamp((trace(R) - 1) / 2, -1, 1)). Both equal atan2(|vee(R - R^T)| / 2, (trace(R) - 1) /
+// 2) for a rotation matrix, which is what this computes: it agrees with the arccos form to ~1e-8
+// rad and, unlike arccos, keeps full precision near 0 and pi.
 double RotationAngle(const Eigen::Matrix3d& R);
 
 // Angle in radians, in [0, pi], of the rotation taking a to b (RotationAngle(a^T b)).

@@ -29,11 +29,10 @@ torch::Tensor QuaternionWxyzToRotation(const torch::Tensor& q_wxyz) {
   const torch::Tensor xx = x * x, yy = y * y, zz = z * z;
   const torch::Tensor xy = x * y, xz = x * z, yz = y * z;
   const torch::Tensor wx = w * x, wy = w * y, wz = w * z;
-  const torch::Tensor m = torch::stack(
-      {1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),   //
-       2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),   //
-       2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)},  //
-      -1);
+  const torch::Tensor m = torch::stack({1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),   //
+                                        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),   //
+                                        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)},  //
+                                       -1);
   auto shape = q.sizes().vec();
   shape.back() = 3;
   shape.push_back(3);
@@ -59,12 +58,12 @@ torch::Tensor RotationToQuaternionWxyz(const torch::Tensor& R) {
       {1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22}, -1));
   const auto a = q_abs.unbind(-1);
   // Row k: 4 * q_k * (w, x, y, z) computed from off-diagonal terms, i.e. Shepperd's case k.
-  const torch::Tensor candidates = torch::stack(
-      {torch::stack({a[0] * a[0], m21 - m12, m02 - m20, m10 - m01}, -1),
-       torch::stack({m21 - m12, a[1] * a[1], m10 + m01, m02 + m20}, -1),
-       torch::stack({m02 - m20, m10 + m01, a[2] * a[2], m12 + m21}, -1),
-       torch::stack({m10 - m01, m20 + m02, m21 + m12, a[3] * a[3]}, -1)},
-      -2);
+  const torch::Tensor candidates =
+      torch::stack({torch::stack({a[0] * a[0], m21 - m12, m02 - m20, m10 - m01}, -1),
+                    torch::stack({m21 - m12, a[1] * a[1], m10 + m01, m02 + m20}, -1),
+                    torch::stack({m02 - m20, m10 + m01, a[2] * a[2], m12 + m21}, -1),
+                    torch::stack({m10 - m01, m20 + m02, m21 + m12, a[3] * a[3]}, -1)},
+                   -2);
   // Divide by 2 * 2|q_k|; the floor only matters for candidates that are never selected (the
   // selected one has |q_k| >= 1/2, so 2|q_k| >= 1).
   const torch::Tensor divided = candidates / (2.0 * torch::clamp_min(q_abs, 0.1)).unsqueeze(-1);
@@ -74,8 +73,9 @@ torch::Tensor RotationToQuaternionWxyz(const torch::Tensor& R) {
       torch::one_hot(best, 4).to(R.scalar_type()).unsqueeze(-1);  // [N, 4, 1]
   torch::Tensor q = (divided * mask).sum(-2);                     // [N, 4]
   // w >= 0, then unit norm (exact for rotation matrices; robust for slightly non-orthonormal R).
-  const torch::Tensor sign = torch::where(q.select(-1, 0) < 0, -torch::ones_like(q_abs.select(-1, 0)),
-                                          torch::ones_like(q_abs.select(-1, 0)));
+  const torch::Tensor sign =
+      torch::where(q.select(-1, 0) < 0, -torch::ones_like(q_abs.select(-1, 0)),
+                   torch::ones_like(q_abs.select(-1, 0)));
   q = NormalizeQuaternion(q * sign.unsqueeze(-1));
   auto shape = batch;
   shape.push_back(4);

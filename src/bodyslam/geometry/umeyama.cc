@@ -10,14 +10,15 @@ namespace {
 // Relative thresholds for degeneracy. evo compares singular values with the absolute machine
 // epsilon; a relative test also catches near-collinear input whose tiny singular values are
 // rounding noise above epsilon, and does not depend on the units of the points.
-constexpr double kRelativeVariance = 1e-24;   // sigma_src^2 vs the squared coordinate magnitude
-constexpr double kRelativeSingular = 1e-12;   // second singular value vs the first
+constexpr double kRelativeVariance = 1e-24;  // sigma_src^2 vs the squared coordinate magnitude
+constexpr double kRelativeSingular = 1e-12;  // second singular value vs the first
 
 }  // namespace
 
 Sim3 Umeyama(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst, bool with_scale) {
   if (src.cols() != dst.cols()) {
-    throw Error(Str("Umeyama: the point sets differ in size (", src.cols(), " vs ", dst.cols(), ")"));
+    throw Error(
+        Str("Umeyama: the point sets differ in size (", src.cols(), " vs ", dst.cols(), ")"));
   }
   const Eigen::Index n = src.cols();
   if (n < 3) throw Error(Str("Umeyama: needs at least 3 point pairs, got ", n));
@@ -51,8 +52,8 @@ Sim3 Umeyama(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst, bool with
   if (U.determinant() * V.determinant() < 0.0) s_diag(2) = -1.0;
 
   Sim3 result;
-  result.rotation = U * s_diag.asDiagonal() * V.transpose();             // eq. 40
-  result.scale = with_scale ? d.dot(s_diag) / sigma_src : 1.0;          // eq. 42: trace(D S) / sigma
+  result.rotation = U * s_diag.asDiagonal() * V.transpose();    // eq. 40
+  result.scale = with_scale ? d.dot(s_diag) / sigma_src : 1.0;  // eq. 42: trace(D S) / sigma
   result.translation = mean_dst - result.scale * (result.rotation * mean_src);  // eq. 41
   return result;
 }

@@ -2,10 +2,9 @@
 
 #include <cmath>
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/file_util.h"
@@ -36,7 +35,8 @@ cv::Mat Decode(const std::filesystem::path& path, const std::string& name, int f
   } catch (const cv::Exception& e) {
     throw Error(Str(name, ": cannot decode image (", e.what(), ")"));
   }
-  if (image.empty()) throw Error(Str(name, ": cannot decode image (corrupt, truncated or not an image)"));
+  if (image.empty())
+    throw Error(Str(name, ": cannot decode image (corrupt, truncated or not an image)"));
   return image;
 }
 
@@ -83,7 +83,8 @@ void WriteDepthPng(const std::filesystem::path& path, const cv::Mat& depth_m, do
   }
   if (depth_m.empty() || depth_m.channels() != 1 ||
       (depth_m.depth() != CV_32F && depth_m.depth() != CV_64F)) {
-    throw Error(Str(path.string(), ": depth to write must be a non-empty CV_32FC1 or CV_64FC1 image"));
+    throw Error(
+        Str(path.string(), ": depth to write must be a non-empty CV_32FC1 or CV_64FC1 image"));
   }
   cv::Mat depth;
   depth_m.convertTo(depth, CV_64F);

@@ -1,10 +1,10 @@
-// Image files: 8-bit colour images and 16-bit depth PNGs (metres = value * depth_unit_m, 0 = invalid).
+// Image files: 8-bit colour images and 16-bit depth PNGs (metres = value * depth_unit_m, 0 =
+// invalid).
 #pragma once
 
 #include <filesystem>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 namespace bodyslam::io {
 

@@ -36,16 +36,15 @@ void AppendFloat(std::string& out, float v) {
 // PLY scalar types and their sizes.
 const std::map<std::string, int>& ScalarSizes() {
   static const std::map<std::string, int> sizes = {
-      {"char", 1},   {"int8", 1},    {"uchar", 1},   {"uint8", 1},  {"short", 2},
-      {"int16", 2},  {"ushort", 2},  {"uint16", 2},  {"int", 4},    {"int32", 4},
-      {"uint", 4},   {"uint32", 4},  {"float", 4},   {"float32", 4}, {"double", 8},
-      {"float64", 8}};
+      {"char", 1},   {"int8", 1},    {"uchar", 1},  {"uint8", 1},  {"short", 2}, {"int16", 2},
+      {"ushort", 2}, {"uint16", 2},  {"int", 4},    {"int32", 4},  {"uint", 4},  {"uint32", 4},
+      {"float", 4},  {"float32", 4}, {"double", 8}, {"float64", 8}};
   return sizes;
 }
 
 struct Property {
-  std::string name, type;      // scalar type, or the item type of a list
-  std::string count_type;      // non-empty for a list
+  std::string name, type;  // scalar type, or the item type of a list
+  std::string count_type;  // non-empty for a list
 };
 
 struct Element {
@@ -106,10 +105,12 @@ void WritePly(const std::filesystem::path& path, const Mesh& mesh, PlyFormat for
   const bool normals = !mesh.normals.empty();
   const bool colors = !mesh.colors.empty();
   if (normals && mesh.normals.size() != n) {
-    throw Error(Str(path.string(), ": mesh has ", mesh.normals.size(), " normals for ", n, " vertices"));
+    throw Error(
+        Str(path.string(), ": mesh has ", mesh.normals.size(), " normals for ", n, " vertices"));
   }
   if (colors && mesh.colors.size() != n) {
-    throw Error(Str(path.string(), ": mesh has ", mesh.colors.size(), " colours for ", n, " vertices"));
+    throw Error(
+        Str(path.string(), ": mesh has ", mesh.colors.size(), " colours for ", n, " vertices"));
   }
   for (size_t i = 0; i < mesh.triangles.size(); ++i) {
     const Eigen::Vector3i& t = mesh.triangles[i];
@@ -135,15 +136,22 @@ void WritePly(const std::filesystem::path& path, const Mesh& mesh, PlyFormat for
   for (size_t i = 0; i < n; ++i) {
     if (binary) {
       for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.vertices[i][k]);
-      if (normals) for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.normals[i][k]);
-      if (colors) for (int k = 0; k < 3; ++k) AppendBinary<uint8_t>(out, mesh.colors[i][k]);
+      if (normals)
+        for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.normals[i][k]);
+      if (colors)
+        for (int k = 0; k < 3; ++k) AppendBinary<uint8_t>(out, mesh.colors[i][k]);
     } else {
       for (int k = 0; k < 3; ++k) {
         if (k) out += ' ';
         AppendFloat(out, mesh.vertices[i][k]);
       }
-      if (normals) for (int k = 0; k < 3; ++k) { out += ' '; AppendFloat(out, mesh.normals[i][k]); }
-      if (colors) for (int k = 0; k < 3; ++k) out += Str(' ', static_cast<int>(mesh.colors[i][k]));
+      if (normals)
+        for (int k = 0; k < 3; ++k) {
+          out += ' ';
+          AppendFloat(out, mesh.normals[i][k]);
+        }
+      if (colors)
+        for (int k = 0; k < 3; ++k) out += Str(' ', static_cast<int>(mesh.colors[i][k]));
       out += '\n';
     }
   }
@@ -186,12 +194,16 @@ Mesh ReadPly(const std::filesystem::path& path) {
     if (word == "format") {
       std::string fmt;
       in >> fmt;
-      if (fmt == "binary_little_endian") binary = true;
-      else if (fmt == "ascii") binary = false;
-      else throw Error(Str(name, ":", line_no, ": unsupported PLY format '", fmt, "'"));
+      if (fmt == "binary_little_endian")
+        binary = true;
+      else if (fmt == "ascii")
+        binary = false;
+      else
+        throw Error(Str(name, ":", line_no, ": unsupported PLY format '", fmt, "'"));
     } else if (word == "element") {
       Element e;
-      if (!(in >> e.name >> e.count)) throw Error(Str(name, ":", line_no, ": malformed element line"));
+      if (!(in >> e.name >> e.count))
+        throw Error(Str(name, ":", line_no, ": malformed element line"));
       elements.push_back(e);
     } else if (word == "property") {
       if (elements.empty()) throw Error(Str(name, ":", line_no, ": property before any element"));
@@ -220,11 +232,14 @@ Mesh ReadPly(const std::filesystem::path& path) {
   Cursor cursor(data, pos, binary, name);
   for (const Element& e : elements) {
     std::map<std::string, int> index;
-    for (size_t k = 0; k < e.properties.size(); ++k) index[e.properties[k].name] = static_cast<int>(k);
+    for (size_t k = 0; k < e.properties.size(); ++k)
+      index[e.properties[k].name] = static_cast<int>(k);
     const bool is_vertex = e.name == "vertex";
     const bool is_face = e.name == "face";
-    const bool has_normals = is_vertex && index.count("nx") && index.count("ny") && index.count("nz");
-    const bool has_colors = is_vertex && index.count("red") && index.count("green") && index.count("blue");
+    const bool has_normals =
+        is_vertex && index.count("nx") && index.count("ny") && index.count("nz");
+    const bool has_colors =
+        is_vertex && index.count("red") && index.count("green") && index.count("blue");
     if (is_vertex && !(index.count("x") && index.count("y") && index.count("z"))) {
       throw Error(Str(name, ": vertex element lacks x, y or z"));
     }

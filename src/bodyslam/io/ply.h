@@ -1,19 +1,18 @@
 // Triangle meshes and point clouds as PLY (binary little-endian or ASCII).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace bodyslam::io {
 
 struct Mesh {
   std::vector<Eigen::Vector3f> vertices;
-  std::vector<Eigen::Vector3f> normals;                // empty or one per vertex
-  std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;    // RGB; empty or one per vertex
-  std::vector<Eigen::Vector3i> triangles;              // vertex indices; empty for a point cloud
+  std::vector<Eigen::Vector3f> normals;              // empty or one per vertex
+  std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;  // RGB; empty or one per vertex
+  std::vector<Eigen::Vector3i> triangles;            // vertex indices; empty for a point cloud
 };
 
 enum class PlyFormat { kBinary, kAscii };

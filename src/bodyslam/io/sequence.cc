@@ -1,5 +1,7 @@
 #include "bodyslam/io/sequence.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -7,8 +9,6 @@
 #include <regex>
 #include <set>
 #include <system_error>
-
-#include <yaml-cpp/yaml.h>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/file_util.h"
@@ -24,10 +24,9 @@ namespace {
 const std::set<size_t> kDistortionSizes = {0, 4, 5, 8, 12, 14};
 
 // Image extensions OpenCV's imgcodecs reads (lower case).
-const std::set<std::string> kImageExtensions = {".png", ".jpg", ".jpeg", ".jpe", ".bmp", ".dib",
-                                                ".tif", ".tiff", ".webp", ".ppm", ".pgm", ".pbm",
-                                                ".pnm", ".pxm", ".sr", ".ras", ".jp2", ".exr",
-                                                ".hdr", ".pic", ".pfm"};
+const std::set<std::string> kImageExtensions = {
+    ".png", ".jpg", ".jpeg", ".jpe", ".bmp", ".dib", ".tif", ".tiff", ".webp", ".ppm", ".pgm",
+    ".pbm", ".pnm", ".pxm",  ".sr",  ".ras", ".jp2", ".exr", ".hdr",  ".pic",  ".pfm"};
 
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -38,7 +37,8 @@ bool IsImageFile(const fs::directory_entry& entry) {
   const std::string name = entry.path().filename().string();
   if (name.empty() || name[0] == '.') return false;
   std::error_code ec;
-  return entry.is_regular_file(ec) && kImageExtensions.count(Lower(entry.path().extension().string()));
+  return entry.is_regular_file(ec) &&
+         kImageExtensions.count(Lower(entry.path().extension().string()));
 }
 
 // Image files of `dir` sorted by file name, as paths relative to `root`.
@@ -69,7 +69,8 @@ T Scalar(const fs::path& path, const YAML::Node& node, const char* key) {
     return node.as<T>();
   } catch (const YAML::Exception&) {
     throw Error(Str(Where(path, node), ": key '", key, "': expected ",
-                    std::is_integral_v<T> ? "an integer" : "a number", ", got '", node.Scalar(), "'"));
+                    std::is_integral_v<T> ? "an integer" : "a number", ", got '", node.Scalar(),
+                    "'"));
   }
 }
 
@@ -115,7 +116,19 @@ void Intrinsics::Check(const std::string& where) const {
   for (double d : distortion) require(std::isfinite(d), "distortion", "must be finite");
 }
 
+static Intrinsics ReadIntrinsicsYaml(const fs::path& path);
+
 Intrinsics ReadIntrinsics(const fs::path& path) {
+  try {
+    return ReadIntrinsicsYaml(path);
+  } catch (const YAML::Exception& e) {  // anything yaml-cpp throws that was not caught below
+    const std::string where =
+        e.mark.line >= 0 ? Str(path.string(), ":", e.mark.line + 1) : path.string();
+    throw Error(Str(where, ": ", e.msg));
+  }
+}
+
+static Intrinsics ReadIntrinsicsYaml(const fs::path& path) {
   const std::string text = ReadFileToString(path);
   YAML::Node root;
   try {
@@ -137,7 +150,8 @@ Intrinsics ReadIntrinsics(const fs::path& path) {
   intr.fy = Scalar<double>(path, required("fy"), "fy");
   intr.cx = Scalar<double>(path, required("cx"), "cx");
   intr.cy = Scalar<double>(path, required("cy"), "cy");
-  if (const YAML::Node n = root["depth_unit_m"]) intr.depth_unit_m = Scalar<double>(path, n, "depth_unit_m");
+  if (const YAML::Node n = root["depth_unit_m"])
+    intr.depth_unit_m = Scalar<double>(path, n, "depth_unit_m");
   if (const YAML::Node n = root["fps"]) intr.fps = Scalar<double>(path, n, "fps");
   if (const YAML::Node n = root["num_frames"]) intr.num_frames = Scalar<int>(path, n, "num_frames");
   if (const YAML::Node n = root["distortion"]) {
@@ -146,8 +160,8 @@ Intrinsics ReadIntrinsics(const fs::path& path) {
     }
     for (const YAML::Node& v : n) intr.distortion.push_back(Scalar<double>(path, v, "distortion"));
   }
-  static const std::set<std::string> kKnown = {"width", "height", "fx", "fy", "cx", "cy",
-                                               "depth_unit_m", "fps", "num_frames", "distortion"};
+  static const std::set<std::string> kKnown = {
+      "width", "height", "fx", "fy", "cx", "cy", "depth_unit_m", "fps", "num_frames", "distortion"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     if (!kKnown.count(key)) {
@@ -194,9 +208,11 @@ Sequence Sequence::Open(const fs::path& folder_or_video, const fs::path& intrins
   seq.path_ = folder_or_video;
   std::error_code ec;
   if (fs::is_directory(folder_or_video, ec)) {
-    const fs::path intr_path = intrinsics.empty() ? folder_or_video / "intrinsics.yaml" : intrinsics;
+    const fs::path intr_path =
+        intrinsics.empty() ? folder_or_video / "intrinsics.yaml" : intrinsics;
     if (!fs::exists(intr_path, ec)) {
-      throw Error(Str(intr_path.string(), ": missing intrinsics file (a sequence folder needs "
+      throw Error(Str(intr_path.string(),
+                      ": missing intrinsics file (a sequence folder needs "
                       "intrinsics.yaml; an incomplete folder lacks it)"));
     }
     seq.intrinsics_ = ReadIntrinsics(intr_path);
@@ -216,8 +232,8 @@ Sequence Sequence::Open(const fs::path& folder_or_video, const fs::path& intrins
       for (size_t i = 0; i < seq.depth_files_.size(); ++i) {
         if (seq.depth_files_[i].stem() != seq.rgb_files_[i].stem()) {
           log::Warn(folder_or_video.string(), ": depth and rgb file names differ (",
-                    seq.depth_files_[i].generic_string(), " vs ", seq.rgb_files_[i].generic_string(),
-                    "); pairing them by order");
+                    seq.depth_files_[i].generic_string(), " vs ",
+                    seq.rgb_files_[i].generic_string(), "); pairing them by order");
           break;
         }
       }
@@ -233,8 +249,8 @@ Sequence Sequence::Open(const fs::path& folder_or_video, const fs::path& intrins
     }
     if (seq.intrinsics_.num_frames >= 0 &&
         static_cast<size_t>(seq.intrinsics_.num_frames) != seq.rgb_files_.size()) {
-      log::Warn(intr_path.string(), ": num_frames is ", seq.intrinsics_.num_frames, " but rgb/ holds ",
-                seq.rgb_files_.size(), " frames; using the frames found");
+      log::Warn(intr_path.string(), ": num_frames is ", seq.intrinsics_.num_frames,
+                " but rgb/ holds ", seq.rgb_files_.size(), " frames; using the frames found");
     }
     seq.intrinsics_.num_frames = static_cast<int>(seq.rgb_files_.size());
     return seq;
@@ -265,7 +281,8 @@ Sequence Sequence::Open(const fs::path& folder_or_video, const fs::path& intrins
   }
   seq.intrinsics_ = ReadIntrinsics(intr_path);
   seq.video_ = std::make_unique<VideoReader>(folder_or_video);
-  if (seq.video_->width() != seq.intrinsics_.width || seq.video_->height() != seq.intrinsics_.height) {
+  if (seq.video_->width() != seq.intrinsics_.width ||
+      seq.video_->height() != seq.intrinsics_.height) {
     throw Error(Str(folder_or_video.string(), ": frames are ", seq.video_->width(), "x",
                     seq.video_->height(), " but ", intr_path.string(), " says ",
                     seq.intrinsics_.width, "x", seq.intrinsics_.height));
@@ -343,7 +360,8 @@ void RemoveOwnFrames(const fs::path& dir) {
   if (!fs::is_directory(dir, ec)) return;
   std::vector<fs::path> stale;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    if (std::regex_match(entry.path().filename().string(), kFrameName)) stale.push_back(entry.path());
+    if (std::regex_match(entry.path().filename().string(), kFrameName))
+      stale.push_back(entry.path());
   }
   for (const fs::path& p : stale) fs::remove(p, ec);
 }
@@ -375,10 +393,12 @@ void SequenceWriter::Add(const cv::Mat& bgr, const cv::Mat& depth_m, double time
   if (!has_depth_) has_depth_ = has_depth;
   if (!has_pose_) has_pose_ = has_pose;
   if (*has_depth_ != has_depth) {
-    throw Error(Str(dir_.string(), ": depth/", name, ": either every frame has depth or none does"));
+    throw Error(
+        Str(dir_.string(), ": depth/", name, ": either every frame has depth or none does"));
   }
   if (*has_pose_ != has_pose) {
-    throw Error(Str(dir_.string(), ": frame ", count_, ": either every frame has a pose or none does"));
+    throw Error(
+        Str(dir_.string(), ": frame ", count_, ": either every frame has a pose or none does"));
   }
   if (!std::isfinite(timestamp)) {
     throw Error(Str(dir_.string(), ": frame ", count_, ": non-finite timestamp"));

@@ -3,15 +3,14 @@
 // an intrinsics file.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/io/trajectory.h"
@@ -23,10 +22,10 @@ class VideoReader;
 struct Intrinsics {
   int width = 0, height = 0;
   double fx = 0, fy = 0, cx = 0, cy = 0;
-  double depth_unit_m = 1e-4;       // metres per depth PNG unit
-  std::vector<double> distortion;   // OpenCV order k1 k2 p1 p2 [k3 ...]; empty = none
+  double depth_unit_m = 1e-4;      // metres per depth PNG unit
+  std::vector<double> distortion;  // OpenCV order k1 k2 p1 p2 [k3 ...]; empty = none
   double fps = 30.0;
-  int num_frames = -1;              // -1 = unknown
+  int num_frames = -1;  // -1 = unknown
   Eigen::Matrix3d K() const;
   // Throws Error naming `where` and the key when a value is out of range.
   void Check(const std::string& where) const;
@@ -90,12 +89,16 @@ class Sequence {
 // SEQ/groundtruth.txt and SEQ/intrinsics.yaml.
 class SequenceWriter {
  public:
-  // Creates dir/rgb (and dir/depth on the first depth frame). Does not clear an existing folder,
-  // but removes a stale dir/intrinsics.yaml so the folder reads as incomplete until Finish().
+  // Creates dir/rgb (and dir/depth on the first depth frame). In an existing folder it first
+  // removes dir/intrinsics.yaml (so the folder reads as incomplete until Finish()),
+  // dir/groundtruth.txt and the `NNNNNN.png` frames an earlier writer left in rgb/ and depth/;
+  // other files are left alone. Throws Error when the intrinsics are invalid.
   SequenceWriter(const std::filesystem::path& dir, const Intrinsics& intr);
 
   // bgr: CV_8UC3 of the intrinsics' size. depth_m: CV_32FC1 metres or empty (no depth; either
   // every frame has depth or none does). world_from_cam: either every frame has one or none.
+  // The timestamp is stored in groundtruth.txt, so only when poses are given; a folder without
+  // groundtruth.txt reads back with timestamps i / fps (DESIGN.md). Errors name the frame file.
   void Add(const cv::Mat& bgr, const cv::Mat& depth_m, double timestamp,
            const std::optional<geometry::Pose3>& world_from_cam);
 

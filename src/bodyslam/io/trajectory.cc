@@ -88,7 +88,8 @@ Trajectory ReadTumTrajectory(const std::filesystem::path& path) {
     q.normalize();
     StampedPose pose;
     pose.timestamp = v[0];
-    pose.world_from_cam = geometry::MakePose(q.toRotationMatrix(), Eigen::Vector3d(v[1], v[2], v[3]));
+    pose.world_from_cam =
+        geometry::MakePose(q.toRotationMatrix(), Eigen::Vector3d(v[1], v[2], v[3]));
     traj.push_back(pose);
   }
   return traj;

@@ -1,9 +1,9 @@
 #include "bodyslam/io/video.h"
 
-#include <system_error>
 #include <unistd.h>
 
 #include <opencv2/videoio.hpp>
+#include <system_error>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
@@ -66,7 +66,9 @@ void VideoReader::Reopen() {
   capture_ = std::make_unique<cv::VideoCapture>();
   bool opened = false;
   try {
-    opened = capture_->open(path_.string(), cv::CAP_ANY);
+    // FFmpeg first (it reads mp4/avi/mkv and reports frame counts); any other backend after.
+    opened = capture_->open(path_.string(), cv::CAP_FFMPEG) ||
+             capture_->open(path_.string(), cv::CAP_ANY);
   } catch (const cv::Exception& e) {
     throw Error(Str(path_.string(), ": cannot open video (", e.what(), ")"));
   }
@@ -110,8 +112,8 @@ VideoWriter::VideoWriter(const std::filesystem::path& path, double fps, cv::Size
     : path_(path), size_(size) {
   if (!(fps > 0)) throw Error(Str(path.string(), ": video fps must be > 0, got ", fps));
   if (size.width <= 0 || size.height <= 0) {
-    throw Error(Str(path.string(), ": video size must be positive, got ", size.width, "x",
-                    size.height));
+    throw Error(
+        Str(path.string(), ": video size must be positive, got ", size.width, "x", size.height));
   }
   // Same folder (so the final rename is atomic) and same extension (FFmpeg picks the container
   // from it).

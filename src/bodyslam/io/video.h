@@ -3,10 +3,12 @@
 
 #include <filesystem>
 #include <memory>
-
 #include <opencv2/core.hpp>
 
-namespace cv { class VideoCapture; class VideoWriter; }
+namespace cv {
+class VideoCapture;
+class VideoWriter;
+}  // namespace cv
 
 namespace bodyslam::io {
 

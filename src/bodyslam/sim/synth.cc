@@ -135,7 +135,8 @@ void SynthOptions::Check() const {
 
 namespace {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegToRad = kPi / 180.0;
 
 // s of the first camera: leaves room behind it so nothing visible lies outside the tables.
 double FirstCameraS(const SynthOptions& o) { return 2.0 * o.radius_max + 0.005; }
@@ -150,8 +151,8 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
   auto make_waves = [&](int count, double period) {
     std::vector<Wave> waves;
     for (int i = 0; i < count; ++i) {
-      Wave w{rng.Uniform(0.5, 1.0), 2.0 * M_PI / (period * rng.Uniform(0.6, 1.6)),
-             rng.Uniform(0, 2.0 * M_PI)};
+      Wave w{rng.Uniform(0.5, 1.0), 2.0 * kPi / (period * rng.Uniform(0.6, 1.6)),
+             rng.Uniform(0, 2.0 * kPi)};
       waves.push_back(w);
     }
     return waves;
@@ -177,7 +178,7 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
     cam.s = s0 + k * o.speed;
     cam.time = k / o.fps;
     const TubeScene::CentreFrame f = scene.Frame(cam.s);
-    const double psi = M_PI * eval(off_angle, cam.s) + 0.7;
+    const double psi = kPi * eval(off_angle, cam.s) + 0.7;
     const double mag =
         o.camera_offset * scene.BaseRadius(cam.s) * (0.6 + 0.4 * eval(off_mag, cam.s));
     const Eigen::Vector3d position = f.c + mag * (std::cos(psi) * f.n + std::sin(psi) * f.b);
@@ -218,6 +219,8 @@ RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const C
   const double tex_r = 0.5 * (o.radius_min + o.radius_max);
   constexpr double kReferenceDistance = 0.01;  // light_intensity is the brightness at 10 mm
   constexpr double kBumpDelta = 1e-4;          // finite-difference step of the relief, m
+  constexpr double kWhitePoint = 1.5;          // linear radiance that maps to full scale
+  const double kShoulderScale = 1.0 / (1.0 - std::exp(-kWhitePoint));
 
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
@@ -265,8 +268,10 @@ RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const C
         const double vignette = std::max(0.0, 1.0 - o.vignetting * r2 * std::sqrt(r2));
         cv::Vec3b& p = px[u];
         for (int c = 0; c < 3; ++c) {
-          // Soft shoulder (film-like) instead of a hard clip, then display gamma and noise.
-          const double exposed = 1.0 - std::exp(-colour[c] * vignette);
+          // Film-like soft shoulder reaching white at kWhitePoint (saturated highlights as in real
+          // endoscopy), then display gamma and noise.
+          const double exposed =
+              std::min(1.0, (1.0 - std::exp(-colour[c] * vignette)) * kShoulderScale);
           double y = std::pow(exposed, inv_gamma) + o.noise_sigma * rng.Gaussian();
           y = std::clamp(y, 0.0, 1.0);
           p[2 - c] = static_cast<uint8_t>(std::lround(255.0 * y));  // BGR
@@ -288,7 +293,7 @@ io::Mesh BuildMesh(const TubeScene& scene, const SynthOptions& o, double s_lo, d
   s_hi = std::min(scene.s_max(), s_hi + 2 * res);
   const int ns = std::max(2, static_cast<int>(std::ceil((s_hi - s_lo) / res)) + 1);
   const double r_big = o.radius_max * (1 + o.triangularity);
-  const int nt = std::max(16, static_cast<int>(std::ceil(2 * M_PI * r_big / res)));
+  const int nt = std::max(16, static_cast<int>(std::ceil(2 * kPi * r_big / res)));
   io::Mesh mesh;
   mesh.vertices.resize(static_cast<size_t>(ns) * nt);
   mesh.normals.resize(mesh.vertices.size());
@@ -299,7 +304,7 @@ io::Mesh BuildMesh(const TubeScene& scene, const SynthOptions& o, double s_lo, d
     for (int i = range.start; i < range.end; ++i) {
       const double s = std::min(s_hi, s_lo + i * (s_hi - s_lo) / (ns - 1));
       for (int j = 0; j < nt; ++j) {
-        const double th = 2 * M_PI * j / nt;
+        const double th = 2 * kPi * j / nt;
         const size_t k = static_cast<size_t>(i) * nt + j;
         mesh.vertices[k] = (world_from_scene * scene.Point(s, th, 0.0)).cast<float>();
         mesh.normals[k] = (Rw * scene.Normal(s, th, 0.0)).cast<float>();

@@ -41,7 +41,7 @@ struct SynthOptions {
   int64_t seed = 0;      // scene, trajectory and sensor-noise seed
   double fps = 30;       // frame rate (timestamps, video)
   double speed = 0.0025; // camera motion along the centreline, metres per frame
-  double wobble_deg = 4.0;      // amplitude of the camera's slow rotation wobble, degrees
+  double wobble_deg = 8.0;      // amplitude of the camera's slow rotation wobble, degrees
   double wobble_period = 40.0;  // typical period of the wobble, frames
   double camera_offset = 0.2;   // camera's distance from the centreline, fraction of the radius
 
@@ -54,7 +54,7 @@ struct SynthOptions {
   double fold_amplitude = 0.25;    // how far a haustral fold narrows the lumen, fraction of radius
   double fold_spacing = 0.025;     // distance between haustral folds
   int fold_sharpness = 6;          // fold profile exponent: higher = thinner ridges
-  double triangularity = 0.06;     // triangular cross-section (taeniae), fraction of radius
+  double triangularity = 0.04;     // triangular cross-section (taeniae), fraction of radius
   double deformation_amplitude = 0;// peristaltic wall motion, fraction of radius (0 = rigid)
   double deformation_period = 2.0; // period of the wall motion, seconds
 
@@ -62,17 +62,17 @@ struct SynthOptions {
   double texture_contrast = 0.3;   // mucosa mottling contrast (0 = flat colour)
   double vessel_density = 0.5;     // fraction of the wall carrying visible vessels (0..1)
   double vessel_contrast = 0.6;    // darkness of the vessels (0..1)
-  double light_intensity = 1.2;    // exposure: white wall facing the camera at 10 mm
+  double light_intensity = 4.0;    // exposure: white wall facing the camera at 10 mm
   double light_falloff = 2.0;      // distance exponent of the light falloff (2 = inverse square)
-  double specular_strength = 0.35; // Blinn-Phong specular weight (wet mucosa)
-  double specular_shininess = 60;  // Blinn-Phong exponent
-  double bump_strength = 0.35;     // shading-only micro relief (breaks highlights into glints)
+  double specular_strength = 1.2;  // Blinn-Phong specular weight (wet mucosa)
+  double specular_shininess = 80;  // Blinn-Phong exponent
+  double bump_strength = 0.7;      // shading-only micro relief (breaks highlights into glints)
   double vignetting = 0.5;         // brightness lost in the image corners (0..1)
   double noise_sigma = 0.006;      // Gaussian sensor noise, fraction of full scale
   double gamma = 2.2;              // display gamma
 
   // --- Outputs ---
-  double max_depth = 0.5;          // rays stop here; no surface within it = depth 0, black
+  double max_depth = 0.3;          // rays stop here; no surface within it = depth 0, black
   double depth_unit_m = 1e-5;      // metres per depth PNG unit (0.655 m fits 16 bits)
   double mesh_resolution = 0.001;  // mesh.ply vertex spacing along and around the tube
   bool video = false;              // also write rgb.mp4

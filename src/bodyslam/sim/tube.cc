@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Geometry>
 
 #include "bodyslam/core/error.h"
 
 namespace bodyslam::sim {
-long g_locate_calls = 0, g_locate_iters = 0, g_steps = 0;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -16,6 +16,9 @@ constexpr double kTwoPi = 2.0 * kPi;
 // Smallest ray step (metres): sphere tracing slows down geometrically near the wall; a sign change
 // is then bracketed and refined. Only wall features thinner than this along the ray can be missed.
 constexpr double kMinStep = 2e-5;
+// Largest part of an accelerated ray step not certified free of wall (see Intersect).
+constexpr double kGapTolerance = 2e-4;
+constexpr double kOverRelaxation = 1.6;
 // Safety factor on the sampled derivative bounds of the radius.
 constexpr double kLipschitzSafety = 1.25;
 // Wavelength (m) of the peristaltic wave when the wall deforms.
@@ -55,6 +58,12 @@ Eigen::Vector3d TangentFromAngles(double yaw, double pitch) {
 inline double Smoothstep(double e0, double e1, double x) {
   const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
   return t * t * (3.0 - 2.0 * t);
+}
+
+// Cubic Hermite interpolation of a scalar with derivatives (per metre) on a segment of length h.
+inline double HermiteScalar(double u, double a, double da, double b, double db, double h) {
+  const double u2 = u * u, u3 = u2 * u;
+  return (2 * u3 - 3 * u2 + 1) * a + (-2 * u3 + 3 * u2) * b + h * ((u3 - 2 * u2 + u) * da + (u3 - u2) * db);
 }
 
 inline double IntPow(double x, int n) {
@@ -121,11 +130,20 @@ TubeScene::TubeScene(const SynthOptions& options, double length)
     }
     node.c = c;
     node.t = tangent(s).normalized();
-    node.r_base = o_.radius_min +
-                  (o_.radius_max - o_.radius_min) * (0.5 + 0.5 * EvalWaves(radius_waves, s));
+    auto r_base = [&](double x) {
+      return o_.radius_min +
+             (o_.radius_max - o_.radius_min) * (0.5 + 0.5 * EvalWaves(radius_waves, x));
+    };
     // Folds at integer fold_phase; the jitter (<= 0.25 / (2 pi) of a period per radian) keeps
     // the phase monotonic.
-    node.fold_phase = s / o_.fold_spacing + 0.25 * EvalWaves(fold_jitter, s);
+    auto fold_phase = [&](double x) {
+      return x / o_.fold_spacing + 0.25 * EvalWaves(fold_jitter, x);
+    };
+    constexpr double h = 1e-6;
+    node.r_base = r_base(s);
+    node.dr_base = (r_base(s + h) - r_base(s - h)) / (2 * h);
+    node.fold_phase = fold_phase(s);
+    node.dfold_phase = (fold_phase(s + h) - fold_phase(s - h)) / (2 * h);
     const double twist = 0.4 * EvalWaves(twist_waves, s);
     node.tri_cos = std::cos(3.0 * (tri_phase0 + twist));
     node.tri_sin = std::sin(3.0 * (tri_phase0 + twist));
@@ -159,8 +177,9 @@ TubeScene::TubeScene(const SynthOptions& options, double length)
                           o_.radius_max, " m (need curvature * radius_max <= 0.7)"));
   }
 
-  // Sampled bounds of the radius and its derivatives, for conservative ray steps.
-  double floor = 1e9, max_rs = 0, max_rth = 0, max_r = 0;
+  // Sampled bounds of the radius and its derivatives, per node, for conservative ray steps.
+  double max_rs = 0, max_rth = 0, max_r = 0, floor = 1e9;
+  std::vector<double> node_rmin(n, 1e9), node_rs(n, 0.0);
   std::vector<double> times = {0.0};
   if (o_.deformation_amplitude > 0) {
     for (int k = 1; k < 8; ++k) times.push_back(o_.deformation_period * k / 8.0);
@@ -174,27 +193,45 @@ TubeScene::TubeScene(const SynthOptions& options, double length)
       const double ct = std::cos(th), st = std::sin(th);
       for (double t : times) {
         const double r = Radius(s, ct, st, t);
-        floor = std::min(floor, r);
+        node_rmin[i] = std::min(node_rmin[i], r);
         max_r = std::max(max_r, r);
-        if (i > 0 && i + 1 < n) {
-          max_rs = std::max(max_rs, std::abs(Radius(s + es, ct, st, t) -
-                                             Radius(s - es, ct, st, t)) / (2 * es));
-        }
+        const double lo = std::max(s - es, 0.0), hi = std::min(s + es, (n - 1) * ds_);
+        node_rs[i] = std::max(node_rs[i], std::abs(Radius(hi, ct, st, t) -
+                                                   Radius(lo, ct, st, t)) / (hi - lo));
         max_rth = std::max(max_rth, std::abs(Radius(s, std::cos(th + eth), std::sin(th + eth), t) -
                                              Radius(s, std::cos(th - eth), std::sin(th - eth), t)) /
                                         (2 * eth));
       }
     }
+    floor = std::min(floor, node_rmin[i]);
+    max_rs = std::max(max_rs, node_rs[i]);
   }
-  radius_floor_ = 0.98 * floor;
-  // |grad s*| <= 1 / (1 - kappa rho) near the wall.
-  const double ds_dx = 1.0 / std::max(0.2, 1.0 - max_curvature_ * 1.2 * max_r);
-  lip_s_ = kLipschitzSafety * max_rs * ds_dx;
+  // |grad s*| <= 1 / (1 - kappa rho) for rho up to the largest radius (with margin).
+  s_reach_ = std::max(0.1, 1.0 - max_curvature_ * 1.2 * max_r);
+  const double ds_dx = 1.0 / s_reach_;
   lip_theta_ = kLipschitzSafety * max_rth;
+  // Between nodes the radius can dip below the sampled minimum by at most max_rs * ds / 2.
+  radius_floor_ = 0.98 * (floor - max_rs * ds_);
+  lip_s_ = kLipschitzSafety * max_rs * ds_dx;
+  // Windowed versions: within +-kWindow[w] of a node (in s) the radius stays above
+  // window_floor_[w][i] and |dr/ds| below window_lip_s_[w][i] / (safety * ds_dx).
+  for (int w = 0; w < kWindows; ++w) {
+    const int k = static_cast<int>(std::ceil(kWindow[w] / ds_)) + 1;
+    window_floor_[w].assign(n, 0.0);
+    window_lip_s_[w].assign(n, 0.0);
+    for (int i = 0; i < n; ++i) {
+      double mn = 1e9, mx = 0;
+      for (int j = std::max(0, i - k); j <= std::min(n - 1, i + k); ++j) {
+        mn = std::min(mn, node_rmin[j]);
+        mx = std::max(mx, node_rs[j]);
+      }
+      window_floor_[w][i] = 0.98 * (mn - mx * ds_);
+      window_lip_s_[w][i] = kLipschitzSafety * mx * ds_dx;
+    }
+  }
 }
 
-void TubeScene::Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Eigen::Vector3d* ddc,
-                       Node* scalars) const {
+void TubeScene::Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Node* scalars) const {
   const int n = static_cast<int>(nodes_.size());
   double x = (s - s0_) / ds_;
   int i = static_cast<int>(std::floor(x));
@@ -213,15 +250,12 @@ void TubeScene::Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Eigen:
                  d11 = 3 * u2 - 2 * u;
     *dc = (d00 * a.c + d01 * b.c) / ds_ + d10 * a.t + d11 * b.t;
   }
-  if (ddc) {
-    const double e00 = 12 * u - 6, e10 = 6 * u - 4, e01 = -12 * u + 6, e11 = 6 * u - 2;
-    *ddc = (e00 * a.c + e01 * b.c) / (ds_ * ds_) + (e10 * a.t + e11 * b.t) / ds_;
-  }
   if (scalars) {
     const double w = u;
     scalars->n = (1 - w) * a.n + w * b.n;
-    scalars->r_base = (1 - w) * a.r_base + w * b.r_base;
-    scalars->fold_phase = (1 - w) * a.fold_phase + w * b.fold_phase;
+    scalars->r_base = HermiteScalar(w, a.r_base, a.dr_base, b.r_base, b.dr_base, ds_);
+    scalars->fold_phase =
+        HermiteScalar(w, a.fold_phase, a.dfold_phase, b.fold_phase, b.dfold_phase, ds_);
     scalars->tri_cos = (1 - w) * a.tri_cos + w * b.tri_cos;
     scalars->tri_sin = (1 - w) * a.tri_sin + w * b.tri_sin;
     scalars->gap_cos = (1 - w) * a.gap_cos + w * b.gap_cos;
@@ -233,7 +267,7 @@ TubeScene::CentreFrame TubeScene::Frame(double s) const {
   CentreFrame f;
   Eigen::Vector3d dc;
   Node sc;
-  Interp(s, &f.c, &dc, nullptr, &sc);
+  Interp(s, &f.c, &dc, &sc);
   f.t = dc.normalized();
   f.n = (sc.n - sc.n.dot(f.t) * f.t).normalized();
   f.b = f.t.cross(f.n);
@@ -262,20 +296,25 @@ double TubeScene::RadiusFromScalars(const Node& nd, double s, double ct, double 
 
 double TubeScene::Radius(double s, double ct, double st, double time) const {
   Node sc;
-  Interp(s, nullptr, nullptr, nullptr, &sc);
+  Interp(s, nullptr, nullptr, &sc);
   return RadiusFromScalars(sc, s, ct, st, time);
 }
 
 double TubeScene::BaseRadius(double s) const {
   Node sc;
-  Interp(s, nullptr, nullptr, nullptr, &sc);
+  Interp(s, nullptr, nullptr, &sc);
   return sc.r_base;
 }
 
 Eigen::Vector3d TubeScene::Point(double s, double theta, double time) const {
-  const CentreFrame f = Frame(s);
+  Eigen::Vector3d c, dc;
+  Node sc;
+  Interp(s, &c, &dc, &sc);
+  const Eigen::Vector3d t = dc.normalized();
+  const Eigen::Vector3d n = (sc.n - sc.n.dot(t) * t).normalized();
+  const Eigen::Vector3d b = t.cross(n);
   const double ct = std::cos(theta), st = std::sin(theta);
-  return f.c + Radius(s, ct, st, time) * (ct * f.n + st * f.b);
+  return c + RadiusFromScalars(sc, s, ct, st, time) * (ct * n + st * b);
 }
 
 Eigen::Vector3d TubeScene::Normal(double s, double theta, double time) const {
@@ -289,35 +328,63 @@ Eigen::Vector3d TubeScene::Normal(double s, double theta, double time) const {
 }
 
 TubeScene::Local TubeScene::Locate(const Eigen::Vector3d& x, double s_guess, double time) const {
+  // Newton on g(s) = (x - c(s)) . c'(s) (zero at the closest centreline point), with the Hermite
+  // segment evaluated inline: this is the renderer's innermost loop.
   Local l;
-  double s = s_guess;
   const double lo = s_min(), hi = s_max();
+  const int n_nodes = static_cast<int>(nodes_.size());
+  double s = s_guess;
   Eigen::Vector3d c, dc, ddc;
-  ++g_locate_calls;
+  double step = 0;
+  int i = 0;
+  double u = 0;
   for (int it = 0; it < 30; ++it) {
-    ++g_locate_iters;
-    Interp(s, &c, &dc, &ddc, nullptr);
+    const double xi = (s - s0_) / ds_;
+    i = std::clamp(static_cast<int>(std::floor(xi)), 0, n_nodes - 2);
+    u = xi - i;
+    const Node& a = nodes_[i];
+    const Node& b = nodes_[i + 1];
+    const double u2 = u * u, u3 = u2 * u;
+    c = (2 * u3 - 3 * u2 + 1) * a.c + (-2 * u3 + 3 * u2) * b.c +
+        ds_ * ((u3 - 2 * u2 + u) * a.t + (u3 - u2) * b.t);
+    const double k6 = 6 * u2 - 6 * u;
+    dc = (k6 * (a.c - b.c)) / ds_ + (3 * u2 - 4 * u + 1) * a.t + (3 * u2 - 2 * u) * b.t;
+    ddc = ((12 * u - 6) * (a.c - b.c)) / (ds_ * ds_) + ((6 * u - 4) * a.t + (6 * u - 2) * b.t) / ds_;
     const Eigen::Vector3d d = x - c;
     const double g = d.dot(dc);
-    double dg = -dc.squaredNorm() + d.dot(ddc);
-    if (dg > -0.25 * dc.squaredNorm()) dg = -dc.squaredNorm();  // keep Newton pointed forward
-    double step = -g / dg;
-    step = std::clamp(step, -0.01, 0.01);
+    const double dc2 = dc.squaredNorm();
+    double dg = -dc2 + d.dot(ddc);
+    if (dg > -0.25 * dc2) dg = -dc2;  // keep Newton pointed forward
+    step = std::clamp(-g / dg, -0.01, 0.01);
     s += step;
     if (s < lo || s > hi) return l;  // left the tabulated tube
-    if (std::abs(step) < 1e-11) break;
+    // Newton converges quadratically: after a step below 1e-6 m the error is
+    // ~|g''/2g'| step^2 < 1e-10 m (|g''/g'| is about the curvature, tens per metre).
+    if (std::abs(step) < 1e-6) break;
   }
+  // First-order update of c, c' to the final s (the error is O(step^2) < 1e-13 m).
+  c += step * dc;
+  dc += step * ddc;
+  const double w = std::clamp((s - s0_) / ds_ - i, 0.0, 1.0);
+  const Node& a = nodes_[i];
+  const Node& b = nodes_[i + 1];
   Node sc;
-  Interp(s, &c, &dc, nullptr, &sc);
+  sc.n = (1 - w) * a.n + w * b.n;
+  sc.r_base = HermiteScalar(w, a.r_base, a.dr_base, b.r_base, b.dr_base, ds_);
+  sc.fold_phase = HermiteScalar(w, a.fold_phase, a.dfold_phase, b.fold_phase, b.dfold_phase, ds_);
+  sc.tri_cos = (1 - w) * a.tri_cos + w * b.tri_cos;
+  sc.tri_sin = (1 - w) * a.tri_sin + w * b.tri_sin;
+  sc.gap_cos = (1 - w) * a.gap_cos + w * b.gap_cos;
+  sc.gap_sin = (1 - w) * a.gap_sin + w * b.gap_sin;
   const Eigen::Vector3d t = dc.normalized();
   const Eigen::Vector3d nn = (sc.n - sc.n.dot(t) * t).normalized();
   const Eigen::Vector3d bb = t.cross(nn);
   const Eigen::Vector3d d = x - c;
-  const double a = d.dot(nn), b = d.dot(bb);
-  l.rho = std::hypot(a, b);
+  const double pa = d.dot(nn), pb = d.dot(bb);
+  l.rho = std::sqrt(pa * pa + pb * pb);
   if (l.rho > 1e-15) {
-    l.cos_th = a / l.rho;
-    l.sin_th = b / l.rho;
+    l.cos_th = pa / l.rho;
+    l.sin_th = pb / l.rho;
   }
   l.s = s;
   l.f = RadiusFromScalars(sc, s, l.cos_th, l.sin_th, time) - l.rho;
@@ -326,29 +393,73 @@ TubeScene::Local TubeScene::Locate(const Eigen::Vector3d& x, double s_guess, dou
 }
 
 double TubeScene::ImplicitStep(const Local& l) const {
-  // Two lower bounds on the distance to the wall: (1) every wall point has rho >= radius_floor and
-  // rho is 1-Lipschitz; (2) F(x) / sup|grad F| over the ball of radius F around x, with
-  // |grad F| <= 1 + |dr/ds| |grad s*| + |dr/dtheta| / rho and rho >= rho(x) - F in that ball.
-  double step = radius_floor_ - l.rho;
-  const double rho_lo = l.rho - l.f;
-  if (rho_lo > 1e-9) {
-    const double lip = 1.0 + lip_s_ + lip_theta_ / rho_lo;
-    step = std::max(step, l.f / lip);
+  // Lower bounds on the distance from x to the wall, each valid on its own (the largest is used):
+  // (1) Every wall point has rho >= floor and rho is 1-Lipschitz, so the distance is at least
+  //     floor - rho. Windowed: wall points within d of x have |s - s*(x)| <= d / s_reach, so with
+  //     the floor of a window of half-width W around s*(x) the bound is min(floor_W - rho,
+  //     W s_reach).
+  // (2) |F| / sup |grad F| over a ball of radius d: |grad F| <= 1 + |dr/ds| |grad s*| +
+  //     |dr/dtheta| / rho with rho >= rho(x) - d in the ball, so any d <= g(d) = |F| / (1 +
+  //     lip_s + lip_theta / (rho - d)) is safe; g is decreasing, hence min(d1, g(d1)) is safe for
+  //     any d1 (here d1 = min(g(0), rho / 2, W s_reach)). Also windowed (lip_s of the window).
+  // Valid inside the wall too (there bound (1) is negative and unused).
+  const double f = std::abs(l.f);
+  const int i = std::clamp(static_cast<int>((l.s - s0_) / ds_ + 0.5), 0,
+                           static_cast<int>(nodes_.size()) - 1);
+  double best = radius_floor_ - l.rho;
+  auto lipschitz_bound = [&](double lip_s, double cap) {
+    const double a = 1.0 + lip_s;
+    auto g = [&](double d) {
+      const double rho_lo = l.rho - d;
+      return rho_lo > 1e-12 ? f / (a + lip_theta_ / rho_lo) : 0.0;
+    };
+    const double d1 = std::min({g(0.0), 0.5 * l.rho, cap});
+    return std::min(d1, g(d1));
+  };
+  best = std::max(best, lipschitz_bound(lip_s_, std::numeric_limits<double>::infinity()));
+  for (int w = 0; w < kWindows; ++w) {
+    const double cap = kWindow[w] * s_reach_;
+    best = std::max(best, std::min(window_floor_[w][i] - l.rho, cap));
+    best = std::max(best, lipschitz_bound(window_lip_s_[w][i], cap));
   }
-  return std::max(step, kMinStep);
+  return best;
 }
 
 bool TubeScene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double z_near,
                           double z_far, double s_guess, double time, Hit* hit) const {
+  // Sphere tracing with certified steps, accelerated two ways: over-relaxation (a step of 1.6x the
+  // certified clearance) and, when approaching the wall, a secant prediction of the crossing. An
+  // accelerated step is kept only when the part of it not certified by the clearance balls at its
+  // two ends is at most kGapTolerance; otherwise it is retried with the certified step. A wall
+  // feature can therefore be missed only if it fits inside such a gap (a fold crest grazed by less
+  // than a few micrometres).
   const double dir_len = dir.norm();
   double z0 = z_near;
   Local l0 = Locate(origin + z0 * dir, s_guess, time);
   if (!l0.valid || l0.f <= 0) return false;
+  double r0 = ImplicitStep(l0);
+  double z_prev = z0, f_prev = std::numeric_limits<double>::infinity();
+  bool accelerate = true;
   while (z0 < z_far) {
-    const double z1 = std::min(z_far, z0 + ImplicitStep(l0) / dir_len);
-    ++g_steps;
-    Local l1 = Locate(origin + z1 * dir, l0.s, time);
+    double step = r0;
+    if (accelerate) {
+      step = kOverRelaxation * r0;
+      if (l0.f < f_prev && std::isfinite(f_prev)) {
+        const double to_root = (z0 - z_prev) * dir_len * l0.f / (f_prev - l0.f);
+        step = std::max(step, std::min(1.02 * to_root + 1e-6, r0 + kGapTolerance));
+      }
+    }
+    step = std::max(step, kMinStep);
+    const double z1 = std::min(z_far, z0 + step / dir_len);
+    const Local l1 = Locate(origin + z1 * dir, l0.s, time);
     if (!l1.valid) return false;
+    const double r1 = ImplicitStep(l1);
+    const double span = (z1 - z0) * dir_len;
+    if (span > std::max(r0, kMinStep) && span - r0 - r1 > kGapTolerance) {
+      accelerate = false;  // uncertified: retry from z0 with the certified step
+      continue;
+    }
+    accelerate = true;
     if (l1.f <= 0) {
       // Bracketed: F(z0) > 0 >= F(z1). Illinois regula falsi down to kRootTolerance.
       double a = z0, fa = l0.f, b = z1, fb = l1.f;
@@ -373,7 +484,8 @@ bool TubeScene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& 
           if (side == -1) fa *= 0.5;
           side = -1;
         }
-        if (std::abs(lz.f) < 1e-11) break;
+        // |grad F| >= 1 near the wall, so |F| < 1e-9 puts the point within 1e-9 m of it.
+        if (std::abs(lz.f) < 1e-9) break;
       }
       hit->z = z;
       hit->point = origin + z * dir;
@@ -381,8 +493,11 @@ bool TubeScene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& 
       hit->theta = std::atan2(lz.sin_th, lz.cos_th);
       return true;
     }
+    z_prev = z0;
+    f_prev = l0.f;
     z0 = z1;
     l0 = l1;
+    r0 = r1;
   }
   return false;
 }
@@ -406,7 +521,7 @@ Eigen::Vector3d TubeScene::Albedo(double s, double theta) const {
 Eigen::Vector3d TubeScene::AlbedoFiltered(double s, double theta, double fp) const {
   const double qx = s, qy = tex_radius_ * std::cos(theta), qz = tex_radius_ * std::sin(theta);
   // Base mucosa colour (linear RGB; about sRGB (205, 108, 96)).
-  Eigen::Vector3d a(0.61, 0.15, 0.115);
+  Eigen::Vector3d a(0.70, 0.18, 0.125);
   const double contrast = o_.texture_contrast;
   // Mottling: fBm with wavelengths 8 mm .. 0.5 mm, each octave faded by the footprint.
   double mottle = 0, norm = 0, amp = 1, lambda = 0.008;
@@ -442,9 +557,17 @@ Eigen::Vector3d TubeScene::AlbedoFiltered(double s, double theta, double fp) con
                                    {0.0018, 0.00008, 0.45}};
       for (int k = 0; k < 3; ++k) {
         const double lam = layers[k][0], half = layers[k][1];
-        const double nv = vessel_noise_(wx / lam - 5.0 * k, wy / lam + 9.0 * k, wz / lam + 2.0 * k);
-        // |n| / |grad n| with |grad n| ~ 1.8 per lattice unit: distance to the curve in metres.
-        const double dist = std::abs(nv) * lam / 1.8;
+        auto field = [&](double x, double y, double z) {
+          return vessel_noise_(x / lam - 5.0 * k, y / lam + 9.0 * k, z / lam + 2.0 * k);
+        };
+        const double nv = field(wx, wy, wz);
+        // Distance to the zero set ~ |n| / |grad n|, the gradient along the surface by finite
+        // differences (s and the circumferential direction).
+        const double h = 0.1 * lam;
+        const double gs = (field(wx + h, wy, wz) - nv) / h;
+        const double gt = (field(wx, wy - h * std::sin(theta), wz + h * std::cos(theta)) - nv) / h;
+        const double grad = std::max(std::sqrt(gs * gs + gt * gt), 0.3 / lam);
+        const double dist = std::abs(nv) / grad;
         const double soft = std::max(fp, 0.35 * half);
         double c = std::clamp((half + 0.5 * soft - dist) / soft, 0.0, 1.0);
         c *= std::min(1.0, 2.0 * half / soft);  // thin lines fade rather than alias

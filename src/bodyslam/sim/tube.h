@@ -12,6 +12,7 @@
 // synth.cc re-expresses everything in the first camera's frame.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include <Eigen/Core>
@@ -82,12 +83,12 @@ class TubeScene {
     Eigen::Vector3d c, t, n;
     double r_base;      // mean radius
     double fold_phase;  // fold index coordinate: folds at integer values
+    double dr_base = 0, dfold_phase = 0;  // their derivatives in s (cubic Hermite: C1 in s)
     double tri_cos, tri_sin;    // cos/sin of 3 * (orientation of the triangular section)
     double gap_cos, gap_sin;    // cos/sin of 3 * (orientation of the fold gaps)
   };
   // Interpolates the node tables at s (clamped to the range).
-  void Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Eigen::Vector3d* ddc,
-              Node* scalars) const;
+  void Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Node* scalars) const;
   double RadiusFromScalars(const Node& n, double s, double cos_th, double sin_th,
                            double time) const;
   double ImplicitStep(const Local& l) const;
@@ -97,6 +98,11 @@ class TubeScene {
   std::vector<Node> nodes_;
   double radius_floor_ = 0, max_curvature_ = 0;
   double lip_s_ = 1, lip_theta_ = 1;  // bounds of |dr/ds| |grad s*| and |dr/dtheta|
+  double s_reach_ = 1;  // 1 / sup |grad s*|: a ball of radius d spans at most d / s_reach_ in s
+  // Windowed bounds (half-widths kWindow, metres of arc length) for longer certified steps.
+  static constexpr int kWindows = 4;
+  static constexpr double kWindow[kWindows] = {0.002, 0.006, 0.02, 0.06};
+  std::vector<double> window_floor_[kWindows], window_lip_s_[kWindows];
   double tex_radius_ = 0.0175;  // nominal radius that maps theta to metres for the texture
   GradientNoise3 tex_noise_, vessel_noise_, relief_noise_;
 };

@@ -15,6 +15,7 @@
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
 #include "bodyslam/io/sequence.h"
+#include "bodyslam/models/posenet/frame_input.h"
 
 namespace bodyslam::training {
 namespace fs = std::filesystem;
@@ -31,14 +32,6 @@ uint64_t SplitMix64(uint64_t x) {
 uint64_t MixSeed(uint64_t seed, int64_t a, int64_t b) {
   return SplitMix64(SplitMix64(SplitMix64(seed) ^ static_cast<uint64_t>(a)) ^
                     static_cast<uint64_t>(b));
-}
-
-// Size of a frame after the optional shorter-side resize.
-cv::Size ResizedSize(int width, int height, int resize_shorter) {
-  if (resize_shorter <= 0) return {width, height};
-  const double scale = static_cast<double>(resize_shorter) / std::min(width, height);
-  return {std::max(1, static_cast<int>(std::lround(width * scale))),
-          std::max(1, static_cast<int>(std::lround(height * scale)))};
 }
 
 }  // namespace
@@ -82,7 +75,7 @@ PairDataset::PairDataset(const std::vector<fs::path>& sources, const DataOptions
   for (size_t s = 0; s < sources_.size(); ++s) {
     auto sequence = std::make_unique<io::Sequence>(io::Sequence::Open(sources_[s]));
     const io::Intrinsics& intr = sequence->intrinsics();
-    const cv::Size size = ResizedSize(intr.width, intr.height, options.resize_shorter);
+    const cv::Size size = models::ResizedFrameSize(intr.width, intr.height, options.resize_shorter);
     if (size.width < options.crop || size.height < options.crop)
       throw ConfigError("data.crop",
                         Str("crop ", options.crop, " is larger than the frames of '",
@@ -106,21 +99,12 @@ std::vector<std::string> PairDataset::skipped() const {
 
 namespace {
 
-// Decode + resize + centre crop + BGR->RGB, into `out` (crop*crop*3).
+// Decode + the pose network's preprocessing (resize, centre crop, BGR->RGB), into `out`.
 void PrepareFrame(io::Sequence& sequence, int frame, const DataOptions& o, uint8_t* out) {
-  cv::Mat bgr = sequence.Rgb(static_cast<size_t>(frame));
-  const cv::Size size = ResizedSize(bgr.cols, bgr.rows, o.resize_shorter);
-  if (size != bgr.size()) {
-    cv::Mat resized;
-    cv::resize(bgr, resized, size, 0, 0, cv::INTER_AREA);
-    bgr = resized;
-  }
-  if (bgr.cols < o.crop || bgr.rows < o.crop)
+  const cv::Mat bgr = sequence.Rgb(static_cast<size_t>(frame));
+  if (!models::CropFrameRgb(bgr, {o.crop, o.resize_shorter}, out))
     throw Error(Str(sequence.FrameName(frame), ": frame ", bgr.cols, "x", bgr.rows,
                     " is smaller than data.crop ", o.crop));
-  const cv::Rect roi((bgr.cols - o.crop) / 2, (bgr.rows - o.crop) / 2, o.crop, o.crop);
-  cv::Mat rgb(o.crop, o.crop, CV_8UC3, out);
-  cv::cvtColor(bgr(roi), rgb, cv::COLOR_BGR2RGB);
 }
 
 void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b) {

@@ -45,7 +45,8 @@ TEST(CycleVOLosses, ImageL1HandComputed) {
 
 TEST(CycleVOLosses, ChordalOfKnownRotations) {
   // ||I - R(theta)||_F = 2 sqrt(2) |sin(theta / 2)|: 2 at 90 degrees, 2 sqrt(2) at 180.
-  const torch::Tensor R = torch::stack({torch::eye(3, torch::kDouble), torch::eye(3, torch::kDouble)});
+  const torch::Tensor R =
+      torch::stack({torch::eye(3, torch::kDouble), torch::eye(3, torch::kDouble)});
   const torch::Tensor R_hat = torch::stack({Rz(M_PI / 2), Rx(M_PI)});
   EXPECT_NEAR(Value(ChordalLoss(R, R_hat, false)), (2.0 + 2.0 * std::sqrt(2.0)) / 2, 1e-9);
   EXPECT_NEAR(Value(ChordalLoss(R, R_hat, true)), (4.0 + 8.0) / 2, 1e-9);
@@ -74,7 +75,8 @@ TEST(CycleVOLosses, TranslationL1SumsComponentsAndAveragesTheBatch) {
 
 TEST(CycleVOLosses, AuthorsVariantsHandComputed) {
   // Quaternions are normalised first: (1,0,0,0) vs (0,3,0,0) -> |(1,-1,0,0)| = sqrt(2).
-  const torch::Tensor q = torch::tensor({{1.0, 0.0, 0.0, 0.0}, {0.0, 0.0, 2.0, 0.0}}, torch::kDouble);
+  const torch::Tensor q =
+      torch::tensor({{1.0, 0.0, 0.0, 0.0}, {0.0, 0.0, 2.0, 0.0}}, torch::kDouble);
   const torch::Tensor q_hat =
       torch::tensor({{0.0, 3.0, 0.0, 0.0}, {0.0, 0.0, 0.5, 0.0}}, torch::kDouble);
   EXPECT_NEAR(Value(QuaternionDistance(q, q_hat)), (std::sqrt(2.0) + 0.0) / 2, 1e-6);
@@ -86,9 +88,10 @@ TEST(CycleVOLosses, AuthorsVariantsHandComputed) {
 
 TEST(CycleVOLosses, PoseCycleFollowsTheOptions) {
   const RelativePose real = PoseFromMatrix(
-      torch::cat({torch::cat({Rz(M_PI / 2), torch::tensor({{1.0}, {2.0}, {3.0}}, torch::kDouble)}, 1),
-                  torch::tensor({{0.0, 0.0, 0.0, 1.0}}, torch::kDouble)},
-                 0)
+      torch::cat(
+          {torch::cat({Rz(M_PI / 2), torch::tensor({{1.0}, {2.0}, {3.0}}, torch::kDouble)}, 1),
+           torch::tensor({{0.0, 0.0, 0.0, 1.0}}, torch::kDouble)},
+          0)
           .unsqueeze(0));
   const RelativePose rec = IdentityPose(1, torch::TensorOptions().dtype(torch::kDouble));
   LossOptions options;  // chordal + l1
@@ -218,8 +221,9 @@ TEST(CycleVOStep, GradientsReachWhatTrainsAndNothingElse) {
     }
   }
 
-  const torch::Tensor loss_d = DiscriminatorLoss(m.d_a->forward(f1), m.d_a->forward(l.fake1.detach())) +
-                               DiscriminatorLoss(m.d_b->forward(f2), m.d_b->forward(l.fake2.detach()));
+  const torch::Tensor loss_d =
+      DiscriminatorLoss(m.d_a->forward(f1), m.d_a->forward(l.fake1.detach())) +
+      DiscriminatorLoss(m.d_b->forward(f2), m.d_b->forward(l.fake2.detach()));
   loss_d.backward();
   for (const auto* d : {&m.d_a, &m.d_b}) {
     for (const auto& p : (*d)->named_parameters()) {

@@ -101,8 +101,8 @@ TEST(CycleVOPose, FromVector7NormalisesAndCanonicalisesTheQuaternion) {
       torch::tensor({{1.0, 2.0, 3.0, -2 * c, 0.0, 0.0, -2 * c}}, torch::kDouble);
   const RelativePose pose = PoseFromVector7(raw);
   EXPECT_TRUE(torch::allclose(pose.q, torch::tensor({{c, 0.0, 0.0, c}}, torch::kDouble)));
-  const torch::Tensor Rz = torch::tensor({{{0.0, -1.0, 0.0}, {1.0, 0.0, 0.0}, {0.0, 0.0, 1.0}}},
-                                         torch::kDouble);
+  const torch::Tensor Rz =
+      torch::tensor({{{0.0, -1.0, 0.0}, {1.0, 0.0, 0.0}, {0.0, 0.0, 1.0}}}, torch::kDouble);
   EXPECT_TRUE(torch::allclose(pose.R, Rz, 1e-12, 1e-12)) << pose.R;
   EXPECT_TRUE(torch::allclose(pose.t, torch::tensor({{1.0, 2.0, 3.0}}, torch::kDouble)));
   const torch::Tensor M = torch::tensor(
@@ -214,7 +214,8 @@ TEST(CycleVONetworks, PoseTailGivesRotations) {
   // M = [R t; 0 0 0 1].
   EXPECT_TRUE(torch::equal(pose.M.slice(1, 0, 3).slice(2, 0, 3), pose.R));
   EXPECT_TRUE(torch::equal(pose.M.slice(1, 0, 3).select(2, 3), pose.t));
-  EXPECT_TRUE(torch::equal(pose.M.select(1, 3), torch::tensor({0.f, 0.f, 0.f, 1.f}).expand({8, 4})));
+  EXPECT_TRUE(
+      torch::equal(pose.M.select(1, 3), torch::tensor({0.f, 0.f, 0.f, 1.f}).expand({8, 4})));
 }
 
 TEST(CycleVONetworks, PoseTailStartsNearTheIdentityWithNormalInit) {
@@ -253,8 +254,8 @@ TEST(CycleVONetworks, NoLazilyCreatedParameters) {
   // Every parameter lives in one of the four named parts.
   for (const std::string& name : names_after) {
     const std::string part = name.substr(0, name.find('.'));
-    EXPECT_TRUE(std::set<std::string>({"encoder", "pose_tail", "conditioning", "decoder"})
-                    .count(part))
+    EXPECT_TRUE(
+        std::set<std::string>({"encoder", "pose_tail", "conditioning", "decoder"}).count(part))
         << name;
   }
   // The pose tail's parameters by hand: conv 3x3 32->16 (+bias), Linear 16->16, Linear 16->7.

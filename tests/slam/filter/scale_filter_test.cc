@@ -1,15 +1,15 @@
 // The scale filter on synthetic motion with known noise (DESIGN.md "The scale filter (UKF)").
 #include "bodyslam/slam/filter/scale_filter.h"
 
-#include <cmath>
-#include <cstdio>
-#include <random>
-#include <vector>
+#include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
 
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
@@ -40,7 +40,8 @@ Sim Simulate(int n, uint32_t seed) {
     const Eigen::Vector3d t = (2.5e-3 + 1e-3 * std::sin(k / 30.0)) * d;
     const double s_net = 4e-3 * (1.0 + 0.2 * std::sin(k / 80.0));
     const Eigen::Vector3d w(dir_sigma * g(rng), dir_sigma * g(rng), dir_sigma * g(rng));
-    const Eigen::Matrix3d noise_rot = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    const Eigen::Matrix3d noise_rot =
+        Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
     sim.t_true.push_back(t);
     sim.u.push_back((1.0 + 0.05 * g(rng)) * noise_rot * t / s_net);
     if (uni(rng) < 0.1) {
@@ -107,8 +108,9 @@ TEST(ScaleFilter, BeatsMeasurementAndScaledCycleVoAloneBothModels) {
       SCOPED_TRACE(testing::Message() << model << " seed " << seed << ": filter " << e.filter * 1e3
                                       << " mm, measurement " << e.measurement * 1e3
                                       << " mm, scaled CycleVO " << e.cyclevo * 1e3 << " mm");
-      std::printf("[ model %s seed %u ] RMSE filter %.3f mm, measurement %.3f mm, scaled CycleVO %.3f mm\n",
-                  model.c_str(), seed, e.filter * 1e3, e.measurement * 1e3, e.cyclevo * 1e3);
+      std::printf(
+          "[ model %s seed %u ] RMSE filter %.3f mm, measurement %.3f mm, scaled CycleVO %.3f mm\n",
+          model.c_str(), seed, e.filter * 1e3, e.measurement * 1e3, e.cyclevo * 1e3);
       // Measurement alone: 0.6 mm * sqrt(3) ~ 1.04 mm. CycleVO with the oracle scale suffers
       // the 20% scale drift and the direction noise.
       EXPECT_NEAR(e.measurement, kMeasSigma * std::sqrt(3.0), 0.15e-3);
@@ -195,7 +197,8 @@ TEST(ScaleFilter, PaperModelStepEqualsKalmanClosedForm) {
   const double q = o.translation_sigma_rel * t_pred.norm() + o.translation_sigma_abs;
   const Eigen::Matrix3d Q = q * q * Eigen::Matrix3d::Identity();
   // (F8): (100 / 50) * (1 + (2 / 1)^2) / 2 = 5.
-  const Eigen::Matrix3d R = o.measurement_sigma * o.measurement_sigma * 5.0 * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d R =
+      o.measurement_sigma * o.measurement_sigma * 5.0 * Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d K = Q * (Q + R).inverse();
   const Eigen::Vector3d t_kf = t_pred + K * (z - t_pred);
   const Eigen::Matrix3d P_kf = (Eigen::Matrix3d::Identity() - K) * Q;
@@ -210,10 +213,10 @@ TEST(ScaleFilter, MeasurementNoiseFollowsQuality) {
   const double nominal = o.measurement_sigma * o.measurement_sigma;
   EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 100, 1.0, 1.0})(0, 0), nominal,
               1e-15);
-  EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 25, 1.0, 1.0})(1, 1),
-              4 * nominal, 1e-15);
-  EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 100, 1.0, 3.0})(2, 2),
-              5 * nominal, 1e-15);
+  EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 25, 1.0, 1.0})(1, 1), 4 * nominal,
+              1e-15);
+  EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 100, 1.0, 3.0})(2, 2), 5 * nominal,
+              1e-15);
   // Clamped at both ends; unknown quality (0 inliers) is nominal.
   EXPECT_NEAR(updater.MeasurementNoise({Eigen::Vector3d::Zero(), 1, 1.0, 10.0})(0, 0),
               o.max_noise_factor * nominal, 1e-15);

@@ -1,11 +1,11 @@
 // The generic UKF core: sigma points, and equality with the Kalman filter on a linear model.
 #include "bodyslam/slam/filter/ukf.h"
 
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
+#include <random>
 
 #include "bodyslam/core/error.h"
 
@@ -22,8 +22,8 @@ Eigen::MatrixXd RandomSpd(int n, std::mt19937& rng) {
 
 TEST(UkfCore, SigmaPointsReproduceMeanAndCovariance) {
   std::mt19937 rng(1);
-  for (const SigmaParams p : {SigmaParams{1.0, 2.0, 0.0}, SigmaParams{1e-3, 2.0, 0.0},
-                              SigmaParams{0.5, 2.0, 1.0}}) {
+  for (const SigmaParams p :
+       {SigmaParams{1.0, 2.0, 0.0}, SigmaParams{1e-3, 2.0, 0.0}, SigmaParams{0.5, 2.0, 1.0}}) {
     const Eigen::MatrixXd P = RandomSpd(4, rng);
     const Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(4, -1, 2);
     const SigmaPoints s = MakeSigmaPoints(x, P, p);

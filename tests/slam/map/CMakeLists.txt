@@ -1,4 +1,4 @@
-set(_map_test_sources marching_cubes_test.cc tsdf_volume_test.cc preview_test.cc)
+set(_map_test_sources block_hash_test.cc marching_cubes_test.cc tsdf_volume_test.cc preview_test.cc)
 set(_map_test_deps bodyslam::slam_map)
 # The ground-truth comparison needs the synthetic renderer (module sim).
 if(TARGET bodyslam::sim)

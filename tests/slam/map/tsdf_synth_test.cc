@@ -28,9 +28,10 @@ double Quantile(std::vector<double> v, double q) {
 // nearest-pixel depth lookup (pixels of 0.3-1 mm at 30-100 mm with fx = 90) on a wall seen at
 // grazing angles, the projective sdf near folds, and marching cubes' linear interpolation
 // (<= h^2 / 8R = 0.0125 mm at R = 10 mm); the true mesh itself is a 1 mm tessellation (chord
-// error ~0.01 mm). Medians of a few tenths of a voxel are expected; the test asks for medians
-// below 0.25 mm and 90th percentiles below 1 mm, well inside DESIGN.md's 2 mm (median) target,
-// so that a regression of a fraction of a voxel fails it.
+// error ~0.01 mm). Measured (seed 5): accuracy median 0.040 mm, p90 0.24 mm; completeness median
+// 0.038 mm, p90 0.28 mm. The test asks for medians below 0.1 mm and 90th percentiles below 0.5 mm:
+// 20x inside DESIGN.md's 2 mm (median) target, so that a regression of a tenth of a voxel (a
+// half-voxel offset, a pose convention error, a wrong truncation) fails it.
 TEST(TsdfSynth, GroundTruthPosesAndDepthReproduceTheTrueSurface) {
   sim::SynthOptions so;
   so.frames = 20;
@@ -86,10 +87,10 @@ TEST(TsdfSynth, GroundTruthPosesAndDepthReproduceTheTrueSurface) {
             << " mm; completeness median " << com_med << " mm, p90 " << com_90 << " mm\n";
   RecordProperty("accuracy_median_mm", std::to_string(acc_med));
   RecordProperty("completeness_median_mm", std::to_string(com_med));
-  EXPECT_LT(acc_med, 0.25);
-  EXPECT_LT(acc_90, 1.0);
-  EXPECT_LT(com_med, 0.25);
-  EXPECT_LT(com_90, 1.0);
+  EXPECT_LT(acc_med, 0.1);
+  EXPECT_LT(acc_90, 0.5);
+  EXPECT_LT(com_med, 0.1);
+  EXPECT_LT(com_90, 0.5);
 }
 
 }  // namespace

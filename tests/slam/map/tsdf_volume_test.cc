@@ -5,6 +5,7 @@
 #include <tuple>
 
 #include <gtest/gtest.h>
+#include <opencv2/core/utility.hpp>
 
 #include "bodyslam/core/error.h"
 #include "map_test_util.h"
@@ -49,9 +50,12 @@ TEST(TsdfVolume, RejectsMismatchedFrames) {
   EXPECT_EQ(volume.num_blocks(), 0u);
 }
 
-// A frontal plane: every voxel column projects to pixels of one depth d, so the ray-distance
-// sdf (d - z) |ray| crosses zero exactly at z = d; the vertices lie on the plane up to float
-// rounding (1e-6 relative). The colour of a constant image comes back unchanged.
+// A frontal plane: every voxel projects to a pixel of depth d, so the ray-distance sdf
+// (d - z) |ray| has its zero at z = d. Marching cubes interpolates linearly between two voxels
+// 1 mm apart in z whose |ray| differs by the factor's z-derivative: (1 - 1/|ray|^2) * 1 mm / z
+// < 1.4% at 40 mm and this field of view, which moves the crossing by at most a quarter of
+// that: 0.0035 voxel. The test allows 0.005 voxel. The colour of a constant image comes back
+// unchanged and the normals face the camera.
 TEST(TsdfVolume, FrontalPlaneVerticesOnThePlaneWithItsColour) {
   TsdfOptions o;
   TsdfVolume volume(o);
@@ -79,7 +83,7 @@ TEST(TsdfVolume, FrontalPlaneVerticesOnThePlaneWithItsColour) {
     EXPECT_EQ(mesh.colors[i], (Eigen::Matrix<uint8_t, 3, 1>(200, 100, 30))) << "vertex " << i;
     EXPECT_NEAR(mesh.normals[i].z(), -1.0, 1e-3) << "normal of vertex " << i << " faces the camera";
   }
-  EXPECT_LT(max_dz, 1e-3 * o.voxel_size);
+  EXPECT_LT(max_dz, 0.005 * o.voxel_size);
   // The surface spans the field of view at that depth (half-width = 31.5 / 50 * z).
   EXPECT_NEAR(hi.x() - lo.x(), 63.0 / 50 * plane_z, 3 * o.voxel_size);
   EXPECT_NEAR(hi.y() - lo.y(), 47.0 / 50 * plane_z, 3 * o.voxel_size);
@@ -87,6 +91,16 @@ TEST(TsdfVolume, FrontalPlaneVerticesOnThePlaneWithItsColour) {
   EXPECT_EQ(topo.nonmanifold_edges, 0);
   EXPECT_EQ(topo.misoriented_edges, 0);
   EXPECT_GT(volume.memory_bytes(), volume.num_blocks() * 512 * 20);
+  // The point cloud: every crossing edge (a superset of the mesh's vertices), on the plane too.
+  const io::Mesh cloud = volume.ExtractPointCloud();
+  EXPECT_TRUE(cloud.triangles.empty());
+  EXPECT_GE(cloud.vertices.size(), mesh.vertices.size());
+  ASSERT_EQ(cloud.normals.size(), cloud.vertices.size());
+  ASSERT_EQ(cloud.colors.size(), cloud.vertices.size());
+  for (size_t i = 0; i < cloud.vertices.size(); ++i) {
+    EXPECT_LT(std::abs(cloud.vertices[i].z() - plane_z), 0.005 * o.voxel_size);
+    EXPECT_EQ(cloud.colors[i], (Eigen::Matrix<uint8_t, 3, 1>(200, 100, 30)));
+  }
 }
 
 // Cameras all around a sphere (Fibonacci directions).
@@ -102,11 +116,13 @@ std::vector<geometry::Pose3> SphereViews(int n, double distance) {
 }
 
 // Depth maps of a sphere (R = 15 voxels) from 30 viewpoints: the fused surface is closed and
-// lies on the sphere. Error sources: the nearest-pixel depth lookup (a voxel's ray is up to half a
-// pixel, 0.2 mm here, from its pixel's ray; on a slanted surface that changes the depth by
-// 0.2 mm x tan(incidence), averaged over views with alternating signs), the projective sdf's
-// curvature bias (the sphere curves away from the ray: O(sdf^2 / R)) and the h^2 / 8R
-// interpolation bound. Thresholds: mean |r - R| < 0.05 voxel, max < 0.3 voxel.
+// lies on the sphere. Error sources: the projective sdf of a grazing view, sqrt((R + delta)^2 -
+// b^2) - sqrt(R^2 - b^2) for a ray passing at b from the centre, is concave in delta, so linear
+// interpolation between voxels moves the crossing outwards (the dominant, systematic part:
+// measured +0.11 voxel with constant weights, +0.07 with incidence weighting); the nearest-pixel
+// depth lookup (a voxel's ray is up to half a pixel, 0.24 mm at 48 mm, off its pixel's ray) adds
+// noise. Measured mean |r - R| = 0.073 voxel and max 0.26 voxel (incidence weighting on, the
+// default; 0.116 and 0.41 with it off); the test allows 0.12 and 0.4.
 TEST(TsdfVolume, SphereFromManyViewsIsClosedAndAccurate) {
   TsdfOptions o;
   o.integrate_color = false;
@@ -132,10 +148,14 @@ TEST(TsdfVolume, SphereFromManyViewsIsClosedAndAccurate) {
     inward += mesh.normals[i].cast<double>().dot(p.normalized()) < 0.9;
   }
   const double mean_err = sum / double(mesh.vertices.size());
+  double signed_sum = 0;
+  for (const auto& v : mesh.vertices) signed_sum += v.cast<double>().norm() - R;
+  std::cout << "[sphere] mean |err| " << mean_err / o.voxel_size << " max " << max_err / o.voxel_size
+            << " signed mean " << signed_sum / mesh.vertices.size() / o.voxel_size << " voxels\n";
   RecordProperty("mean_err_voxels", std::to_string(mean_err / o.voxel_size));
   RecordProperty("max_err_voxels", std::to_string(max_err / o.voxel_size));
-  EXPECT_LT(mean_err, 0.05 * o.voxel_size);
-  EXPECT_LT(max_err, 0.3 * o.voxel_size);
+  EXPECT_LT(mean_err, 0.12 * o.voxel_size);
+  EXPECT_LT(max_err, 0.4 * o.voxel_size);
   EXPECT_EQ(inward, 0) << "normals point outwards";
   EXPECT_EQ(int64_t(mesh.vertices.size()) - topo.edges + int64_t(mesh.triangles.size()), 2);
 }
@@ -204,6 +224,28 @@ TEST(TsdfVolume, ReintegrateMovesAFrameToItsNewPose) {
   moved.Reintegrate(depths[2], {}, K, wrong, views[2]);
   EXPECT_EQ(moved.num_blocks(), reference.num_blocks());
   ExpectSameVolume(Snapshot(reference), Snapshot(moved));
+}
+
+TEST(TsdfVolume, SameMeshForAnyThreadCount) {
+  const io::Intrinsics K = MakeIntrinsics(96, 96, 100);
+  const auto views = SphereViews(5, 0.06);
+  cv::Mat bgr(K.height, K.width, CV_8UC3);
+  cv::randu(bgr, 0, 255);
+  const int threads = cv::getNumThreads();
+  io::Mesh meshes[2];
+  for (int run = 0; run < 2; ++run) {
+    cv::setNumThreads(run == 0 ? 1 : 2);
+    TsdfVolume volume;
+    for (const auto& pose : views) {
+      volume.Integrate(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015), bgr, K, pose);
+    }
+    meshes[run] = volume.ExtractMesh();
+  }
+  cv::setNumThreads(threads);
+  ASSERT_GT(meshes[0].vertices.size(), 100u);
+  EXPECT_EQ(meshes[0].vertices, meshes[1].vertices);
+  EXPECT_EQ(meshes[0].colors, meshes[1].colors);
+  EXPECT_EQ(meshes[0].triangles, meshes[1].triangles);
 }
 
 TEST(TsdfVolume, IgnoresDepthOutsideRangeAndBehindTheSurface) {

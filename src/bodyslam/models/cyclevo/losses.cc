@@ -52,8 +52,8 @@ torch::Tensor QuaternionDistance(const torch::Tensor& q, const torch::Tensor& q_
 
 torch::Tensor TranslationMseCosine(const torch::Tensor& t, const torch::Tensor& t_hat) {
   CheckSameShape(t, t_hat, "TranslationMseCosine");
-  TORCH_CHECK(t.dim() == 2 && t.size(1) == 3,
-              "cyclevo: TranslationMseCosine expects [B, 3], got ", t.sizes());
+  TORCH_CHECK(t.dim() == 2 && t.size(1) == 3, "cyclevo: TranslationMseCosine expects [B, 3], got ",
+              t.sizes());
   const torch::Tensor mse = (t - t_hat).square().mean(1);
   const torch::Tensor cosine = torch::nn::functional::cosine_similarity(
       t, t_hat, torch::nn::functional::CosineSimilarityFuncOptions().dim(1).eps(kCosineEps));
@@ -67,8 +67,7 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
   if (options.rotation_loss == "quaternion") {
     terms.rotation = QuaternionDistance(target.q, recovered.q);
   } else {
-    terms.rotation =
-        ChordalLoss(target.R, recovered.R, options.rotation_loss == "chordal_squared");
+    terms.rotation = ChordalLoss(target.R, recovered.R, options.rotation_loss == "chordal_squared");
   }
   terms.translation = options.translation_loss == "mse_cosine"
                           ? TranslationMseCosine(target.t, recovered.t)
@@ -111,8 +110,8 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
 
   if (options.identity_weight > 0) {
     const RelativePose identity = IdentityPose(f1.size(0), f1.options());
-    out.identity =
-        0.5 * (ImageL1(g_ba->Translate(f1, identity), f1) + ImageL1(g_ab->Translate(f2, identity), f2));
+    out.identity = 0.5 * (ImageL1(g_ba->Translate(f1, identity), f1) +
+                          ImageL1(g_ab->Translate(f2, identity), f2));
   } else {
     out.identity = torch::zeros({}, f1.options());
   }

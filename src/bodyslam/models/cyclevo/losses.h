@@ -4,9 +4,9 @@
 // means; per-sample reductions are stated per function.
 #pragma once
 
-#include <optional>
-
 #include <torch/torch.h>
+
+#include <optional>
 
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/cyclevo/options.h"
@@ -68,7 +68,7 @@ struct GeneratorLosses {
   torch::Tensor pose_cycle;      // pose_rotation + pose_translation
   torch::Tensor pose_rotation;   // both directions
   torch::Tensor pose_translation;
-  torch::Tensor identity;        // 0 when identity_weight == 0
+  torch::Tensor identity;  // 0 when identity_weight == 0
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;
   RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev

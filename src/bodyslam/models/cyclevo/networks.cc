@@ -9,7 +9,7 @@ namespace nn = torch::nn;
 
 namespace {
 
-constexpr double kLeakySlope = 0.2;  // LeakyReLU slope of the PatchGAN (CycleGAN, pix2pix)
+constexpr double kLeakySlope = 0.2;     // LeakyReLU slope of the PatchGAN (CycleGAN, pix2pix)
 constexpr int kMaxWidthMultiplier = 8;  // PatchGAN width cap (64 * 8 = 512)
 
 // Convs feeding a BatchNorm need no bias (the norm's shift replaces it); CycleGAN keeps the bias
@@ -27,8 +27,7 @@ void AddNorm(nn::Sequential& seq, const std::string& norm, int channels) {
 }
 
 nn::Conv2d Conv(int in, int out, int kernel, int stride, int padding, bool bias) {
-  return nn::Conv2d(
-      nn::Conv2dOptions(in, out, kernel).stride(stride).padding(padding).bias(bias));
+  return nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride).padding(padding).bias(bias));
 }
 
 void CheckFrames(const torch::Tensor& x, int channels, const char* what) {
@@ -146,8 +145,7 @@ PoseConditioningImpl::PoseConditioningImpl(const NetworkOptions& options) {
 torch::Tensor PoseConditioningImpl::forward(const torch::Tensor& z, const torch::Tensor& pose7) {
   TORCH_CHECK(z.dim() == 4, "cyclevo: PoseConditioning expects z [B, C, h, w], got ", z.sizes());
   TORCH_CHECK(pose7.dim() == 2 && pose7.size(0) == z.size(0) && pose7.size(1) == kPoseDims,
-              "cyclevo: PoseConditioning expects a pose [", z.size(0), ", 7], got ",
-              pose7.sizes());
+              "cyclevo: PoseConditioning expects a pose [", z.size(0), ", 7], got ", pose7.sizes());
   const torch::Tensor tiled =
       pose7.to(z.dtype()).view({z.size(0), kPoseDims, 1, 1}).expand({-1, -1, z.size(2), z.size(3)});
   return fuse_->forward(torch::cat({z, tiled}, 1));
@@ -162,9 +160,8 @@ DecoderImpl::DecoderImpl(const NetworkOptions& options) {
   }
   // Upsampling: nearest x2 + Conv3x3 + ReLU (no norm, as the authors' code), back along widths.
   for (size_t i = widths.size() - 1; i >= 1; --i) {
-    layers_->push_back(nn::Upsample(nn::UpsampleOptions()
-                                        .scale_factor(std::vector<double>{2.0, 2.0})
-                                        .mode(torch::kNearest)));
+    layers_->push_back(nn::Upsample(
+        nn::UpsampleOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(torch::kNearest)));
     layers_->push_back(Conv(widths[i], widths[i - 1], 3, 1, 1, true));
     layers_->push_back(nn::ReLU());
   }
@@ -203,7 +200,9 @@ DiscriminatorImpl::DiscriminatorImpl(const NetworkOptions& options) {
   const DiscriminatorOptions& d = options.discriminator;
   const bool bias = UseBias(options.norm);
   const auto width = [&](int i) { return d.base_width * std::min(1 << i, kMaxWidthMultiplier); };
-  const auto leaky = [] { return nn::LeakyReLU(nn::LeakyReLUOptions().negative_slope(kLeakySlope)); };
+  const auto leaky = [] {
+    return nn::LeakyReLU(nn::LeakyReLUOptions().negative_slope(kLeakySlope));
+  };
   layers_ = nn::Sequential();
   layers_->push_back(Conv(kImageChannels, width(0), 4, 2, 1, true));
   layers_->push_back(leaky());
@@ -243,7 +242,7 @@ torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& image) {
 void InitWeights(torch::nn::Module& module, const NetworkOptions& options) {
   if (options.init != "normal") return;
   torch::NoGradGuard no_grad;
-  for (const auto& child : module.modules(/*include_self=*/true)) {
+  for (const auto& child : module.modules(/*include_self=*/false)) {
     if (auto* conv = child->as<nn::Conv2d>()) {
       conv->weight.normal_(0.0, options.init_gain);
       if (conv->bias.defined()) conv->bias.zero_();

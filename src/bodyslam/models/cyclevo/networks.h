@@ -10,9 +10,9 @@
 // Every module is device-agnostic: move it with `->to(device)` and feed tensors on that device.
 #pragma once
 
-#include <vector>
-
 #include <torch/torch.h>
+
+#include <vector>
 
 #include "bodyslam/models/cyclevo/options.h"
 

@@ -36,14 +36,14 @@ void NetworkOptions::Visit(OptionVisitor& v) {
 void NetworkOptions::Check() const {
   CheckOption(encoder_widths.size() >= 2, "encoder_widths",
               "needs at least 2 entries (the 7x7 conv and one stride-2 conv)");
-  CheckOption(std::all_of(encoder_widths.begin(), encoder_widths.end(),
-                          [](int w) { return w >= 1; }),
-              "encoder_widths", "every width must be >= 1");
+  CheckOption(
+      std::all_of(encoder_widths.begin(), encoder_widths.end(), [](int w) { return w >= 1; }),
+      "encoder_widths", "every width must be >= 1");
   CheckOption(encoder_widths.size() <= 6, "encoder_widths", "at most 6 entries");
   const int divisor = 1 << Downsamplings();
   CheckOption(crop >= divisor && crop % divisor == 0, "crop",
-              Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(),
-                  " for ", encoder_widths.size(), " encoder widths), got ", crop));
+              Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(), " for ",
+                  encoder_widths.size(), " encoder widths), got ", crop));
   CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
   CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
   CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
@@ -78,13 +78,24 @@ void LossOptions::Check() const {
   CheckOption(lambda2 >= 0, "lambda2", Str("must be >= 0, got ", lambda2));
   CheckOption(adversarial_weight >= 0, "adversarial_weight",
               Str("must be >= 0, got ", adversarial_weight));
-  CheckOption(identity_weight >= 0, "identity_weight",
-              Str("must be >= 0, got ", identity_weight));
+  CheckOption(identity_weight >= 0, "identity_weight", Str("must be >= 0, got ", identity_weight));
   CheckOption(rotation_loss == "chordal" || rotation_loss == "chordal_squared" ||
                   rotation_loss == "quaternion",
               "rotation_loss", "must be chordal, chordal_squared or quaternion");
   CheckOption(translation_loss == "l1" || translation_loss == "mse_cosine", "translation_loss",
               "must be l1 or mse_cosine");
+}
+
+void OptimizerOptions::Visit(OptionVisitor& v) {
+  v.Field("lr", lr, "Adam learning rate (generators and discriminators).");
+  v.Field("beta1", beta1, "Adam beta1.");
+  v.Field("beta2", beta2, "Adam beta2.");
+}
+
+void OptimizerOptions::Check() const {
+  CheckOption(lr > 0, "lr", Str("must be > 0, got ", lr));
+  CheckOption(beta1 >= 0 && beta1 < 1, "beta1", Str("must be in [0, 1), got ", beta1));
+  CheckOption(beta2 >= 0 && beta2 < 1, "beta2", Str("must be in [0, 1), got ", beta2));
 }
 
 }  // namespace bodyslam::cyclevo

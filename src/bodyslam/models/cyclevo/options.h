@@ -85,4 +85,15 @@ struct LossOptions {
   void Check() const;
 };
 
+// Adam for the generators (one optimiser for both) and for each discriminator (paper and
+// CycleGAN: lr 2e-4, betas 0.5 / 0.999).
+struct OptimizerOptions {
+  double lr = 2e-4;
+  double beta1 = 0.5;
+  double beta2 = 0.999;
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+};
+
 }  // namespace bodyslam::cyclevo

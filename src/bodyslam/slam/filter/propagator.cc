@@ -9,7 +9,8 @@ namespace bodyslam::slam {
 Propagator::Propagator(const UkfOptions& options) : options_(options) {}
 
 Eigen::Matrix3d Propagator::TranslationNoise(const Eigen::Vector3d& t_pred) const {
-  const double sigma = options_.translation_sigma_rel * t_pred.norm() + options_.translation_sigma_abs;
+  const double sigma =
+      options_.translation_sigma_rel * t_pred.norm() + options_.translation_sigma_abs;
   return sigma * sigma * Eigen::Matrix3d::Identity();
 }
 

@@ -42,10 +42,9 @@ void ScaleFilter::InitializeScale(const Eigen::Vector3d& u, const Measurement& z
   }
 }
 
-ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u,
-                                    const std::optional<Measurement>& z) {
-  if (!u.allFinite()) throw Error(Str("ScaleFilter: non-finite CycleVO translation at step ",
-                                      state_.steps));
+ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optional<Measurement>& z) {
+  if (!u.allFinite())
+    throw Error(Str("ScaleFilter: non-finite CycleVO translation at step ", state_.steps));
   if (z && !z->t_metric_prev_from_cur.allFinite())
     throw Error(Str("ScaleFilter: non-finite measured translation at step ", state_.steps));
   ++state_.steps;
@@ -59,8 +58,10 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u,
     r.nis = o.nis;
     r.updated = o.applied;
     r.gated = !o.applied;
-    if (o.applied) ++state_.updates;
-    else ++state_.gated;
+    if (o.applied)
+      ++state_.updates;
+    else
+      ++state_.gated;
   }
   r.t_corrected = state_.x.head<3>();
   r.covariance = state_.P.topLeftCorner<3, 3>();

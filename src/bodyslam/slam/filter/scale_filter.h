@@ -13,9 +13,8 @@
 // updater.h (F7-F8).
 #pragma once
 
-#include <optional>
-
 #include <Eigen/Core>
+#include <optional>
 
 #include "bodyslam/slam/filter/options.h"
 #include "bodyslam/slam/filter/propagator.h"
@@ -25,7 +24,7 @@
 namespace bodyslam::slam {
 
 struct ScaleFilterResult {
-  Eigen::Vector3d t_corrected = Eigen::Vector3d::Zero();  // metric `prev_from_cur` translation
+  Eigen::Vector3d t_corrected = Eigen::Vector3d::Zero();     // metric `prev_from_cur` translation
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // of t_corrected (m^2)
   double scale = 1.0;    // metres per network unit after this step
   bool updated = false;  // a measurement was applied (false: prediction only or gated)

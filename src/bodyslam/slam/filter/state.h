@@ -1,9 +1,8 @@
 // State of the scale filter (OpenVINS-style split: State, Propagator, Updater, Options).
 #pragma once
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 namespace bodyslam::slam {
 

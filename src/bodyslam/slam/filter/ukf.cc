@@ -1,9 +1,8 @@
 #include "bodyslam/slam/filter/ukf.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Cholesky>
 
 #include "bodyslam/core/error.h"
 
@@ -56,8 +55,8 @@ void MeanAndCovariance(const Eigen::MatrixXd& Y, const SigmaPoints& s, Eigen::Ve
   cov = d * s.wc.asDiagonal() * d.transpose();
 }
 
-Eigen::MatrixXd Propagate(const Eigen::MatrixXd& X, const std::function<Eigen::VectorXd(
-                                                        const Eigen::VectorXd&)>& f) {
+Eigen::MatrixXd Propagate(const Eigen::MatrixXd& X,
+                          const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f) {
   Eigen::MatrixXd Y;
   for (Eigen::Index i = 0; i < X.cols(); ++i) {
     const Eigen::VectorXd y = f(X.col(i));
@@ -99,8 +98,8 @@ void UkfPredict(Eigen::VectorXd& x, Eigen::MatrixXd& P, const ProcessFunction& f
   const SigmaPoints s = MakeSigmaPoints(x, P, params);
   const Eigen::MatrixXd Y = Propagate(s.points, f);
   if (Q.rows() != Y.rows() || Q.cols() != Y.rows())
-    throw Error(Str("UKF predict: state of size ", Y.rows(), " but Q is ", Q.rows(), "x",
-                    Q.cols()));
+    throw Error(
+        Str("UKF predict: state of size ", Y.rows(), " but Q is ", Q.rows(), "x", Q.cols()));
   Eigen::MatrixXd cov;
   MeanAndCovariance(Y, s, x, cov);
   P = Symmetrized(cov + Q);

@@ -16,9 +16,8 @@
 // diagonal jitter when P has lost positive definiteness to rounding.
 #pragma once
 
-#include <functional>
-
 #include <Eigen/Core>
+#include <functional>
 
 namespace bodyslam::slam {
 
@@ -30,8 +29,8 @@ struct SigmaParams {
 
 // Sigma points (columns) of (x, P) and their weights, (F1).
 struct SigmaPoints {
-  Eigen::MatrixXd points;   // n x (2n + 1)
-  Eigen::VectorXd wm, wc;   // 2n + 1 mean and covariance weights
+  Eigen::MatrixXd points;  // n x (2n + 1)
+  Eigen::VectorXd wm, wc;  // 2n + 1 mean and covariance weights
 };
 
 // Lower Cholesky factor of the symmetric matrix `a`. When the factorisation fails, retries with

@@ -18,6 +18,12 @@ inline uint64_t PackBlockKey(const Eigen::Vector3i& b) {
          ((uint64_t(uint32_t(b.z())) & kMask) << 42);
 }
 
+inline Eigen::Vector3i UnpackBlockKey(uint64_t key) {
+  constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
+  auto axis = [](uint64_t bits) { return int32_t(uint32_t(bits) << 11) >> 11; };  // sign-extend
+  return Eigen::Vector3i(axis(key & kMask), axis((key >> 21) & kMask), axis((key >> 42) & kMask));
+}
+
 class BlockHash {
  public:
   static constexpr int32_t kNone = -1;

@@ -12,9 +12,10 @@
 namespace bodyslam::slam {
 
 cv::Mat RenderPreview(const io::Mesh& mesh, const PreviewOptions& o) {
-  if (o.width <= 0 || o.height <= 0) throw Error("RenderPreview: image size must be positive");
-  cv::Mat image(o.height, o.width, CV_8UC3, o.background);
-  if (mesh.triangles.empty() || mesh.vertices.empty()) return image;
+  if (o.width <= 0 || o.height < 0) throw Error("RenderPreview: image size must be positive");
+  if (mesh.triangles.empty() || mesh.vertices.empty()) {
+    return cv::Mat(o.height > 0 ? o.height : o.width * 3 / 4, o.width, CV_8UC3, o.background);
+  }
 
   // Viewing frame from the PCA of the vertices.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -45,12 +46,16 @@ cv::Mat RenderPreview(const io::Mesh& mesh, const PreviewOptions& o) {
     hi = hi.cwiseMax(proj[i].head<2>());
   }
   const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-12);
+  const int height = o.height > 0 ? o.height
+                                  : std::clamp(int(std::lround(o.width * extent.y() / extent.x())),
+                                               std::max(1, o.width / 4), o.width);
+  cv::Mat image(height, o.width, CV_8UC3, o.background);
   const double scale = (1.0 - 2.0 * o.margin) *
-                       std::min(o.width / extent.x(), o.height / extent.y());
+                       std::min(o.width / extent.x(), height / extent.y());
   const Eigen::Vector2d centre = 0.5 * (lo + hi);
   for (auto& p : proj) {
     p.x() = (p.x() - centre.x()) * scale + 0.5 * (o.width - 1);
-    p.y() = (p.y() - centre.y()) * scale + 0.5 * (o.height - 1);
+    p.y() = (p.y() - centre.y()) * scale + 0.5 * (height - 1);
   }
 
   // Per-vertex shade (head light along -forward, two-sided) and colour.
@@ -66,19 +71,27 @@ cv::Mat RenderPreview(const io::Mesh& mesh, const PreviewOptions& o) {
       for (int j = 0; j < 3; ++j) face_normal_sum[size_t(t[j])] += fn;
     }
   }
+  float gain = 1.0f;
+  if (has_colors && o.auto_exposure > 0) {
+    std::vector<float> brightness(n);
+    for (size_t i = 0; i < n; ++i) brightness[i] = mesh.colors[i].cast<float>().maxCoeff();
+    std::nth_element(brightness.begin(), brightness.begin() + long(n / 2), brightness.end());
+    const float median = brightness[n / 2];
+    gain = median > 0 ? std::clamp(float(o.auto_exposure) / median, 1.0f, 8.0f) : 8.0f;
+  }
   const Eigen::Vector3f light = forward.cast<float>();
   for (size_t i = 0; i < n; ++i) {
     Eigen::Vector3f nrm = has_normals ? mesh.normals[i] : face_normal_sum[i];
     const float len = nrm.norm();
     const float lambert = len > 0 ? std::abs(nrm.dot(light)) / len : 1.0f;
     const float shade = float(o.ambient) + (1.0f - float(o.ambient)) * lambert;
-    const Eigen::Vector3f rgb = has_colors ? mesh.colors[i].cast<float>()
+    const Eigen::Vector3f rgb = has_colors ? Eigen::Vector3f(gain * mesh.colors[i].cast<float>())
                                            : Eigen::Vector3f(200, 200, 200);
     vertex_bgr[i] = shade * Eigen::Vector3f(rgb[2], rgb[1], rgb[0]);
   }
 
   // Rasterise with a z-buffer (nearer = smaller depth along forward).
-  cv::Mat zbuf(o.height, o.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  cv::Mat zbuf(height, o.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3d& a = proj[size_t(t[0])];
     const Eigen::Vector3d& b = proj[size_t(t[1])];
@@ -88,7 +101,7 @@ cv::Mat RenderPreview(const io::Mesh& mesh, const PreviewOptions& o) {
     const int x0 = std::max(0, int(std::floor(std::min({a.x(), b.x(), c.x()}))));
     const int x1 = std::min(o.width - 1, int(std::ceil(std::max({a.x(), b.x(), c.x()}))));
     const int y0 = std::max(0, int(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(o.height - 1, int(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(height - 1, int(std::ceil(std::max({a.y(), b.y(), c.y()}))));
     for (int y = y0; y <= y1; ++y) {
       float* zrow = zbuf.ptr<float>(y);
       cv::Vec3b* irow = image.ptr<cv::Vec3b>(y);

@@ -22,6 +22,9 @@ void TsdfOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("max_depth", max_depth, "Depth pixels farther than this (metres) are ignored.");
   v.Field("block_size", block_size, "Voxels per block edge (power of two, 2..32).");
   v.Field("integrate_color", integrate_color, "Fuse colour (vertex colours of the mesh).");
+  v.Field("incidence_weighting", incidence_weighting,
+          "Weight each observation by the cosine of its incidence angle on the depth map's "
+          "surface (Curless & Levoy); false = weight 1 (as Open3D).");
   v.Field("max_weight", max_weight,
           "Cap of the per-voxel weight; 0 = no cap (keeps de-integration exact).");
 }
@@ -48,6 +51,8 @@ struct Block {
 };
 
 constexpr float kInitialTsdf = 1.0f;
+// Floor of the incidence weight: a wall seen edge-on still counts a little (about 84 degrees).
+constexpr float kMinIncidenceWeight = 0.1f;
 
 }  // namespace
 
@@ -59,6 +64,7 @@ struct TsdfVolume::Impl {
   std::vector<Block> blocks;
   BlockHash hash;
   int32_t stamp = 0;
+  cv::Mat incidence_buffer;
 
   explicit Impl(const TsdfOptions& o) : options(o) {
     o.Check();
@@ -116,92 +122,176 @@ struct TsdfVolume::Impl {
 
   // Collects (and with `allocate`, creates) the blocks that the truncation band around the
   // frame's surface points passes through: a 3D DDA over the block grid along each valid pixel's
-  // ray segment with ray distance in [-trunc, +trunc] of its depth.
+  // ray segment with ray distance in [-trunc, +trunc] of its depth. Row stripes run in parallel,
+  // each collecting its distinct block keys; the merge into the volume's hash is serial.
   std::vector<int32_t> CollectBand(const cv::Mat& depth, const io::Intrinsics& K,
                                    const geometry::Pose3& world_from_cam, bool allocate,
                                    IntegrateStats* stats) {
     ++stamp;
-    std::vector<int32_t> list;
-    const Eigen::Matrix3d R = world_from_cam.linear();
-    const Eigen::Vector3d t = world_from_cam.translation();
     // Continuous block coordinates g = (x / voxel + 0.5) / B: block floor(g) holds voxel centres
-    // round(x / voxel) in [bB, bB + B - 1].
+    // round(x / voxel) in [bB, bB + B - 1]. A ray point at z-depth z is g = z * Rg (x_n, y_n, 1)
+    // + tg.
     const double to_grid = 1.0 / (double(voxel) * B);
-    const Eigen::Matrix3d Rg = R * to_grid;
-    const Eigen::Vector3d tg = t * to_grid + Eigen::Vector3d::Constant(0.5 / B);
+    const Eigen::Matrix3f Rg = (world_from_cam.linear() * to_grid).cast<float>();
+    const Eigen::Vector3f tg =
+        (world_from_cam.translation() * to_grid + Eigen::Vector3d::Constant(0.5 / B)).cast<float>();
     const float min_d = float(options.min_depth), max_d = float(options.max_depth);
-    const double ifx = 1.0 / K.fx, ify = 1.0 / K.fy;
-    // Recently seen keys, to skip most repeated lookups (neighbouring pixels share blocks).
-    constexpr int kCache = 8;
-    uint64_t recent[kCache];
-    std::fill(recent, recent + kCache, ~uint64_t{0});
-    int recent_pos = 0;
-    auto visit = [&](const Eigen::Vector3i& c) {
-      const uint64_t key = PackBlockKey(c);
-      for (int i = 0; i < kCache; ++i) {
-        if (recent[i] == key) return;
-      }
-      recent[recent_pos] = key;
-      recent_pos = (recent_pos + 1) % kCache;
-      int32_t idx;
-      if (allocate) {
-        bool created;
-        idx = GetOrCreate(c, &created);
-        stats->blocks_allocated += created;
-      } else {
-        idx = hash.Find(key);
-        if (idx == BlockHash::kNone) return;
-      }
-      Block& b = blocks[idx];
-      if (b.stamp != stamp) {
-        b.stamp = stamp;
-        list.push_back(idx);
-      }
-    };
-    for (int v = 0; v < depth.rows; ++v) {
-      const float* row = depth.ptr<float>(v);
-      const double yn = (v - K.cy) * ify;
-      for (int u = 0; u < depth.cols; ++u) {
-        const float d = row[u];
-        if (!(d >= min_d && d <= max_d)) continue;
-        ++stats->valid_pixels;
-        const Eigen::Vector3d ray((u - K.cx) * ifx, yn, 1.0);
-        const double dz = trunc / ray.norm();
-        const double z0 = std::max(double(d) - dz, 1e-6), z1 = double(d) + dz;
-        const Eigen::Vector3d g0 = Rg * (ray * z0) + tg, g1 = Rg * (ray * z1) + tg;
-        const Eigen::Vector3d dir = g1 - g0;
-        Eigen::Vector3i cell(int(std::floor(g0.x())), int(std::floor(g0.y())),
-                             int(std::floor(g0.z())));
-        const Eigen::Vector3i end(int(std::floor(g1.x())), int(std::floor(g1.y())),
-                                  int(std::floor(g1.z())));
-        Eigen::Vector3d t_max, t_delta;
-        Eigen::Vector3i step;
-        for (int a = 0; a < 3; ++a) {
-          if (dir[a] > 0) {
-            step[a] = 1;
-            t_delta[a] = 1.0 / dir[a];
-            t_max[a] = (cell[a] + 1 - g0[a]) * t_delta[a];
-          } else if (dir[a] < 0) {
-            step[a] = -1;
-            t_delta[a] = -1.0 / dir[a];
-            t_max[a] = (g0[a] - cell[a]) * t_delta[a];
-          } else {
-            step[a] = 0;
-            t_delta[a] = t_max[a] = std::numeric_limits<double>::infinity();
+    const float ifx = float(1.0 / K.fx), ify = float(1.0 / K.fy);
+    const float cx = float(K.cx), cy = float(K.cy);
+    // A fixed stripe count (not the thread count) keeps the block order, and so the mesh's
+    // vertex order, the same for any number of threads.
+    constexpr int kStripes = 16;
+    const int stripes = std::min(depth.rows, kStripes);
+    std::vector<std::vector<uint64_t>> stripe_keys(static_cast<size_t>(stripes));
+    std::vector<int64_t> stripe_valid(static_cast<size_t>(stripes), 0);
+    cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range& range) {
+      for (int s = range.start; s < range.end; ++s) {
+        std::vector<uint64_t>& keys = stripe_keys[size_t(s)];
+        BlockHash seen;
+        // Recently seen keys skip most set lookups (neighbouring pixels share blocks).
+        constexpr int kCache = 8;
+        uint64_t recent[kCache];
+        std::fill(recent, recent + kCache, ~uint64_t{0});
+        int recent_pos = 0;
+        auto visit = [&](int bx, int by, int bz) {
+          const uint64_t key = PackBlockKey(Eigen::Vector3i(bx, by, bz));
+          for (int i = 0; i < kCache; ++i) {
+            if (recent[i] == key) return;
+          }
+          recent[recent_pos] = key;
+          recent_pos = (recent_pos + 1) % kCache;
+          if (seen.Insert(key, 0).second) keys.push_back(key);
+        };
+        int64_t valid = 0;
+        int prev_cell[3] = {std::numeric_limits<int>::min(), 0, 0}, prev_end[3] = {0, 0, 0};
+        const int v0 = depth.rows * s / stripes, v1 = depth.rows * (s + 1) / stripes;
+        for (int v = v0; v < v1; ++v) {
+          const float* row = depth.ptr<float>(v);
+          const float yn = (float(v) - cy) * ify;
+          for (int u = 0; u < depth.cols; ++u) {
+            const float d = row[u];
+            if (!(d >= min_d && d <= max_d)) continue;
+            ++valid;
+            const float xn = (float(u) - cx) * ifx;
+            const Eigen::Vector3f ray_g = Rg * Eigen::Vector3f(xn, yn, 1.0f);
+            const float dz = trunc / std::sqrt(1.0f + xn * xn + yn * yn);
+            const float z0 = std::max(d - dz, 1e-6f), z1 = d + dz;
+            const Eigen::Vector3f g0 = z0 * ray_g + tg;
+            const Eigen::Vector3f dir = (z1 - z0) * ray_g;
+            int cell[3], end[3], step[3];
+            float t_max[3], t_delta[3];
+            int axis_steps = 0;
+            for (int a = 0; a < 3; ++a) {
+              cell[a] = int(std::floor(g0[a]));
+              end[a] = int(std::floor(g0[a] + dir[a]));
+              axis_steps += std::abs(end[a] - cell[a]);
+            }
+            // A segment whose end cells are equal or face-adjacent visits exactly those cells;
+            // when they are the previous pixel's, there is nothing new.
+            if (axis_steps <= 1 && std::equal(cell, cell + 3, prev_cell) &&
+                std::equal(end, end + 3, prev_end)) {
+              continue;
+            }
+            std::copy(cell, cell + 3, prev_cell);
+            std::copy(end, end + 3, prev_end);
+            if (axis_steps > 1) prev_cell[0] = std::numeric_limits<int>::min();  // never reused
+            for (int a = 0; a < 3; ++a) {
+              if (dir[a] > 0) {
+                step[a] = 1;
+                t_delta[a] = 1.0f / dir[a];
+                t_max[a] = (float(cell[a] + 1) - g0[a]) * t_delta[a];
+              } else if (dir[a] < 0) {
+                step[a] = -1;
+                t_delta[a] = -1.0f / dir[a];
+                t_max[a] = (g0[a] - float(cell[a])) * t_delta[a];
+              } else {
+                step[a] = 0;
+                t_delta[a] = t_max[a] = std::numeric_limits<float>::infinity();
+              }
+            }
+            visit(cell[0], cell[1], cell[2]);
+            for (int guard = 0; guard < 64; ++guard) {
+              if (cell[0] == end[0] && cell[1] == end[1] && cell[2] == end[2]) break;
+              const int a = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2)
+                                                : (t_max[1] < t_max[2] ? 1 : 2);
+              if (t_max[a] > 1.0f) break;
+              cell[a] += step[a];
+              t_max[a] += t_delta[a];
+              visit(cell[0], cell[1], cell[2]);
+            }
           }
         }
-        visit(cell);
-        for (int guard = 0; cell != end && guard < 64; ++guard) {
-          int a = t_max.x() < t_max.y() ? (t_max.x() < t_max.z() ? 0 : 2)
-                                        : (t_max.y() < t_max.z() ? 1 : 2);
-          if (t_max[a] > 1.0) break;
-          cell[a] += step[a];
-          t_max[a] += t_delta[a];
-          visit(cell);
+        stripe_valid[size_t(s)] = valid;
+      }
+    });
+
+    std::vector<int32_t> list;
+    for (int s = 0; s < stripes; ++s) {
+      stats->valid_pixels += stripe_valid[size_t(s)];
+      for (uint64_t key : stripe_keys[size_t(s)]) {
+        int32_t idx;
+        if (allocate) {
+          bool created;
+          idx = GetOrCreate(UnpackBlockKey(key), &created);
+          stats->blocks_allocated += created;
+        } else {
+          idx = hash.Find(key);
+          if (idx == BlockHash::kNone) continue;
+        }
+        Block& b = blocks[size_t(idx)];
+        if (b.stamp != stamp) {
+          b.stamp = stamp;
+          list.push_back(idx);
         }
       }
     }
     return list;
+  }
+
+  // Per-pixel observation weight cos(incidence) = |n . ray| / |ray| with the normal n of the
+  // depth map (cross product of central differences of the back-projected points; one-sided at
+  // invalid neighbours), floored at kMinIncidenceWeight; kMinIncidenceWeight where no normal can
+  // be formed. Empty when incidence weighting is off.
+  cv::Mat IncidenceWeights(const cv::Mat& depth, const io::Intrinsics& K) {
+    if (!options.incidence_weighting) return {};
+    incidence_buffer.create(depth.size(), CV_32F);  // reused across frames of one size
+    cv::Mat out = incidence_buffer;
+    out.setTo(0);
+    const float min_d = float(options.min_depth), max_d = float(options.max_depth);
+    const float ifx = float(1.0 / K.fx), ify = float(1.0 / K.fy);
+    const float cx = float(K.cx), cy = float(K.cy);
+    const int W = depth.cols, H = depth.rows;
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+      auto valid = [&](float d) { return d >= min_d && d <= max_d; };
+      // Back-projected point of pixel (u, v) with depth d.
+      auto point = [&](int u, int v, float d) {
+        return Eigen::Vector3f((float(u) - cx) * ifx * d, (float(v) - cy) * ify * d, d);
+      };
+      for (int v = rows.start; v < rows.end; ++v) {
+        const float* row = depth.ptr<float>(v);
+        const float* up = v > 0 ? depth.ptr<float>(v - 1) : nullptr;
+        const float* down = v + 1 < H ? depth.ptr<float>(v + 1) : nullptr;
+        float* o = out.ptr<float>(v);
+        for (int u = 0; u < W; ++u) {
+          const float d = row[u];
+          if (!valid(d)) continue;
+          o[u] = kMinIncidenceWeight;
+          const Eigen::Vector3f c = point(u, v, d);
+          // Central differences, one-sided where a neighbour is invalid.
+          const bool l = u > 0 && valid(row[u - 1]), r = u + 1 < W && valid(row[u + 1]);
+          const bool t = up && valid(up[u]), b = down && valid(down[u]);
+          if (!(l || r) || !(t || b)) continue;
+          const Eigen::Vector3f gx = (r ? point(u + 1, v, row[u + 1]) : c) -
+                                     (l ? point(u - 1, v, row[u - 1]) : c);
+          const Eigen::Vector3f gy = (b ? point(u, v + 1, down[u]) : c) -
+                                     (t ? point(u, v - 1, up[u]) : c);
+          const Eigen::Vector3f n = gx.cross(gy);
+          const float denom = n.norm() * c.norm();
+          if (denom > 0) o[u] = std::max(kMinIncidenceWeight, std::abs(n.dot(c)) / denom);
+        }
+      }
+    });
+    return out;
   }
 
   // The per-voxel update of every listed block (in parallel); returns per-block "now empty".
@@ -224,7 +314,9 @@ struct TsdfVolume::Impl {
     const float inv_trunc = 1.0f / trunc;
     const float max_w = options.max_weight > 0 ? float(options.max_weight)
                                                : std::numeric_limits<float>::infinity();
-    const float reset_w = 1e-4f * std::abs(weight);
+    const float reset_w = 1e-4f * kMinIncidenceWeight * std::abs(weight);
+    const cv::Mat incidence = IncidenceWeights(depth, K);
+    const float* wptr = incidence.empty() ? nullptr : incidence.ptr<float>();
     const bool use_color = color && !bgr.empty();
     const size_t dstep = depth.step1();
     const float* dptr = depth.ptr<float>();
@@ -261,7 +353,8 @@ struct TsdfVolume::Impl {
               const float obs = std::min(1.0f, sdf * inv_trunc);
               const float w_old = Wt[i];
               if (remove && w_old <= 0) continue;
-              const float w_new = w_old + weight;
+              const float w_obs = wptr ? weight * wptr[size_t(iv) * size_t(depth.cols) + iu] : weight;
+              const float w_new = w_old + w_obs;
               ++n_updated;
               if (w_new <= reset_w) {
                 T[i] = kInitialTsdf;
@@ -270,13 +363,13 @@ struct TsdfVolume::Impl {
                 continue;
               }
               const float inv_w = 1.0f / w_new;
-              T[i] = (T[i] * w_old + obs * weight) * inv_w;
+              T[i] = (T[i] * w_old + obs * w_obs) * inv_w;
               if (use_color) {
                 const uint8_t* px = cptr + size_t(iv) * cstep + 3 * size_t(iu);
                 float* c = C + 3 * i;
-                c[0] = (c[0] * w_old + px[0] * weight) * inv_w;
-                c[1] = (c[1] * w_old + px[1] * weight) * inv_w;
-                c[2] = (c[2] * w_old + px[2] * weight) * inv_w;
+                c[0] = (c[0] * w_old + px[0] * w_obs) * inv_w;
+                c[1] = (c[1] * w_old + px[1] * w_obs) * inv_w;
+                c[2] = (c[2] * w_old + px[2] * w_obs) * inv_w;
               }
               Wt[i] = std::min(w_new, max_w);
             }

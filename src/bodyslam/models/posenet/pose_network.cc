@@ -1,0 +1,175 @@
+#include "bodyslam/models/posenet/pose_network.h"
+
+#include <torch/torch.h>
+
+#include "bodyslam/core/config.h"
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/posenet/module_state.h"
+
+namespace bodyslam::models {
+namespace fs = std::filesystem;
+
+namespace {
+
+// E + P with the same submodule names as a Generator, so state names match "G_AB.encoder.*".
+struct PoseNetImpl : torch::nn::Module {
+  explicit PoseNetImpl(const cyclevo::NetworkOptions& options) {
+    encoder = register_module("encoder", cyclevo::Encoder(options));
+    pose_tail = register_module("pose_tail", cyclevo::PoseTail(options));
+  }
+  cyclevo::Encoder encoder{nullptr};
+  cyclevo::PoseTail pose_tail{nullptr};
+};
+TORCH_MODULE(PoseNet);
+
+// NetworkOptions wrapped so the YAML has a `model` section (as in a training config).
+struct NetworkDoc {
+  cyclevo::NetworkOptions model;
+  void Visit(OptionVisitor& v) { v.Section("model", model); }
+  void Check() const { CheckSection("model", model); }
+};
+
+torch::Device ParseDevice(const std::string& device) {
+  if (device == "cuda") {
+    if (!torch::cuda::is_available())
+      throw UsageError("runtime.device: cuda requested, but this LibTorch build has no CUDA device");
+    return torch::Device(torch::kCUDA);
+  }
+  return torch::Device(torch::kCPU);
+}
+
+geometry::Pose3 ToPose(const torch::Tensor& M) {  // M [4, 4] double on CPU
+  geometry::Pose3 pose = geometry::Pose3::Identity();
+  auto a = M.accessor<double, 2>();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R(r, c) = a[r][c];
+    t(r) = a[r][3];
+  }
+  pose.linear() = R;
+  pose.translation() = t;
+  return pose;
+}
+
+}  // namespace
+
+struct PoseEstimator::Impl {
+  PoseNet net{nullptr};
+  PoseInputSpec spec;
+  torch::Device device{torch::kCPU};
+};
+
+PoseEstimator::PoseEstimator() : impl_(std::make_unique<Impl>()) {}
+PoseEstimator::~PoseEstimator() = default;
+PoseEstimator::PoseEstimator(PoseEstimator&&) noexcept = default;
+PoseEstimator& PoseEstimator::operator=(PoseEstimator&&) noexcept = default;
+const PoseInputSpec& PoseEstimator::input() const { return impl_->spec; }
+
+PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& device) {
+  auto archive = OpenArchive(file);
+  const std::string format = HasKey(archive, "format") ? ReadString(archive, "format", file) : "";
+  std::string prefix;
+  std::vector<std::string> ignore;
+  if (format == kPoseFileFormat) {
+    prefix = "";
+  } else if (format == kTrainCheckpointFormat) {
+    prefix = "G_AB.";
+    ignore = {"conditioning.", "decoder."};
+  } else {
+    throw Error(Str("'", file.string(), "' is neither an exported CycleVO pose file nor a training "
+                    "checkpoint (format '", format, "')"));
+  }
+  const int64_t version = ReadInt(archive, "version", file);
+  if (version > kPoseFileVersion)
+    throw Error(Str("'", file.string(), "' has version ", version, "; this build reads up to ",
+                    kPoseFileVersion));
+  NetworkDoc doc;
+  try {
+    doc = LoadOptions<NetworkDoc>(
+        ConfigSource::FromString(ReadString(archive, "network", file), file.string()));
+  } catch (const ConfigError& e) {
+    throw Error(Str("'", file.string(), "': its network description is invalid: ", e.what()));
+  }
+  PoseEstimator estimator;
+  Impl& impl = *estimator.impl_;
+  impl.spec.crop = static_cast<int>(ReadInt(archive, "crop", file));
+  impl.spec.resize_shorter = static_cast<int>(ReadInt(archive, "resize_shorter", file));
+  doc.model.crop = impl.spec.crop;
+  impl.net = PoseNet(doc.model);
+  LoadModuleState(archive, prefix, *impl.net, file, ignore);
+  impl.device = ParseDevice(device);
+  impl.net->to(impl.device);
+  impl.net->eval();
+  return estimator;
+}
+
+std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_rgb,
+                                                            const uint8_t* cur_rgb, int count) {
+  const int crop = impl_->spec.crop;
+  c10::InferenceMode guard;
+  auto to_tensor = [&](const uint8_t* data) {
+    return torch::from_blob(const_cast<uint8_t*>(data), {count, crop, crop, 3}, torch::kUInt8)
+        .to(impl_->device)
+        .permute({0, 3, 1, 2})
+        .to(torch::kFloat32)
+        .div_(127.5)
+        .sub_(1.0);
+  };
+  const torch::Tensor pair = torch::cat({to_tensor(prev_rgb), to_tensor(cur_rgb)}, 1);
+  const cyclevo::RelativePose pose = impl_->net->pose_tail(impl_->net->encoder(pair));
+  const torch::Tensor M = pose.M.to(torch::kCPU, torch::kFloat64).contiguous();
+  std::vector<geometry::Pose3> out;
+  out.reserve(count);
+  for (int i = 0; i < count; ++i) out.push_back(geometry::Orthonormalize(ToPose(M[i])));
+  return out;
+}
+
+std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>& prev_bgr,
+                                                     const std::vector<cv::Mat>& cur_bgr) {
+  if (prev_bgr.size() != cur_bgr.size())
+    throw Error("PoseEstimator::Estimate: prev and cur frame counts differ");
+  if (prev_bgr.empty()) return {};
+  const int crop = impl_->spec.crop;
+  const size_t bytes = static_cast<size_t>(crop) * crop * 3;
+  std::vector<uint8_t> prev(bytes * prev_bgr.size()), cur(bytes * cur_bgr.size());
+  for (size_t i = 0; i < prev_bgr.size(); ++i) {
+    if (!CropFrameRgb(prev_bgr[i], impl_->spec, prev.data() + i * bytes) ||
+        !CropFrameRgb(cur_bgr[i], impl_->spec, cur.data() + i * bytes))
+      throw Error(Str("frame ", prev_bgr[i].cols, "x", prev_bgr[i].rows,
+                      " is smaller than the pose network's crop ", crop));
+  }
+  return EstimateCropped(prev.data(), cur.data(), static_cast<int>(prev_bgr.size()));
+}
+
+geometry::Pose3 PoseEstimator::Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr) {
+  return Estimate(std::vector<cv::Mat>{prev_bgr}, std::vector<cv::Mat>{cur_bgr}).front();
+}
+
+void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool torchscript) {
+  auto archive = OpenArchive(checkpoint);
+  const std::string format = HasKey(archive, "format") ? ReadString(archive, "format", checkpoint) : "";
+  if (format != kTrainCheckpointFormat && format != kPoseFileFormat)
+    throw Error(Str("'", checkpoint.string(), "' is not a CycleVO training checkpoint"));
+  // Load through the estimator: this validates the tensors against the network description.
+  PoseEstimator estimator = PoseEstimator::Load(checkpoint, "cpu");
+  torch::serialize::OutputArchive output;
+  output.write("format", c10::IValue(std::string(kPoseFileFormat)));
+  output.write("version", c10::IValue(kPoseFileVersion));
+  output.write("network", c10::IValue(ReadString(archive, "network", checkpoint)));
+  output.write("crop", c10::IValue(static_cast<int64_t>(estimator.input().crop)));
+  output.write("resize_shorter", c10::IValue(static_cast<int64_t>(estimator.input().resize_shorter)));
+  output.write("source", c10::IValue(fs::absolute(checkpoint).string()));
+  if (HasKey(archive, "step")) output.write("source_step", c10::IValue(ReadInt(archive, "step", checkpoint)));
+  SaveModuleState(output, "", *estimator.impl_->net);
+  if (out.has_parent_path()) fs::create_directories(out.parent_path());
+  SaveArchiveAtomic(output, out);
+  log::Info("exported the pose network of '", checkpoint.string(), "' to '", out.string(), "'");
+  if (torchscript)
+    throw Error("--torchscript: the TorchScript export is not built yet (issue #4); the pose file "
+                "was written");
+}
+
+}  // namespace bodyslam::models

@@ -1,0 +1,63 @@
+// CycleVO's pose network (encoder E + pose tail P of G_AB) as `infer` and validation use it, and
+// the exported pose file that `bodyslam export` writes. Torch-free header (pimpl).
+//
+// Exported file (a torch::serialize archive): "format" = "bodyslam.cyclevo_pose", "version",
+// "network" (the NetworkOptions as YAML), "crop", "resize_shorter", then the tensors
+// "encoder.*" and "pose_tail.*". A training checkpoint ("bodyslam.cyclevo_train") carries the same
+// metadata and G_AB's tensors under "G_AB.", so either file loads here.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "bodyslam/geometry/pose.h"
+#include "bodyslam/models/posenet/frame_input.h"
+
+namespace bodyslam::models {
+
+void ExportPoseNetwork(const std::filesystem::path& checkpoint, const std::filesystem::path& out,
+                       bool torchscript);
+
+inline constexpr char kPoseFileFormat[] = "bodyslam.cyclevo_pose";
+inline constexpr char kTrainCheckpointFormat[] = "bodyslam.cyclevo_train";
+inline constexpr int64_t kPoseFileVersion = 1;
+
+class PoseEstimator {
+ public:
+  // Loads an exported pose file or a training checkpoint; `device` is "cpu" or "cuda".
+  // Error naming the file when it is neither, or does not fit its own network description.
+  static PoseEstimator Load(const std::filesystem::path& file, const std::string& device = "cpu");
+  ~PoseEstimator();
+  PoseEstimator(PoseEstimator&&) noexcept;
+  PoseEstimator& operator=(PoseEstimator&&) noexcept;
+
+  const PoseInputSpec& input() const;
+  // `prev_from_cur` of (prev, cur) frames, BGR CV_8UC3 of any size >= the crop; batched through
+  // the network in one forward. Translation in network units (unscaled).
+  std::vector<geometry::Pose3> Estimate(const std::vector<cv::Mat>& prev_bgr,
+                                        const std::vector<cv::Mat>& cur_bgr);
+  geometry::Pose3 Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr);
+  // The same on pre-cropped RGB uint8 crops (N x crop x crop x 3 each).
+  std::vector<geometry::Pose3> EstimateCropped(const uint8_t* prev_rgb, const uint8_t* cur_rgb,
+                                               int count);
+
+  struct Impl;
+
+ private:
+  friend void ExportPoseNetwork(const std::filesystem::path&, const std::filesystem::path&, bool);
+  PoseEstimator();
+  std::unique_ptr<Impl> impl_;
+};
+
+// `bodyslam export`: writes the pose file of a training checkpoint's G_AB (atomically); with
+// `torchscript`, also `<out stem>.torchscript.pt`, a TorchScript module loadable from Python
+// (`torch.jit.load`) whose forward(prev, cur) takes [B, 3, crop, crop] RGB in [-1, 1] and returns
+// [B, 4, 4] prev_from_cur matrices.
+void ExportPoseNetwork(const std::filesystem::path& checkpoint, const std::filesystem::path& out,
+                       bool torchscript);
+
+}  // namespace bodyslam::models

@@ -1,0 +1,115 @@
+// A pose graph over keyframes, optimised with Ceres as in Ceres's examples/slam/pose_graph_3d:
+// each pose is a translation (3) and an Eigen quaternion (4, on ceres::EigenQuaternionManifold);
+// each edge a measured relative pose a_from_b with a 6x6 information matrix. The residual of an
+// edge (autodiff) is
+//   r = sqrt_info * [p_ab_est - p_ab_meas;  2 vec(q_ab_meas * q_ab_est^-1)],
+//   p_ab_est = R_a^T (p_b - p_a),  q_ab_est = q_a^-1 q_b,
+// (translation error in a's axes, rotation as a left perturbation in a's axes: the convention of
+// edge_covariance.h), sqrt_info the upper Cholesky factor of the information. The first pose
+// (smallest id) is held constant: the gauge. Poses are metric (depth gives the scale), so no scale
+// gauge is needed.
+//
+// Loop-closure edges, precisely. A loop i -> j is first checked against the odometry chain
+// between i and j (the odometry edges followed from i to j, composed with their covariances,
+// edge_covariance.h): with d the 6-vector discrepancy between the loop's and the chain's relative
+// pose and Sigma = Sigma_chain + Sigma_loop, chi2 = d^T Sigma^-1 d. A loop with
+// chi2 > loop_gate_chi2 is left out of the optimisation (reported as rejected). Accepted loops
+// get a robust loss (Cauchy by default) whose scale, in the loop's whitened units, is
+//   a = loop_loss_scale * sqrt(lambda_max(Sigma_loop^-1/2 Sigma Sigma_loop^-1/2)),
+// i.e. loop_loss_scale standard deviations of the discrepancy the chain allows: a genuine loop
+// that closes a drift the odometry covariances account for stays in the quadratic zone, a wrong
+// one loses its influence. With no odometry chain between i and j, a = loop_loss_scale and no gate.
+// Ceres stays out of this header (pimpl).
+#pragma once
+
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bodyslam/core/options.h"
+#include "bodyslam/geometry/pose.h"
+#include "bodyslam/slam/graph/edge_covariance.h"
+
+namespace bodyslam::slam {
+
+struct PoseGraphOptions {
+  int max_iterations = 100;          // Levenberg-Marquardt iterations
+  std::string loop_loss = "cauchy";  // robust loss on loop edges: none | huber | cauchy
+  // Scale of the loop loss in standard deviations of the loop-vs-chain discrepancy (see above).
+  double loop_loss_scale = 20.0;
+  // Chi-square (6 dof) gate of a loop against the odometry chain; 22.46 = 99.9%. 0 = no gate.
+  double loop_gate_chi2 = 200;
+  int optimize_every = 10;  // the frame loop optimises every this many keyframes
+  // Per-frame rotation standard deviation (degrees) of the odometry (CycleVO's rotation), for the
+  // odometry edges' information: StepCovariance(ukf covariance, this) chained over the frames
+  // between two keyframes (EdgeCovarianceAccumulator). Used by the frame loop.
+  double odometry_rotation_sigma_deg = 0.3;
+  // Variance floors added before inverting an edge covariance (InformationFromCovariance).
+  double min_translation_sigma = 1e-5;  // metres
+  double min_rotation_sigma_deg = 0.01;
+  int num_threads = 1;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+enum class EdgeKind { kOdometry, kLoop };
+
+struct PoseGraphEdge {
+  int from = 0, to = 0;                                        // pose ids
+  geometry::Pose3 from_from_to = geometry::Pose3::Identity();  // measured pose of `to` in `from`
+  Matrix6d information = Matrix6d::Identity();  // order [translation, rotation], see above
+  EdgeKind kind = EdgeKind::kOdometry;
+};
+
+struct PoseGraphSummary {
+  bool usable = false;  // Ceres's verdict: the solution can be used
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;
+  double seconds = 0;
+  int poses = 0, edges = 0, loop_edges = 0;
+  int loop_edges_rejected = 0;    // loops left out by the gate
+  std::vector<double> loop_chi2;  // per loop edge (in edge order): chi2 against its chain, or -1
+  int gauge_id = -1;              // the pose held constant
+  std::string ceres_report;       // Ceres's BriefReport()
+  // One readable paragraph: sizes, costs, iterations, time, Ceres's report.
+  std::string Report() const;
+};
+
+class PoseGraph {
+ public:
+  PoseGraph();
+  ~PoseGraph();
+  PoseGraph(PoseGraph&&) noexcept;
+  PoseGraph& operator=(PoseGraph&&) noexcept;
+
+  // Adds pose `id` with its initial world_from_cam. Throws Error when the id exists.
+  void AddPose(int id, const geometry::Pose3& world_from_cam);
+  // Replaces the estimate of an existing pose (Error when unknown).
+  void SetPose(int id, const geometry::Pose3& world_from_cam);
+  bool HasPose(int id) const;
+  // The current estimate (after Optimize: the optimised pose). Error when unknown.
+  geometry::Pose3 Pose(int id) const;
+  std::map<int, geometry::Pose3> Poses() const;
+
+  // Throws Error when an id is unknown, from == to, or the information is not finite / not
+  // symmetric positive semi-definite.
+  void AddEdge(const PoseGraphEdge& edge);
+  const std::vector<PoseGraphEdge>& edges() const;
+
+  int num_poses() const;
+  int num_edges() const;
+  int num_loop_edges() const;
+
+  // Optimises all poses but the first (the smallest id). With no edges or a single pose it does
+  // nothing and returns a summary with usable = true. Throws ConfigError on invalid options.
+  PoseGraphSummary Optimize(const PoseGraphOptions& options);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace bodyslam::slam

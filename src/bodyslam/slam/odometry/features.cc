@@ -1,0 +1,196 @@
+#include "bodyslam/slam/odometry/features.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bodyslam/core/error.h"
+
+namespace bodyslam::slam {
+
+void FeatureOptions::Visit(OptionVisitor& v) {
+  v.Field("max_features", max_features, "Keypoints kept per frame (strongest first).");
+  v.Field("orb_fast_threshold", orb_fast_threshold, "ORB's FAST corner threshold.");
+  v.Field("orb_levels", orb_levels, "ORB pyramid levels.");
+  v.Field("sift_contrast_threshold", sift_contrast_threshold, "SIFT's contrast threshold.");
+  v.Field("ratio_test", ratio_test, "Lowe's ratio test: best / second-best distance below this.");
+  v.Field("clahe_clip_limit", clahe_clip_limit,
+          "CLAHE clip limit of the image features are detected on (0 = off).");
+  v.Field("specular_threshold", specular_threshold,
+          "Gray level from which pixels count as specular highlights, masked for keypoints "
+          "(256 = off).");
+  v.Field("subpixel", subpixel, "Refine ORB keypoints to sub-pixel positions (cornerSubPix).");
+  v.Field("max_depth_discontinuity", max_depth_discontinuity,
+          "Keypoint depth usable when the 3x3 depth spread / depth is at most this.");
+}
+
+void FeatureOptions::Check() const {
+  CheckOption(max_features >= 8, "max_features", "must be >= 8");
+  CheckOption(orb_fast_threshold >= 1 && orb_fast_threshold <= 255, "orb_fast_threshold",
+              "must be in [1, 255]");
+  CheckOption(orb_levels >= 1 && orb_levels <= 16, "orb_levels", "must be in [1, 16]");
+  CheckOption(sift_contrast_threshold > 0, "sift_contrast_threshold", "must be > 0");
+  CheckOption(ratio_test > 0 && ratio_test <= 1, "ratio_test", "must be in (0, 1]");
+  CheckOption(clahe_clip_limit >= 0, "clahe_clip_limit", "must be >= 0 (0 = off)");
+  CheckOption(specular_threshold >= 1 && specular_threshold <= 256, "specular_threshold",
+              "must be in [1, 256] (256 = off)");
+  CheckOption(max_depth_discontinuity > 0, "max_depth_discontinuity", "must be > 0");
+}
+
+double LocalContrast(const cv::Mat& gray, const cv::Mat& mask) {
+  cv::Mat f, blurred;
+  gray.convertTo(f, CV_32F);
+  cv::blur(f, blurred, cv::Size(9, 9), cv::Point(-1, -1), cv::BORDER_REFLECT);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(f - blurred, mean, stddev, mask);
+  return stddev[0];
+}
+
+FeatureExtractor::FeatureExtractor(const std::string& type, const FeatureOptions& options,
+                                   const io::Intrinsics& intrinsics)
+    : type_(type), options_(options), intrinsics_(intrinsics) {
+  options_.Check();
+  if (type_ != "orb" && type_ != "sift")
+    throw Error(Str("FeatureExtractor: unknown feature type '", type_, "' (orb or sift)"));
+  if (type_ == "orb") {
+    detector_ = cv::ORB::create(options_.max_features, 1.2f, options_.orb_levels, 31, 0, 2,
+                                cv::ORB::HARRIS_SCORE, 31, options_.orb_fast_threshold);
+  } else {
+    detector_ = cv::SIFT::create(options_.max_features, 3, options_.sift_contrast_threshold);
+  }
+}
+
+int FeatureExtractor::norm_type() const { return type_ == "orb" ? cv::NORM_HAMMING : cv::NORM_L2; }
+
+namespace {
+
+cv::Mat ToGray(const cv::Mat& image) {
+  if (image.empty()) throw Error("FeatureExtractor: empty image");
+  cv::Mat gray;
+  if (image.type() == CV_8UC3)
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.type() == CV_8UC1)
+    gray = image;
+  else
+    throw Error(Str("FeatureExtractor: image must be CV_8UC3 or CV_8UC1, got type ", image.type()));
+  return gray;
+}
+
+}  // namespace
+
+PreparedFrame FeatureExtractor::Prepare(const cv::Mat& image, const cv::Mat& depth_m,
+                                        double min_depth, double max_depth,
+                                        bool keep_images) const {
+  PreparedFrame frame;
+  frame.gray = ToGray(image);
+  cv::Mat valid = cv::Mat::zeros(frame.gray.size(), CV_8UC1);
+  if (!depth_m.empty()) {
+    if (depth_m.type() != CV_32FC1 || depth_m.size() != frame.gray.size())
+      throw Error(Str("FeatureExtractor: depth must be CV_32FC1 of the image size ",
+                      frame.gray.cols, "x", frame.gray.rows));
+    frame.depth = depth_m;
+    // NaN compares false on both sides, so it is invalid too.
+    valid = (depth_m > min_depth) & (depth_m < max_depth);
+    frame.valid_depth_fraction =
+        static_cast<double>(cv::countNonZero(valid)) / static_cast<double>(valid.total());
+  }
+  // Contrast where the depth is usable (the part of the image that can be measured), or over
+  // the whole image when no pixel is.
+  frame.texture = LocalContrast(frame.gray, cv::countNonZero(valid) > 0 ? valid : cv::Mat());
+  cv::Mat detect_on = frame.gray;
+  if (options_.clahe_clip_limit > 0) {
+    cv::createCLAHE(options_.clahe_clip_limit, cv::Size(8, 8))->apply(frame.gray, detect_on);
+  }
+  cv::Mat detect_mask;
+  if (options_.specular_threshold <= 255) {
+    cv::Mat specular = frame.gray >= options_.specular_threshold;
+    if (cv::countNonZero(specular) > 0) {
+      constexpr int kMargin = 4;  // pixels around a highlight
+      cv::dilate(
+          specular, specular,
+          cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * kMargin + 1, 2 * kMargin + 1)));
+      detect_mask = specular == 0;
+    }
+  }
+  detector_->detectAndCompute(detect_on, detect_mask, frame.keypoints, frame.descriptors);
+  if (options_.subpixel && type_ == "orb" && !frame.keypoints.empty()) {
+    // One window per pyramid level, scaled with it (half-size 2 px at level 0).
+    std::map<int, std::vector<size_t>> by_octave;
+    for (size_t i = 0; i < frame.keypoints.size(); ++i)
+      by_octave[frame.keypoints[i].octave].push_back(i);
+    for (const auto& [octave, idx] : by_octave) {
+      const double level_scale = std::pow(1.2, octave);
+      const int half = std::max(2, static_cast<int>(std::lround(2 * level_scale)));
+      std::vector<cv::Point2f> pts;
+      for (size_t i : idx) pts.push_back(frame.keypoints[i].pt);
+      cv::cornerSubPix(detect_on, pts, cv::Size(half, half), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+      for (size_t k = 0; k < idx.size(); ++k) {
+        // Keep a refinement that stays within the level's grid cell (a corner, not an edge drift).
+        const cv::Point2f d = pts[k] - frame.keypoints[idx[k]].pt;
+        if (d.dot(d) <= level_scale * level_scale) frame.keypoints[idx[k]].pt = pts[k];
+      }
+    }
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  frame.points_in_cam.assign(frame.keypoints.size(), cv::Point3f(nan, nan, nan));
+  if (depth_m.empty() || frame.keypoints.empty()) {
+    if (!keep_images) frame.gray.release(), frame.depth.release();
+    return frame;
+  }
+  // Normalised image coordinates of every keypoint (undistorted when the intrinsics have
+  // distortion coefficients).
+  std::vector<cv::Point2f> pixels, normalized;
+  for (const auto& kp : frame.keypoints) pixels.push_back(kp.pt);
+  if (intrinsics_.distortion.empty()) {
+    for (const auto& p : pixels)
+      normalized.emplace_back((p.x - intrinsics_.cx) / intrinsics_.fx,
+                              (p.y - intrinsics_.cy) / intrinsics_.fy);
+  } else {
+    const cv::Matx33d K(intrinsics_.fx, 0, intrinsics_.cx, 0, intrinsics_.fy, intrinsics_.cy, 0, 0,
+                        1);
+    cv::undistortPoints(pixels, normalized, K, intrinsics_.distortion);
+  }
+  const int W = depth_m.cols, H = depth_m.rows;
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const int u = static_cast<int>(std::lround(pixels[i].x));
+    const int v = static_cast<int>(std::lround(pixels[i].y));
+    if (u < 1 || v < 1 || u >= W - 1 || v >= H - 1) continue;
+    float lo = std::numeric_limits<float>::max(), hi = 0;
+    bool ok = true;
+    for (int dv = -1; dv <= 1 && ok; ++dv)
+      for (int du = -1; du <= 1; ++du) {
+        const float d = depth_m.at<float>(v + dv, u + du);
+        if (!(d > min_depth && d < max_depth)) {
+          ok = false;
+          break;
+        }
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+    const float z = depth_m.at<float>(v, u);
+    if (!ok || (hi - lo) > options_.max_depth_discontinuity * z) continue;
+    frame.points_in_cam[i] = cv::Point3f(normalized[i].x * z, normalized[i].y * z, z);
+    ++frame.points_with_depth;
+  }
+  if (!keep_images) frame.gray.release(), frame.depth.release();
+  return frame;
+}
+
+std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train, int norm_type,
+                                         double ratio) {
+  std::vector<cv::DMatch> good;
+  if (query.rows < 2 || train.rows < 2) return good;
+  cv::BFMatcher matcher(norm_type);
+  std::vector<std::vector<cv::DMatch>> knn;
+  matcher.knnMatch(query, train, knn, 2);
+  for (const auto& m : knn) {
+    if (m.size() == 2 && m[0].distance < ratio * m[1].distance) good.push_back(m[0]);
+  }
+  return good;
+}
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,228 @@
+#include "bodyslam/slam/odometry/scale_estimator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/rgbd.hpp>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/timer.h"
+
+namespace bodyslam::slam {
+
+void RgbdOdometryOptions::Visit(OptionVisitor& v) {
+  v.Choice("variant", variant, {"rgbd", "icp", "rgbd_icp"},
+           "Dense odometry: photometric (RgbdOdometry), geometric (ICPOdometry) or both.");
+  v.Field("max_depth_diff", max_depth_diff,
+          "Correspondences with a larger depth difference are dropped (metres).");
+  v.Field("iterations", iterations, "Iterations per pyramid level (finest first).");
+  v.Field("max_points_part", max_points_part, "Fraction of the pixels used per level.");
+  v.Field("max_rotation_deg", max_rotation_deg, "Larger rotations per frame are rejected.");
+}
+
+void RgbdOdometryOptions::Check() const {
+  CheckOption(variant == "rgbd" || variant == "icp" || variant == "rgbd_icp", "variant",
+              "must be rgbd, icp or rgbd_icp");
+  CheckOption(max_depth_diff > 0, "max_depth_diff", "must be > 0");
+  CheckOption(!iterations.empty() &&
+                  std::all_of(iterations.begin(), iterations.end(), [](int i) { return i >= 1; }),
+              "iterations", "needs at least one level, every count >= 1");
+  CheckOption(max_points_part > 0 && max_points_part <= 1, "max_points_part", "must be in (0, 1]");
+  CheckOption(max_rotation_deg > 0 && max_rotation_deg <= 180, "max_rotation_deg",
+              "must be in (0, 180]");
+}
+
+void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
+  v.Choice("method", method, {"orb", "sift", "rgbd"},
+           "Scale source: ORB or SIFT features + PnP RANSAC on the previous depth, or OpenCV's "
+           "dense RGB-D odometry.");
+  v.Field("min_depth", min_depth, "Smallest usable depth (metres).");
+  v.Field("max_depth", max_depth, "Largest usable depth (metres).");
+  v.Field("min_texture", min_texture,
+          "Local contrast (std of image - 9x9 mean, gray levels) below which a frame is "
+          "texture-less.");
+  v.Field("min_valid_depth_fraction", min_valid_depth_fraction,
+          "Fraction of the previous frame's pixels that need a usable depth.");
+  v.Field("max_translation", max_translation,
+          "Longer translations per frame (metres) are implausible: no measurement.");
+  v.Section("features", features, "Keypoints and matching (orb/sift; rgbd's scoring).");
+  v.Section("pnp", pnp, "PnP RANSAC.");
+  v.Section("rgbd", rgbd, "Dense RGB-D odometry.");
+}
+
+void ScaleEstimatorOptions::Check() const {
+  CheckOption(method == "orb" || method == "sift" || method == "rgbd", "method",
+              "must be orb, sift or rgbd");
+  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
+  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
+  CheckOption(min_texture >= 0, "min_texture", "must be >= 0");
+  CheckOption(min_valid_depth_fraction >= 0 && min_valid_depth_fraction <= 1,
+              "min_valid_depth_fraction", "must be in [0, 1]");
+  CheckOption(max_translation > 0, "max_translation", "must be > 0");
+  CheckSection("features", features);
+  CheckSection("pnp", pnp);
+  CheckSection("rgbd", rgbd);
+}
+
+struct ScaleEstimator::Impl {
+  std::unique_ptr<FeatureExtractor> features;
+  cv::Ptr<cv::rgbd::Odometry> odometry;  // rgbd only
+};
+
+namespace {
+const ScaleEstimatorOptions& Checked(const ScaleEstimatorOptions& o) {
+  o.Check();
+  return o;
+}
+}  // namespace
+
+ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
+                               const io::Intrinsics& intrinsics)
+    : options_(Checked(options)), intrinsics_(intrinsics), impl_(std::make_unique<Impl>()) {
+  intrinsics_.Check("ScaleEstimator intrinsics");
+  const std::string type = options_.method == "sift" ? "sift" : "orb";
+  impl_->features = std::make_unique<FeatureExtractor>(type, options_.features, intrinsics_);
+  if (options_.method == "rgbd") {
+    const cv::Mat K = (cv::Mat_<float>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
+                       intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
+    const auto& r = options_.rgbd;
+    const float min_d = static_cast<float>(options_.min_depth);
+    const float max_d = static_cast<float>(options_.max_depth);
+    const float diff = static_cast<float>(r.max_depth_diff);
+    const float part = static_cast<float>(r.max_points_part);
+    const double max_t = options_.max_translation;
+    const double max_r = r.max_rotation_deg;
+    // OpenCV's default per-level gradient threshold (10 gray levels), one per level.
+    const std::vector<float> grad(r.iterations.size(), 10.f);
+    if (r.variant == "rgbd") {
+      auto o = cv::rgbd::RgbdOdometry::create(K, min_d, max_d, diff, r.iterations, grad, part);
+      o->setMaxTranslation(max_t);
+      o->setMaxRotation(max_r);
+      impl_->odometry = o;
+    } else if (r.variant == "icp") {
+      auto o = cv::rgbd::ICPOdometry::create(K, min_d, max_d, diff, part, r.iterations);
+      o->setMaxTranslation(max_t);
+      o->setMaxRotation(max_r);
+      impl_->odometry = o;
+    } else {
+      auto o = cv::rgbd::RgbdICPOdometry::create(K, min_d, max_d, diff, part, r.iterations, grad);
+      o->setMaxTranslation(max_t);
+      o->setMaxRotation(max_r);
+      impl_->odometry = o;
+    }
+  }
+}
+
+ScaleEstimator::~ScaleEstimator() = default;
+ScaleEstimator::ScaleEstimator(ScaleEstimator&&) noexcept = default;
+ScaleEstimator& ScaleEstimator::operator=(ScaleEstimator&&) noexcept = default;
+
+PreparedFrame ScaleEstimator::Prepare(const cv::Mat& image, const cv::Mat& depth_m) const {
+  if (image.cols != intrinsics_.width || image.rows != intrinsics_.height)
+    throw Error(Str("ScaleEstimator: image is ", image.cols, "x", image.rows,
+                    " but the intrinsics say ", intrinsics_.width, "x", intrinsics_.height));
+  return impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
+}
+
+ScaleResult ScaleEstimator::Estimate(const cv::Mat& prev_image, const cv::Mat& prev_depth_m,
+                                     const cv::Mat& cur_image, const cv::Mat& cur_depth_m) const {
+  return Estimate(Prepare(prev_image, prev_depth_m), Prepare(cur_image, cur_depth_m));
+}
+
+namespace {
+
+ScaleMeasurement MeasurementFrom(const geometry::Pose3& cur_from_prev) {
+  ScaleMeasurement m;
+  m.cur_from_prev = geometry::Orthonormalize(cur_from_prev);
+  m.prev_from_cur = geometry::InversePose(m.cur_from_prev);
+  return m;
+}
+
+}  // namespace
+
+ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFrame& cur) const {
+  Stopwatch watch;
+  ScaleResult r;
+  const auto finish = [&](ScaleResult& res) -> ScaleResult {
+    res.seconds = watch.Seconds();
+    return res;
+  };
+  if (prev.depth.empty() || prev.valid_depth_fraction < options_.min_valid_depth_fraction) {
+    r.reason = Str("invalid depth in the previous frame: ", 100.0 * prev.valid_depth_fraction,
+                   "% of pixels usable < ", 100.0 * options_.min_valid_depth_fraction,
+                   "% (min_valid_depth_fraction)");
+    return finish(r);
+  }
+  if (prev.texture < options_.min_texture || cur.texture < options_.min_texture) {
+    const bool p = prev.texture < options_.min_texture;
+    r.reason = Str("texture-less ", p ? "previous" : "current", " frame: local contrast ",
+                   p ? prev.texture : cur.texture, " < ", options_.min_texture, " (min_texture)");
+    return finish(r);
+  }
+  if (options_.method == "rgbd") {
+    r = EstimateRgbd(prev, cur);
+  } else {
+    const PnpResult pnp = SolveFramePnp(prev, cur, impl_->features->norm_type(),
+                                        options_.features.ratio_test, intrinsics_, options_.pnp);
+    r.quality = pnp.quality;
+    if (!pnp.ok) {
+      r.reason = pnp.reason;
+      return finish(r);
+    }
+    r.measurement = MeasurementFrom(pnp.query_from_ref);
+  }
+  if (r.measurement) {
+    const double t = r.measurement->cur_from_prev.translation().norm();
+    if (!(t <= options_.max_translation)) {
+      r.reason = Str("implausible translation ", t, " m > ", options_.max_translation,
+                     " (max_translation)");
+      r.measurement.reset();
+    }
+  }
+  return finish(r);
+}
+
+ScaleResult ScaleEstimator::EstimateRgbd(const PreparedFrame& prev,
+                                         const PreparedFrame& cur) const {
+  ScaleResult r;
+  if (cur.depth.empty() && options_.rgbd.variant != "rgbd") {
+    r.reason = "the current frame has no depth (needed by ICP)";
+    return r;
+  }
+  const auto mask_of = [&](const cv::Mat& depth) -> cv::Mat {
+    if (depth.empty()) return cv::Mat();
+    return (depth > options_.min_depth) & (depth < options_.max_depth);
+  };
+  cv::Mat cur_depth = cur.depth;
+  if (cur_depth.empty()) cur_depth = cv::Mat::zeros(cur.gray.size(), CV_32FC1);
+  cv::Mat Rt;
+  bool ok = false;
+  try {
+    ok = impl_->odometry->compute(prev.gray, prev.depth, mask_of(prev.depth), cur.gray, cur_depth,
+                                  mask_of(cur_depth), Rt);
+  } catch (const cv::Exception& e) {
+    r.reason = Str("RGB-D odometry failed: ", e.what());
+    return r;
+  }
+  if (!ok || Rt.empty()) {
+    r.reason =
+        "RGB-D odometry did not converge (too few textured pixels with depth, or motion "
+        "beyond max_translation / rgbd.max_rotation_deg)";
+    return r;
+  }
+  Eigen::Matrix4d M;
+  cv::cv2eigen(Rt, M);
+  if (!M.allFinite()) {
+    r.reason = "RGB-D odometry gave a non-finite pose";
+    return r;
+  }
+  geometry::Pose3 cur_from_prev = geometry::Pose3::Identity();
+  cur_from_prev.matrix() = M;
+  r.measurement = MeasurementFrom(cur_from_prev);
+  r.quality = ScorePose(prev, cur, impl_->features->norm_type(), options_.features.ratio_test,
+                        intrinsics_, r.measurement->cur_from_prev, options_.pnp.reprojection_px);
+  r.quality.inliers = std::max(r.quality.inliers, 1);
+  return r;
+}
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,103 @@
+// The scale source of the SLAM loop (paper section 3.3, DESIGN.md "SLAM loop"): a metric relative
+// pose between the previous and the current pseudo-RGB-D frame (image + metric depth), from
+//   orb | sift: features matched with the ratio test, the previous frame's keypoints
+//               back-projected with its depth, cv::solvePnPRansac against the current keypoints;
+//   rgbd:       OpenCV contrib's dense RGB-D odometry (cv::rgbd::RgbdOdometry, Steinbruecker et
+//               al. 2011; or its ICP / RGB-D+ICP variants), scored on ORB matches.
+// Both give cur_from_prev; the result also carries prev_from_cur (its inverse), which is what the
+// scale filter fuses. Every failure is a clean "no measurement" with a reason.
+//
+//   ScaleEstimator estimator(options, intrinsics);
+//   PreparedFrame prev = estimator.Prepare(prev_bgr, prev_depth), cur = ...;
+//   ScaleResult r = estimator.Estimate(prev, cur);   // prepare each frame once, reuse it
+//   if (r.measurement) use r.measurement->prev_from_cur and r.quality
+//   else log r.reason
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bodyslam/core/options.h"
+#include "bodyslam/geometry/pose.h"
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/slam/odometry/features.h"
+#include "bodyslam/slam/odometry/pnp.h"
+
+namespace bodyslam::slam {
+
+struct RgbdOdometryOptions {
+  // rgbd: photometric (cv::rgbd::RgbdOdometry); icp: geometric (cv::rgbd::ICPOdometry);
+  // rgbd_icp: both terms (cv::rgbd::RgbdICPOdometry).
+  std::string variant = "rgbd";
+  double max_depth_diff = 0.01;  // correspondences with a larger depth difference are dropped (m)
+  std::vector<int> iterations = {7, 7, 7, 10};  // Gauss-Newton iterations per pyramid level
+  double max_points_part = 0.3;                 // fraction of the pixels used per level
+  double max_rotation_deg = 15;                 // OpenCV rejects larger rotations per frame
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+struct ScaleEstimatorOptions {
+  std::string method = "orb";  // orb | sift | rgbd
+  double min_depth = 1e-3;     // usable depth range (metres)
+  double max_depth = 1.0;
+  // Frames whose LocalContrast (gray levels) is below this are texture-less: no measurement.
+  double min_texture = 1.0;
+  // The previous frame needs at least this fraction of pixels with a usable depth.
+  double min_valid_depth_fraction = 0.05;
+  // Translations longer than this (metres per frame) are implausible: no measurement.
+  double max_translation = 0.05;
+  FeatureOptions features;  // orb/sift; for rgbd, the ORB features that score the pose
+  PnpOptions pnp;           // orb/sift (min_inliers etc.); rgbd uses reprojection_px to score
+  RgbdOdometryOptions rgbd;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+struct ScaleMeasurement {
+  geometry::Pose3 cur_from_prev = geometry::Pose3::Identity();  // as PnP / OpenCV give it
+  geometry::Pose3 prev_from_cur = geometry::Pose3::Identity();  // its inverse (what the UKF fuses)
+};
+
+struct ScaleResult {
+  std::optional<ScaleMeasurement> measurement;  // nullopt: no measurement, see reason
+  std::string reason;                           // empty when there is a measurement
+  // Quality (filled as far as the estimator got). For rgbd: matches/candidates from ORB, inliers
+  // = matches whose reprojection under the dense pose is within pnp.reprojection_px (at least 1
+  // when there is a measurement, so that an unconfirmed pose gets the filter's largest R).
+  PoseQuality quality;
+  double seconds = 0;  // wall time of Estimate()
+};
+
+class ScaleEstimator {
+ public:
+  // Checks options (ConfigError) and intrinsics (Error).
+  ScaleEstimator(const ScaleEstimatorOptions& options, const io::Intrinsics& intrinsics);
+  ~ScaleEstimator();
+  ScaleEstimator(ScaleEstimator&&) noexcept;
+  ScaleEstimator& operator=(ScaleEstimator&&) noexcept;
+
+  // image: CV_8UC3 BGR or CV_8UC1; depth_m: CV_32FC1 metres (0 / NaN invalid), the image's size.
+  PreparedFrame Prepare(const cv::Mat& image, const cv::Mat& depth_m) const;
+
+  // prev/cur prepared by this estimator.
+  ScaleResult Estimate(const PreparedFrame& prev, const PreparedFrame& cur) const;
+  ScaleResult Estimate(const cv::Mat& prev_image, const cv::Mat& prev_depth_m,
+                       const cv::Mat& cur_image, const cv::Mat& cur_depth_m) const;
+
+  const ScaleEstimatorOptions& options() const { return options_; }
+
+ private:
+  ScaleResult EstimateRgbd(const PreparedFrame& prev, const PreparedFrame& cur) const;
+  struct Impl;
+  ScaleEstimatorOptions options_;
+  io::Intrinsics intrinsics_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace bodyslam::slam

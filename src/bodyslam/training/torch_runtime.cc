@@ -1,0 +1,27 @@
+#include "bodyslam/training/torch_runtime.h"
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/log.h"
+
+namespace bodyslam::training {
+
+void ApplyTorchRuntime(const RuntimeOptions& options) {
+  ApplyRuntimeBasics(options);
+  const int threads = options.ResolvedThreads();
+  torch::set_num_threads(threads);
+  log::Debug("torch intra-op threads: ", torch::get_num_threads());
+}
+
+torch::Device ResolveDevice(const std::string& device) {
+  if (device == "cuda") {
+    if (!torch::cuda::is_available())
+      throw ConfigError("runtime.device",
+                        "cuda requested, but this LibTorch build has no CUDA device (Debian's "
+                        "libtorch-dev is CPU-only); use cpu");
+    return torch::Device(torch::kCUDA);
+  }
+  if (device != "cpu") throw ConfigError("runtime.device", Str("unknown device '", device, "'"));
+  return torch::Device(torch::kCPU);
+}
+
+}  // namespace bodyslam::training

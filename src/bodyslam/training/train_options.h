@@ -1,0 +1,101 @@
+// The configuration of `bodyslam train` (configs/cyclevo.yaml): sections data, model, loss,
+// train and runtime. Torch-free.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "bodyslam/core/options.h"
+#include "bodyslam/core/runtime_options.h"
+#include "bodyslam/models/cyclevo/options.h"
+#include "bodyslam/training/data_options.h"
+
+namespace bodyslam::training {
+
+struct TrainOptions {
+  // Pairs per optimisation step (per rank when distributed). The paper trains at 4.
+  int batch_size = 4;
+  // Optimisation steps in total (a resumed run continues up to this number).
+  int64_t steps = 100000;
+  // Seeds weight initialisation, pair order, augmentation and the image pools.
+  int64_t seed = 0;
+  // Adam for both generators (one optimiser) and for each discriminator (CycleGAN's settings).
+  double lr = 2e-4;
+  double beta1 = 0.5;
+  double beta2 = 0.999;
+  // Linear learning-rate decay to 0 from this step to `steps` (-1 = constant, CycleGAN's
+  // "linear" policy with n_epochs_decay expressed in steps).
+  int64_t decay_start = -1;
+  // Image pool of generated frames the discriminators see (CycleGAN: 50; 0 = off).
+  int pool_size = 50;
+  // metrics.csv gets a row every N steps (1 = every step).
+  int log_every = 1;
+  // samples/step_NNNNNNN.png (real / generated / recovered frames) every N steps (0 = never).
+  int sample_every = 500;
+  // checkpoints/step_NNNNNNN.pt and checkpoints/last.pt every N steps; always at the end.
+  int checkpoint_every = 1000;
+  // Periodic checkpoints kept (older ones are removed; 0 = keep all).
+  int keep_checkpoints = 5;
+  // Validation on data.val every N steps (0 = only at the end).
+  int val_every = 1000;
+  // Criterion for best.pt: validation `ate`, `rte` or `rre` (lower is better), or training
+  // `loss` (the mean generator loss since the previous validation) when there is no data.val.
+  std::string best_metric = "ate";
+  // Steps in a row with a non-finite loss or gradient (skipped, logged) before the run stops.
+  int max_nonfinite_steps = 20;
+
+  void Visit(OptionVisitor& v) {
+    v.Field("batch_size", batch_size, "Pairs per optimisation step (per rank).");
+    v.Field("steps", steps, "Total optimisation steps.");
+    v.Field("seed", seed, "Seed of initialisation, pair order, augmentation and pools.");
+    v.Field("lr", lr, "Adam learning rate (generators and discriminators).");
+    v.Field("beta1", beta1, "Adam beta1.");
+    v.Field("beta2", beta2, "Adam beta2.");
+    v.Field("decay_start", decay_start, "Linear LR decay to 0 from this step (-1 = constant).");
+    v.Field("pool_size", pool_size, "Image pool size for the discriminators (0 = off).");
+    v.Field("log_every", log_every, "metrics.csv row every N steps.");
+    v.Field("sample_every", sample_every, "Sample grid PNG every N steps (0 = never).");
+    v.Field("checkpoint_every", checkpoint_every, "Checkpoint every N steps.");
+    v.Field("keep_checkpoints", keep_checkpoints, "Periodic checkpoints kept (0 = all).");
+    v.Field("val_every", val_every, "Validate every N steps (0 = at the end only).");
+    v.Choice("best_metric", best_metric, {"ate", "rte", "rre", "loss"},
+             "Criterion for best.pt (lower is better).");
+    v.Field("max_nonfinite_steps", max_nonfinite_steps,
+            "Non-finite steps in a row (skipped) before stopping.");
+  }
+  void Check() const {
+    CheckOption(batch_size >= 1, "batch_size", Str("must be >= 1, got ", batch_size));
+    CheckOption(steps >= 1, "steps", Str("must be >= 1, got ", steps));
+    CheckOption(lr > 0, "lr", "must be > 0");
+    CheckOption(beta1 >= 0 && beta1 < 1, "beta1", "must be in [0, 1)");
+    CheckOption(beta2 >= 0 && beta2 < 1, "beta2", "must be in [0, 1)");
+    CheckOption(decay_start == -1 || (decay_start >= 0 && decay_start < steps), "decay_start",
+                "must be -1 or in [0, steps)");
+    CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
+    CheckOption(log_every >= 1, "log_every", "must be >= 1");
+    CheckOption(sample_every >= 0, "sample_every", "must be >= 0");
+    CheckOption(checkpoint_every >= 1, "checkpoint_every", "must be >= 1");
+    CheckOption(keep_checkpoints >= 0, "keep_checkpoints", "must be >= 0");
+    CheckOption(val_every >= 0, "val_every", "must be >= 0");
+    CheckOption(max_nonfinite_steps >= 1, "max_nonfinite_steps", "must be >= 1");
+  }
+};
+
+struct CycleVoTrainConfig {
+  DataOptions data;
+  cyclevo::NetworkOptions model;
+  cyclevo::LossOptions loss;
+  TrainOptions train;
+  RuntimeOptions runtime;
+
+  void Visit(OptionVisitor& v) {
+    v.Section("data", data, "Training and validation data.");
+    v.Section("model", model, "CycleVO network architecture (paper defaults).");
+    v.Section("loss", loss, "Loss weights and variants (paper eq. 1-4 by default).");
+    v.Section("train", train, "Optimisation, logging, checkpoints and validation.");
+    v.Section("runtime", runtime, "Threads, device and logging.");
+  }
+  void Check() const;
+};
+
+}  // namespace bodyslam::training

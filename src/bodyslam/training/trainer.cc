@@ -1,0 +1,514 @@
+#include "bodyslam/training/trainer.h"
+
+#include <torch/torch.h>
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <random>
+#include <regex>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bodyslam/core/config.h"
+#include "bodyslam/core/file_util.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/core/timer.h"
+#include "bodyslam/io/image_io.h"
+#include "bodyslam/models/cyclevo/losses.h"
+#include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/pose_network.h"
+#include "bodyslam/training/pair_dataset.h"
+#include "bodyslam/training/torch_runtime.h"
+#include "bodyslam/training/validation.h"
+
+namespace bodyslam::training {
+namespace fs = std::filesystem;
+using cyclevo::Discriminator;
+using cyclevo::Generator;
+
+namespace {
+
+uint64_t Mix(uint64_t a, uint64_t b) {
+  uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull);
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// CycleGAN's ImagePool: with probability 1/2 a generated image is swapped for a stored older one.
+// Its random draws are seeded by (seed, step), so it has no RNG state to checkpoint; its contents
+// are checkpointed.
+class ImagePool {
+ public:
+  explicit ImagePool(int capacity) : capacity_(capacity) {}
+  torch::Tensor Query(const torch::Tensor& images, uint64_t seed) {
+    if (capacity_ == 0) return images;
+    std::mt19937_64 rng(seed);
+    std::vector<torch::Tensor> out;
+    for (int64_t i = 0; i < images.size(0); ++i) {
+      torch::Tensor image = images[i].detach().clone();
+      if (static_cast<int>(stored_.size()) < capacity_) {
+        stored_.push_back(image);
+        out.push_back(image);
+      } else if (rng() % 2 == 0) {
+        const size_t k = rng() % stored_.size();
+        out.push_back(stored_[k]);
+        stored_[k] = image;
+      } else {
+        out.push_back(image);
+      }
+    }
+    return torch::stack(out);
+  }
+  void Save(torch::serialize::OutputArchive& archive, const std::string& key) const {
+    archive.write(key + ".count", c10::IValue(static_cast<int64_t>(stored_.size())));
+    if (!stored_.empty()) archive.write(key + ".images", torch::stack(stored_).cpu());
+  }
+  void Load(torch::serialize::InputArchive& archive, const std::string& key,
+            const fs::path& file, const torch::Device& device) {
+    stored_.clear();
+    const int64_t count = models::ReadInt(archive, key + ".count", file);
+    if (count == 0) return;
+    torch::Tensor images;
+    if (!archive.try_read(key + ".images", images) || images.size(0) != count)
+      throw Error(Str("'", file.string(), "': image pool '", key, "' is damaged"));
+    for (int64_t i = 0; i < count; ++i) stored_.push_back(images[i].to(device));
+  }
+
+ private:
+  int capacity_;
+  std::vector<torch::Tensor> stored_;
+};
+
+// Everything a checkpoint holds.
+struct TrainState {
+  TrainState(const CycleVoTrainConfig& c, const torch::Device& d)
+      : config(c), device(d), network(c.model), pool_a(c.train.pool_size), pool_b(c.train.pool_size) {
+    network.crop = c.data.crop;
+    g_ab = Generator(network);
+    g_ba = Generator(network);
+    d_a = Discriminator(network);
+    d_b = Discriminator(network);
+    for (torch::nn::Module* m : std::vector<torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
+      m->to(device);
+    auto adam = [&] {
+      return torch::optim::AdamOptions(c.train.lr).betas({c.train.beta1, c.train.beta2});
+    };
+    std::vector<torch::Tensor> g_params = g_ab->parameters();
+    for (const auto& p : g_ba->parameters()) g_params.push_back(p);
+    opt_g = std::make_unique<torch::optim::Adam>(g_params, adam());
+    opt_d_a = std::make_unique<torch::optim::Adam>(d_a->parameters(), adam());
+    opt_d_b = std::make_unique<torch::optim::Adam>(d_b->parameters(), adam());
+  }
+
+  const CycleVoTrainConfig& config;
+  torch::Device device;
+  cyclevo::NetworkOptions network;
+  Generator g_ab{nullptr}, g_ba{nullptr};
+  Discriminator d_a{nullptr}, d_b{nullptr};
+  std::unique_ptr<torch::optim::Adam> opt_g, opt_d_a, opt_d_b;
+  ImagePool pool_a, pool_b;
+  int64_t step = 0;
+  double best_value = std::numeric_limits<double>::infinity();
+  int64_t best_step = -1;
+
+  std::string NetworkYaml() const {
+    struct Doc {
+      cyclevo::NetworkOptions model;
+      void Visit(OptionVisitor& v) { v.Section("model", model); }
+    } doc{network};
+    return ToYaml(doc, /*with_docs=*/false);
+  }
+
+  void Save(const fs::path& file) const {
+    torch::serialize::OutputArchive archive;
+    archive.write("format", c10::IValue(std::string(models::kTrainCheckpointFormat)));
+    archive.write("version", c10::IValue(models::kPoseFileVersion));
+    archive.write("config", c10::IValue(ToYaml(config, /*with_docs=*/false)));
+    archive.write("network", c10::IValue(NetworkYaml()));
+    archive.write("crop", c10::IValue(static_cast<int64_t>(config.data.crop)));
+    archive.write("resize_shorter", c10::IValue(static_cast<int64_t>(config.data.resize_shorter)));
+    archive.write("step", c10::IValue(step));
+    archive.write("best_value", c10::IValue(best_value));
+    archive.write("best_step", c10::IValue(best_step));
+    models::SaveModuleState(archive, "G_AB.", *g_ab);
+    models::SaveModuleState(archive, "G_BA.", *g_ba);
+    models::SaveModuleState(archive, "D_A.", *d_a);
+    models::SaveModuleState(archive, "D_B.", *d_b);
+    for (const auto& [key, opt] : {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
+                                   {"opt_D_A", opt_d_a.get()}, {"opt_D_B", opt_d_b.get()}}) {
+      torch::serialize::OutputArchive sub;
+      opt->save(sub);
+      archive.write(key, sub);
+    }
+    pool_a.Save(archive, "pool_A");
+    pool_b.Save(archive, "pool_B");
+    {
+      at::Generator generator = at::detail::getDefaultCPUGenerator();
+      archive.write("rng.torch_cpu", generator.get_state());
+    }
+    models::SaveArchiveAtomic(archive, file);
+  }
+
+  void Load(const fs::path& file) {
+    auto archive = models::OpenArchive(file);
+    const std::string format = models::ReadString(archive, "format", file);
+    if (format != models::kTrainCheckpointFormat)
+      throw Error(Str("'", file.string(), "' is not a CycleVO training checkpoint (", format, ")"));
+    models::LoadModuleState(archive, "G_AB.", *g_ab, file);
+    models::LoadModuleState(archive, "G_BA.", *g_ba, file);
+    models::LoadModuleState(archive, "D_A.", *d_a, file);
+    models::LoadModuleState(archive, "D_B.", *d_b, file);
+    for (const auto& [key, opt] : {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
+                                   {"opt_D_A", opt_d_a.get()}, {"opt_D_B", opt_d_b.get()}}) {
+      torch::serialize::InputArchive sub;
+      if (!archive.try_read(key, sub))
+        throw Error(Str("'", file.string(), "' has no optimiser state '", key, "'"));
+      opt->load(sub);
+    }
+    pool_a.Load(archive, "pool_A", file, device);
+    pool_b.Load(archive, "pool_B", file, device);
+    step = models::ReadInt(archive, "step", file);
+    best_value = models::ReadDouble(archive, "best_value", file);
+    best_step = models::ReadInt(archive, "best_step", file);
+    torch::Tensor rng;
+    if (archive.try_read("rng.torch_cpu", rng)) {
+      at::Generator generator = at::detail::getDefaultCPUGenerator();
+      generator.set_state(rng);
+    }
+  }
+};
+
+torch::Tensor ToImageTensor(const uint8_t* rgb, int n, int h, int w, const torch::Device& device) {
+  return torch::from_blob(const_cast<uint8_t*>(rgb), {n, h, w, 3}, torch::kUInt8)
+      .to(device)
+      .permute({0, 3, 1, 2})
+      .to(torch::kFloat32)
+      .div(127.5)
+      .sub(1.0)
+      .contiguous();
+}
+
+// [3, H, W] in [-1, 1] -> BGR CV_8UC3.
+cv::Mat ToBgr(const torch::Tensor& image) {
+  torch::Tensor t = ((image.detach().cpu().clamp(-1, 1) + 1) * 127.5)
+                        .round()
+                        .to(torch::kUInt8)
+                        .permute({1, 2, 0})
+                        .contiguous();
+  cv::Mat rgb(static_cast<int>(t.size(0)), static_cast<int>(t.size(1)), CV_8UC3, t.data_ptr());
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+// Rows per sample: f1 | fake2 | rec1 | f2 | fake1 | rec2 (real, generated, recovered).
+void WriteSampleGrid(const fs::path& file, const torch::Tensor& f1, const torch::Tensor& f2,
+                     const cyclevo::GeneratorLosses& g) {
+  const int64_t n = std::min<int64_t>(4, f1.size(0));
+  std::vector<cv::Mat> rows;
+  for (int64_t i = 0; i < n; ++i) {
+    std::vector<cv::Mat> cells = {ToBgr(f1[i]), ToBgr(g.fake2[i]), ToBgr(g.rec1[i]),
+                                  ToBgr(f2[i]), ToBgr(g.fake1[i]), ToBgr(g.rec2[i])};
+    cv::Mat row;
+    cv::hconcat(cells, row);
+    rows.push_back(row);
+  }
+  cv::Mat grid;
+  cv::vconcat(rows, grid);
+  const int scale = grid.cols < 512 ? 2 : 1;
+  if (scale > 1) cv::resize(grid, grid, cv::Size(), scale, scale, cv::INTER_NEAREST);
+  io::WriteImage(file, grid);
+}
+
+bool AllFinite(const std::vector<torch::Tensor>& params) {
+  for (const auto& p : params)
+    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
+  return true;
+}
+
+double Value(const torch::Tensor& t) { return t.defined() ? t.item<double>() : 0.0; }
+
+void SetLr(torch::optim::Adam& opt, double lr) {
+  for (auto& group : opt.param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
+const char* kCsvHeader =
+    "step,epoch,lr,loss_G,adv_ab,adv_ba,cycle_img,cycle_pose,pose_rot,pose_trans,identity,"
+    "loss_D_A,loss_D_B,pairs_per_s,seconds";
+
+// Keeps the header and the rows of steps <= `step` (a resumed run rewrites what came after).
+void TruncateCsv(const fs::path& file, int64_t step) {
+  if (!fs::exists(file)) return;
+  std::istringstream in(ReadFileToString(file));
+  std::ostringstream out;
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (header) {
+      out << line << "\n";
+      header = false;
+      continue;
+    }
+    if (line.empty()) continue;
+    const int64_t row_step = std::strtoll(line.c_str(), nullptr, 10);
+    if (row_step <= step) out << line << "\n";
+  }
+  WriteFileAtomic(file, out.str());
+}
+
+std::string StepName(int64_t step) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "step_%07lld", static_cast<long long>(step));
+  return buffer;
+}
+
+void PrunePeriodic(const fs::path& dir, int keep) {
+  if (keep <= 0) return;
+  std::vector<fs::path> files;
+  const std::regex pattern("step_[0-9]{7}\\.pt");
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (std::regex_match(entry.path().filename().string(), pattern)) files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  for (size_t i = 0; i + keep < files.size(); ++i) fs::remove(files[i]);
+}
+
+}  // namespace
+
+TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& request) {
+  config.Check();
+  const fs::path run = request.run_dir;
+  const fs::path ckpt_dir = run / "checkpoints";
+  const fs::path samples_dir = run / "samples";
+  EnsureDirectory(ckpt_dir);
+  EnsureDirectory(samples_dir);
+  ApplyTorchRuntime(config.runtime);
+  const torch::Device device = ResolveDevice(config.runtime.device);
+  const TrainOptions& t = config.train;
+
+  TrainSummary summary;
+  torch::manual_seed(static_cast<uint64_t>(t.seed));
+  TrainState state(config, device);
+  const fs::path last = ckpt_dir / "last.pt";
+  if (request.resume) {
+    if (fs::exists(last)) {
+      state.Load(last);
+      log::Info("resuming from '", last.string(), "' at step ", state.step);
+    } else {
+      log::Info("--resume: no checkpoint in '", ckpt_dir.string(),
+                "' yet (killed before its first checkpoint?); starting fresh");
+    }
+  } else if (fs::exists(last)) {
+    throw UsageError(Str("'", run.string(), "' already holds a run (", last.string(),
+                         "); pass --resume to continue it, or choose another --out"));
+  }
+  summary.start_step = state.step;
+  WriteResolvedConfig(run, config);
+
+  const PairDataset dataset(config.data.train, config.data);
+  const models::PoseInputSpec spec{config.data.crop, config.data.resize_shorter};
+  const ValidationSet validation(config.data.val, spec);
+  if (validation.empty() && t.best_metric != "loss")
+    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ",
+              t.best_metric, " needs validation sequences)");
+  const std::string criterion = validation.empty() ? "loss" : t.best_metric;
+  log::Info("training CycleVO on ", dataset.size(), " pairs from ", dataset.num_sources(),
+            " source(s); batch ", t.batch_size, ", crop ", config.data.crop, ", ", t.steps,
+            " steps, device ", device.str());
+
+  const fs::path csv = run / "metrics.csv";
+  const fs::path val_csv = run / "validation.csv";
+  TruncateCsv(csv, state.step);
+  TruncateCsv(val_csv, state.step);
+  const bool new_csv = !fs::exists(csv);
+  std::ofstream metrics(csv, std::ios::app);
+  if (!metrics) throw Error(Str("cannot write '", csv.string(), "'"));
+  if (new_csv) metrics << kCsvHeader << "\n";
+  const bool new_val_csv = !fs::exists(val_csv);
+  std::ofstream val_metrics(val_csv, std::ios::app);
+  if (new_val_csv) val_metrics << "step,ate,rte,rre_deg,sequences\n";
+
+  PairLoader loader(dataset, t.batch_size, static_cast<uint64_t>(t.seed), state.step);
+  std::vector<torch::Tensor> g_params = state.opt_g->param_groups()[0].params();
+  std::vector<torch::Tensor> d_params = state.d_a->parameters();
+  for (const auto& p : state.d_b->parameters()) d_params.push_back(p);
+
+  auto save = [&](bool periodic) {
+    state.Save(last);
+    if (periodic) {
+      fs::copy_file(last, ckpt_dir / (StepName(state.step) + ".pt"),
+                    fs::copy_options::overwrite_existing);
+      PrunePeriodic(ckpt_dir, t.keep_checkpoints);
+    }
+  };
+  double loss_sum_since_val = 0;
+  int64_t loss_count_since_val = 0;
+  auto validate_and_keep_best = [&] {
+    double value;
+    if (criterion == "loss") {
+      if (loss_count_since_val == 0) return;
+      value = loss_sum_since_val / loss_count_since_val;
+    } else {
+      torch::NoGradGuard no_grad;
+      const ValidationScore score = validation.Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
+        const torch::Tensor a = ToImageTensor(prev, n, spec.crop, spec.crop, device);
+        const torch::Tensor b = ToImageTensor(cur, n, spec.crop, spec.crop, device);
+        const torch::Tensor M = state.g_ab->Pose(a, b).M.to(torch::kCPU, torch::kFloat64).contiguous();
+        const auto m = M.accessor<double, 3>();
+        std::vector<geometry::Pose3> poses;
+        for (int i = 0; i < n; ++i) {
+          Eigen::Matrix4d matrix;
+          for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c) matrix(r, c) = m[i][r][c];
+          poses.push_back(geometry::Orthonormalize(geometry::Pose3(matrix)));
+        }
+        return poses;
+      });
+      summary.has_validation = true;
+      summary.last_validation = score;
+      val_metrics << state.step << "," << score.ate << "," << score.rte << "," << score.rre_deg
+                  << "," << score.sequences << std::endl;
+      log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte,
+                " RRE ", score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences,
+                " sequence(s))");
+      value = criterion == "ate" ? score.ate : criterion == "rte" ? score.rte : score.rre_deg;
+      if (value < state.best_value) summary.best_validation = score;
+    }
+    loss_sum_since_val = 0;
+    loss_count_since_val = 0;
+    if (value < state.best_value) {
+      state.best_value = value;
+      state.best_step = state.step;
+      state.Save(run / "best.pt");
+      log::Info("best.pt <- step ", state.step, " (", criterion, " ", value, ")");
+    }
+  };
+
+  ProgressBar progress("train", t.steps);
+  Stopwatch watch;
+  int64_t nonfinite_in_a_row = 0;
+  const int64_t end_step =
+      request.max_steps_this_run >= 0 ? std::min(t.steps, state.step + request.max_steps_this_run)
+                                      : t.steps;
+  cyclevo::GeneratorLosses g;
+  torch::Tensor f1, f2;
+  while (state.step < end_step) {
+    if (request.stop_flag && request.stop_flag->load()) {
+      summary.interrupted = true;
+      break;
+    }
+    const PairBatch batch = loader.Next();
+    f1 = ToImageTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width, device);
+    f2 = ToImageTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width, device);
+    const double lr =
+        t.decay_start >= 0 && state.step >= t.decay_start
+            ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) / (t.steps - t.decay_start))
+            : t.lr;
+    SetLr(*state.opt_g, lr);
+    SetLr(*state.opt_d_a, lr);
+    SetLr(*state.opt_d_b, lr);
+
+    // Generators (discriminators frozen inside ComputeGeneratorLosses), then discriminators on
+    // detached (pooled) fakes: the step order of CycleGAN / dcgan.cpp.
+    state.opt_g->zero_grad();
+    g = cyclevo::ComputeGeneratorLosses(state.g_ab, state.g_ba, state.d_a, state.d_b, f1, f2,
+                                        config.loss);
+    bool finite = std::isfinite(Value(g.total));
+    if (finite) {
+      g.total.backward();
+      finite = AllFinite(g_params);
+    }
+    torch::Tensor loss_d_a, loss_d_b;
+    if (finite) {
+      state.opt_d_a->zero_grad();
+      state.opt_d_b->zero_grad();
+      const uint64_t pool_seed = Mix(static_cast<uint64_t>(t.seed), static_cast<uint64_t>(state.step));
+      const torch::Tensor fake2 = state.pool_b.Query(g.fake2.detach(), pool_seed);
+      const torch::Tensor fake1 = state.pool_a.Query(g.fake1.detach(), pool_seed ^ 1);
+      loss_d_b = cyclevo::DiscriminatorLoss(state.d_b->forward(f2), state.d_b->forward(fake2));
+      loss_d_a = cyclevo::DiscriminatorLoss(state.d_a->forward(f1), state.d_a->forward(fake1));
+      const torch::Tensor loss_d = loss_d_a + loss_d_b;
+      finite = std::isfinite(Value(loss_d));
+      if (finite) {
+        loss_d.backward();
+        finite = AllFinite(d_params);
+      }
+    }
+    if (!finite) {
+      ++nonfinite_in_a_row;
+      ++summary.skipped_nonfinite_steps;
+      log::Warn("step ", state.step, ": non-finite loss or gradient (loss_G ", Value(g.total),
+                "); step skipped (", nonfinite_in_a_row, " in a row)");
+      state.opt_g->zero_grad();
+      state.opt_d_a->zero_grad();
+      state.opt_d_b->zero_grad();
+      if (nonfinite_in_a_row >= t.max_nonfinite_steps)
+        throw Error(Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row,
+                        " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
+                        "the last good checkpoint is '", last.string(),
+                        "'. Lower train.lr or check the data."));
+      ++state.step;  // the batch is consumed, so the loader and the step count stay in step
+      continue;
+    }
+    nonfinite_in_a_row = 0;
+    state.opt_g->step();
+    state.opt_d_a->step();
+    state.opt_d_b->step();
+    ++state.step;
+
+    const double loss_g = Value(g.total);
+    summary.last_generator_loss = loss_g;
+    loss_sum_since_val += loss_g;
+    ++loss_count_since_val;
+    const double seconds = watch.Seconds();
+    const double pairs_per_s =
+        seconds > 0 ? static_cast<double>(state.step - summary.start_step) * t.batch_size / seconds : 0;
+    if (state.step % t.log_every == 0 || state.step == end_step) {
+      metrics << state.step << "," << batch.epoch << "," << lr << "," << loss_g << ","
+              << Value(g.adversarial_ab) << "," << Value(g.adversarial_ba) << ","
+              << Value(g.image_cycle) << "," << Value(g.pose_cycle) << ","
+              << Value(g.pose_rotation) << "," << Value(g.pose_translation) << ","
+              << Value(g.identity) << "," << Value(loss_d_a) << "," << Value(loss_d_b) << ","
+              << pairs_per_s << "," << seconds << "\n";
+      metrics.flush();
+    }
+    progress.Update(state.step,
+                    Str("G ", loss_g, " D ", Value(loss_d_a) + Value(loss_d_b), " cyc ",
+                        Value(g.image_cycle), " pose ", Value(g.pose_cycle), " | ", pairs_per_s,
+                        " pairs/s"));
+    if (t.sample_every > 0 && state.step % t.sample_every == 0)
+      WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
+    if (state.step % t.checkpoint_every == 0) save(/*periodic=*/true);
+    if (t.val_every > 0 && state.step % t.val_every == 0) validate_and_keep_best();
+  }
+  progress.Finish();
+  summary.seconds = watch.Seconds();
+  summary.final_step = state.step;
+  summary.pairs_per_second =
+      summary.seconds > 0 ? (state.step - summary.start_step) * t.batch_size / summary.seconds : 0;
+  const bool finished = state.step >= t.steps;
+  if (state.step > summary.start_step || !fs::exists(last)) {
+    save(/*periodic=*/finished);
+    if (f1.defined() && t.sample_every > 0)
+      WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
+  }
+  if (finished && (t.val_every == 0 || state.step % t.val_every != 0)) validate_and_keep_best();
+  if (finished && !fs::exists(run / "best.pt")) state.Save(run / "best.pt");
+  const auto skipped = dataset.skipped();
+  if (!skipped.empty()) {
+    std::ostringstream text;
+    for (const auto& s : skipped) text << s << "\n";
+    WriteFileAtomic(run / "skipped_frames.txt", text.str());
+  }
+  summary.best_step = state.best_step;
+  summary.best_checkpoint = run / "best.pt";
+  return summary;
+}
+
+}  // namespace bodyslam::training

@@ -1,0 +1,85 @@
+#include "bodyslam/training/validation.h"
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/eval/trajectory_metrics.h"
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/models/posenet/pose_network.h"
+
+namespace bodyslam::training {
+namespace fs = std::filesystem;
+
+ValidationSet::ValidationSet(const std::vector<fs::path>& sequences,
+                             const models::PoseInputSpec& spec)
+    : spec_(spec) {
+  const size_t bytes = static_cast<size_t>(spec.crop) * spec.crop * 3;
+  for (const auto& path : sequences) {
+    io::Sequence sequence = io::Sequence::Open(path);
+    if (!sequence.has_groundtruth())
+      throw ConfigError("data.val", Str("'", path.string(), "' has no groundtruth.txt"));
+    if (sequence.size() < 3)
+      throw ConfigError("data.val", Str("'", path.string(), "' has fewer than 3 frames"));
+    Item item;
+    item.path = path;
+    item.frames = sequence.size();
+    item.groundtruth = sequence.groundtruth();
+    item.crops.resize(bytes * item.frames);
+    for (size_t i = 0; i < item.frames; ++i) {
+      const cv::Mat bgr = sequence.Rgb(i);
+      if (!models::CropFrameRgb(bgr, spec, item.crops.data() + i * bytes))
+        throw ConfigError("data.crop", Str(sequence.FrameName(i), " of '", path.string(), "' (",
+                                           bgr.cols, "x", bgr.rows, ") is smaller than the crop ",
+                                           spec.crop));
+    }
+    sequences_.push_back(std::move(item));
+  }
+}
+
+ValidationScore ValidationSet::Score(const CroppedPoseFn& estimate,
+                                     std::vector<std::string>* per_sequence, int batch) const {
+  ValidationScore score;
+  const size_t bytes = static_cast<size_t>(spec_.crop) * spec_.crop * 3;
+  for (const Item& item : sequences_) {
+    io::Trajectory est(item.frames);
+    est[0] = {item.groundtruth[0].timestamp, geometry::Pose3::Identity()};
+    for (size_t start = 0; start + 1 < item.frames; start += batch) {
+      const int n = static_cast<int>(std::min<size_t>(batch, item.frames - 1 - start));
+      const auto poses = estimate(item.crops.data() + start * bytes,
+                                  item.crops.data() + (start + 1) * bytes, n);
+      for (int k = 0; k < n; ++k) {
+        const size_t i = start + k + 1;
+        est[i].timestamp = item.groundtruth[i].timestamp;
+        est[i].world_from_cam = geometry::Orthonormalize(est[i - 1].world_from_cam * poses[k]);
+      }
+    }
+    eval::TrajectoryEvalOptions options;
+    options.align = "sim3";
+    const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(item.groundtruth, est, options);
+    score.ate += r.ate_stats.rmse;
+    score.rte += r.rte_stats.rmse;
+    score.rre_deg += r.rre_stats.rmse;
+    ++score.sequences;
+    if (per_sequence)
+      per_sequence->push_back(Str(item.path.string(), ": ATE ", r.ate_stats.rmse, " RTE ",
+                                  r.rte_stats.rmse, " RRE ", r.rre_stats.rmse, " deg (scale ",
+                                  r.scale, ")"));
+  }
+  if (score.sequences > 0) {
+    score.ate /= score.sequences;
+    score.rte /= score.sequences;
+    score.rre_deg /= score.sequences;
+  }
+  return score;
+}
+
+ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs::path>& sequences,
+                                 const std::string& device, std::vector<std::string>* per_sequence) {
+  models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
+  ValidationSet set(sequences, estimator.input());
+  return set.Score(
+      [&](const uint8_t* prev, const uint8_t* cur, int n) {
+        return estimator.EstimateCropped(prev, cur, n);
+      },
+      per_sequence);
+}
+
+}  // namespace bodyslam::training

@@ -1,0 +1,42 @@
+// Pose-network validation shared by the trainer (networks in memory) and ValidatePoseFile.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bodyslam/geometry/pose.h"
+#include "bodyslam/io/trajectory.h"
+#include "bodyslam/models/posenet/frame_input.h"
+#include "bodyslam/training/trainer.h"
+
+namespace bodyslam::training {
+
+// prev_from_cur for `count` pairs of pre-cropped RGB crops (count x crop x crop x 3 each).
+using CroppedPoseFn =
+    std::function<std::vector<geometry::Pose3>(const uint8_t* prev, const uint8_t* cur, int count)>;
+
+// Validation sequences cropped once (their crops are reused at every validation).
+class ValidationSet {
+ public:
+  ValidationSet(const std::vector<std::filesystem::path>& sequences,
+                const models::PoseInputSpec& spec);
+  bool empty() const { return sequences_.empty(); }
+  // Chains the poses of consecutive frames from the identity, Sim(3)-aligns to the ground truth
+  // (evo's definitions) and returns the mean over sequences of ATE, RTE and RRE rmse.
+  ValidationScore Score(const CroppedPoseFn& estimate, std::vector<std::string>* per_sequence = nullptr,
+                        int batch = 16) const;
+
+ private:
+  struct Item {
+    std::filesystem::path path;
+    std::vector<uint8_t> crops;  // frames x crop x crop x 3
+    size_t frames = 0;
+    io::Trajectory groundtruth;
+  };
+  models::PoseInputSpec spec_;
+  std::vector<Item> sequences_;
+};
+
+}  // namespace bodyslam::training

@@ -1,0 +1,290 @@
+// ZoeDepth port against the official reference fixtures (../shared/fixtures/zoe, or the folder in
+// BODYSLAM_ZOE_FIXTURES): every fixture set found there (a subfolder with config.json) is built
+// from its config, loaded from its official-format checkpoint and run on its inputs; every tensor
+// recorded in its index.json must be produced with the same shape and within
+//   max|cpp - ref| <= 1e-4 * max|ref|
+// (PROVENANCE.md: 50x the 1-vs-2-thread noise of the reference, 5x its float32-vs-float64 error).
+#include <torch/torch.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/file_util.h"
+#include "bodyslam/models/zoe/layers.h"
+#include "bodyslam/models/zoe/zoe_config.h"
+#include "bodyslam/models/zoe/zoe_model.h"
+#include "support/test_support.h"
+
+namespace bodyslam::zoe {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double kRelTolerance = 1e-4;
+
+json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(Str(path.string(), ": cannot open"));
+  json j;
+  in >> j;
+  return j;
+}
+
+// A raw little-endian float32 C-contiguous tensor with the shape of its meta.
+torch::Tensor ReadBin(const fs::path& path, const json& meta) {
+  const auto shape = meta.at("shape").get<std::vector<int64_t>>();
+  const std::string bytes = ReadFileToString(path);
+  auto t = torch::empty(shape, torch::kFloat);
+  if (static_cast<size_t>(t.numel()) * sizeof(float) != bytes.size()) {
+    throw Error(Str(path.string(), ": ", bytes.size(), " bytes for shape ", t.sizes()));
+  }
+  std::memcpy(t.data_ptr<float>(), bytes.data(), bytes.size());
+  return t;
+}
+
+std::optional<fs::path> FixtureRoot() {
+  if (const char* env = std::getenv("BODYSLAM_ZOE_FIXTURES"); env && *env) return fs::path(env);
+  const auto shared = testing::SharedDir();
+  if (!shared) return std::nullopt;
+  return *shared / "fixtures/zoe";
+}
+
+std::vector<fs::path> FixtureSets(const fs::path& root) {
+  std::vector<fs::path> sets;
+  if (!fs::is_directory(root)) return sets;
+  for (const auto& entry : fs::directory_iterator(root)) {
+    if (entry.is_directory() && fs::exists(entry.path() / "config.json")) sets.push_back(entry.path());
+  }
+  std::sort(sets.begin(), sets.end());
+  return sets;
+}
+
+ZoeDepth BuildFromFixture(const fs::path& set) {
+  const ZoeConfig config = ZoeConfigFromFixtureJson(set / "config.json");
+  ZoeDepth model(config);
+  model->LoadCheckpoint(set / ReadJson(set / "config.json").at("checkpoint").at("file").get<std::string>());
+  model->eval();
+  return model;
+}
+
+TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
+  const auto root = FixtureRoot();
+  if (!root) GTEST_SKIP() << "../shared is absent and BODYSLAM_ZOE_FIXTURES is unset";
+  const auto sets = FixtureSets(*root);
+  ASSERT_FALSE(sets.empty()) << "no fixture set (a folder with config.json) in " << *root;
+  torch::NoGradGuard no_grad;
+  for (const auto& set : sets) {
+    const std::string set_name = set.filename().string();
+    SCOPED_TRACE(set_name);
+    ZoeDepth model = BuildFromFixture(set);
+    const json index = ReadJson(set / "index.json");
+    for (const auto& [input_name, input_meta] : index.at("inputs").items()) {
+      SCOPED_TRACE(input_name);
+      const auto x = ReadBin(set / "inputs" / (input_name + ".bin"), input_meta);
+      Trace trace;
+      const ZoeOutput out = model->Forward(x, &trace);
+      std::vector<std::string> domains;
+      trace["infer"] = model->Infer(x, /*with_flip_aug=*/true, /*pad_input=*/true, &domains);
+      trace["infer_noflip"] = model->Infer(x, /*with_flip_aug=*/false, /*pad_input=*/true, &domains);
+
+      const json& run = index.at("run_info").at(input_name);
+      if (run.contains("routed_domain")) {
+        EXPECT_EQ(out.domain, run.at("routed_domain").get<std::string>());
+        EXPECT_EQ(domains, run.at("routed_domain_infer_passes").get<std::vector<std::string>>());
+      }
+      double worst = 0.0;
+      std::string worst_name;
+      for (const auto& [name, meta] : index.at("expected").at(input_name).items()) {
+        const auto ref = ReadBin(set / "expected" / input_name / (name + ".bin"), meta);
+        const auto it = trace.find(name);
+        if (it == trace.end()) {
+          ADD_FAILURE() << set_name << "/" << input_name << ": the port does not produce '" << name << "'";
+          continue;
+        }
+        const auto got = it->second.to(torch::kCPU);
+        if (got.sizes() != ref.sizes()) {
+          ADD_FAILURE() << set_name << "/" << input_name << "/" << name << ": shape " << got.sizes() << ", expected "
+                        << ref.sizes();
+          continue;
+        }
+        const double max_ref = ref.abs().max().item<double>();
+        const double max_err = (got - ref).abs().max().item<double>();
+        const double rel = max_err / std::max(max_ref, 1e-30);
+        std::printf("[zoe fixture] %-14s %-5s %-24s max_abs_err %.3e  max|ref| %.3e  rel %.3e  %s\n", set_name.c_str(),
+                    input_name.c_str(), name.c_str(), max_err, max_ref, rel, rel <= kRelTolerance ? "ok" : "FAIL");
+        EXPECT_LE(rel, kRelTolerance) << set_name << "/" << input_name << "/" << name;
+        if (rel > worst) {
+          worst = rel;
+          worst_name = name;
+        }
+      }
+      std::printf("[zoe fixture] %s/%s: worst relative error %.3e (%s)\n", set_name.c_str(), input_name.c_str(),
+                  worst, worst_name.c_str());
+    }
+  }
+}
+
+// The official AttractorLayer(s) call inv_attractor(dx) without alpha, so the configured
+// `attractor_alpha: 1000` is not what runs; the function default 300 is. Shows that the fixtures
+// tell the two apart (so the port's choice is tested, not assumed).
+TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
+  const auto root = FixtureRoot();
+  for (const char* name : {"tiny_ZoeD_N", "tiny_ZoeD_K"}) {
+    if (!root || !fs::exists(*root / name / "config.json")) GTEST_SKIP() << "no " << name << " fixture";
+    SCOPED_TRACE(name);
+    torch::NoGradGuard no_grad;
+    ZoeDepth model = BuildFromFixture(*root / name);
+    const json index = ReadJson(*root / name / "index.json");
+    const auto x = ReadBin(*root / name / "inputs/endo.bin", index.at("inputs").at("endo"));
+    const auto& meta = index.at("expected").at("endo").at("attractor_3_centers");
+    const auto ref = ReadBin(*root / name / "expected/endo/attractor_3_centers.bin", meta);
+    auto rel_error = [&] {
+      Trace trace;
+      model->Forward(x, &trace);
+      return (trace.at("attractor_3_centers") - ref).abs().max().item<double>() / ref.abs().max().item<double>();
+    };
+    const double with_default = rel_error();
+    int changed = 0;
+    for (const auto& m : model->modules()) {
+      if (auto* a = dynamic_cast<Attractor*>(m.get())) {
+        a->alpha = 1000.0;
+        ++changed;
+      }
+    }
+    EXPECT_EQ(changed, 4);
+    const double with_configured = rel_error();
+    std::printf("[zoe fixture] %s attractor_3_centers rel error: alpha 300 %.3e, alpha 1000 %.3e\n", name,
+                with_default, with_configured);
+    EXPECT_LE(with_default, kRelTolerance);
+    EXPECT_GT(with_configured, kRelTolerance);
+  }
+}
+
+TEST(ZoeFixtures, ResizeRuleMatchesTheOfficialGetSize) {
+  const auto root = FixtureRoot();
+  if (!root || !fs::exists(*root / "resize_cases.json")) GTEST_SKIP() << "no resize_cases.json";
+  const json cases = ReadJson(*root / "resize_cases.json");
+  int checked = 0;
+  for (const auto& c : cases.at("resize")) {
+    PrepConfig prep;
+    prep.net_hw = {c.at("net_hw")[0].get<int>(), c.at("net_hw")[1].get<int>()};
+    prep.keep_aspect_ratio = c.at("keep_aspect_ratio").get<bool>();
+    const int h = c.at("input_hw")[0].get<int>(), w = c.at("input_hw")[1].get<int>();
+    const auto got = ResizeSize(prep, h, w);
+    EXPECT_EQ(got[0], c.at("output_hw")[0].get<int>()) << h << "x" << w;
+    EXPECT_EQ(got[1], c.at("output_hw")[1].get<int>()) << h << "x" << w;
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+  int padded = 0;
+  for (const auto& c : cases.at("infer_padding")) {
+    const int h = c.at("input_hw")[0].get<int>(), w = c.at("input_hw")[1].get<int>();
+    const auto pad = InferPadding(InferConfig{}, h, w);
+    EXPECT_EQ(pad[0], c.at("pad_h").get<int>()) << h << "x" << w;
+    EXPECT_EQ(pad[1], c.at("pad_w").get<int>()) << h << "x" << w;
+    ++padded;
+  }
+  EXPECT_GT(padded, 0);
+}
+
+// A batch gives each image what it gets alone (ZoeD_N/K; ZoeD_NK routes a batch as one).
+TEST(ZoeFixtures, BatchedInferenceMatchesSingleImages) {
+  const auto root = FixtureRoot();
+  if (!root || !fs::exists(*root / "tiny_ZoeD_K/config.json")) GTEST_SKIP() << "no tiny_ZoeD_K fixture";
+  torch::NoGradGuard no_grad;
+  ZoeDepth model = BuildFromFixture(*root / "tiny_ZoeD_K");
+  const json index = ReadJson(*root / "tiny_ZoeD_K/index.json");
+  const auto x = ReadBin(*root / "tiny_ZoeD_K/inputs/endo.bin", index.at("inputs").at("endo"));
+  const auto x2 = torch::flip(x, {2}).contiguous() * 0.8;
+  const auto single_a = model->Infer(x);
+  const auto single_b = model->Infer(x2);
+  const auto batch = model->Infer(torch::cat({x, x2}));
+  ASSERT_EQ(batch.sizes(), (std::vector<int64_t>{2, 1, x.size(2), x.size(3)}));
+  const double scale = single_a.abs().max().item<double>();
+  EXPECT_LE((batch[0] - single_a[0]).abs().max().item<double>(), 1e-5 * scale);
+  EXPECT_LE((batch[1] - single_b[0]).abs().max().item<double>(), 1e-5 * scale);
+  EXPECT_GT((single_a - single_b).abs().max().item<double>(), 1e-2 * scale);  // the inputs differ
+}
+
+TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
+  const auto root = FixtureRoot();
+  if (!root || !fs::exists(*root / "manifest_ZoeD_N.txt")) GTEST_SKIP() << "no full-size manifests";
+  for (const Variant v : {Variant::kN, Variant::kK, Variant::kNK}) {
+    const std::string name = VariantName(v);
+    SCOPED_TRACE(name);
+    // Parameters are allocated, never touched: building a full-size model costs no memory here.
+    ZoeDepth model(ZoeConfig::Official(v));
+    std::map<std::string, std::vector<int64_t>> expected;
+    for (const auto& [key, shape] : model->ExpectedKeys()) expected[key] = shape;
+    std::ifstream in(*root / ("manifest_" + name + ".txt"));
+    std::string line;
+    size_t ignored = 0, matched = 0;
+    while (std::getline(in, line)) {
+      if (line.empty()) continue;
+      const auto tab1 = line.find('\t'), tab2 = line.rfind('\t');
+      const std::string key = line.substr(0, tab1);
+      std::string shape_text = line.substr(tab1 + 2, tab2 - tab1 - 3);
+      std::vector<int64_t> shape;
+      std::stringstream ss(shape_text);
+      for (std::string d; std::getline(ss, d, ',');) shape.push_back(std::stoll(d));
+      const auto it = expected.find(key);
+      if (it == expected.end()) {
+        EXPECT_TRUE(IsIgnoredKey(key)) << "manifest key the modules do not expect: " << key;
+        ++ignored;
+        continue;
+      }
+      EXPECT_EQ(it->second, shape) << key;
+      expected.erase(it);
+      ++matched;
+    }
+    for (const auto& [key, shape] : expected) ADD_FAILURE() << "module expects a key the manifest lacks: " << key;
+    // 24 relative_position_index buffers + fc_norm.{weight,bias} + head.{weight,bias}.
+    EXPECT_EQ(ignored, 28u);
+    EXPECT_GT(matched, 500u);
+  }
+}
+
+TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
+  const auto root = FixtureRoot();
+  if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json")) GTEST_SKIP() << "no tiny_ZoeD_N fixture";
+  const fs::path n_set = *root / "tiny_ZoeD_N";
+  ZoeDepth model(ZoeConfigFromFixtureJson(n_set / "config.json"));
+  auto state = checkpoint::ReadStateDict(n_set / "tiny_ZoeD_N.pt");
+  auto expect_error = [&](const checkpoint::NamedTensors& s, const std::string& what) {
+    try {
+      model->LoadStateDict(s, "test.pt");
+      ADD_FAILURE() << "accepted a bad state dict (" << what << ")";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("test.pt"), std::string::npos) << e.what();
+    }
+  };
+  {  // a missing key
+    auto s = state;
+    s.erase(s.begin() + 5);
+    expect_error(s, "1 missing:\n    " + state[5].first);
+  }
+  {  // an unknown key
+    auto s = state;
+    s.emplace_back("extra.weight", torch::zeros({2}));
+    expect_error(s, "1 unexpected:\n    extra.weight");
+  }
+  {  // a wrong shape
+    auto s = state;
+    s[1].second = torch::zeros({3});
+    expect_error(s, "1 with the wrong shape or dtype:\n    " + state[1].first);
+  }
+  // The K checkpoint does not fit the N model (normed attractors have twice the outputs, other sizes).
+  if (fs::exists(*root / "tiny_ZoeD_K/tiny_ZoeD_K.pt")) {
+    expect_error(checkpoint::ReadStateDict(*root / "tiny_ZoeD_K/tiny_ZoeD_K.pt"), "wrong shape");
+  }
+  // The correct one loads.
+  EXPECT_NO_THROW(model->LoadStateDict(state, "test.pt"));
+}
+
+}  // namespace
+}  // namespace bodyslam::zoe

@@ -1,0 +1,3 @@
+bodyslam_add_test(sim
+  SOURCES tube_test.cc synth_test.cc
+  DEPS bodyslam::sim bodyslam::io)

@@ -1,0 +1,4 @@
+bodyslam_add_test(slam PART graph
+  SOURCES pose_graph_test.cc keyframes_test.cc loop_detector_test.cc ../odometry/test_scene.cc
+  DEPS bodyslam::slam_graph)
+target_include_directories(test_slam_graph PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../odometry")

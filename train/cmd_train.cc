@@ -1,0 +1,79 @@
+// bodyslam train --config F --out RUN [--resume] [--set k=v]...
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <iostream>
+
+#include "bodyslam/core/config.h"
+#include "bodyslam/core/file_util.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/exe/commands.h"
+#include "bodyslam/training/trainer.h"
+
+namespace bodyslam::exe {
+namespace {
+
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_signal{0};
+extern "C" void OnStopSignal(int signal) {
+  g_signal = signal;
+  g_stop = true;
+}
+
+struct TrainArgs {
+  ConfigArgs config;
+  std::filesystem::path out;
+  bool resume = false;
+  bool print_config = false;
+};
+
+void RunTrain(const TrainArgs& args) {
+  const auto config = LoadOptions<training::CycleVoTrainConfig>(BuildConfigSource(args.config));
+  if (args.print_config) {
+    std::cout << ToYaml(config);
+    return;
+  }
+  if (args.out.empty()) throw UsageError("bodyslam train: --out RUN is required");
+  if (config.data.train.empty())
+    throw ConfigError("data.train", "no training sources: set data.train in the config or with "
+                                    "--set data.train=[video.mp4,seq_folder]");
+  EnsureDirectory(args.out);
+  log::OpenFile(args.out / "log.txt");
+  std::signal(SIGINT, OnStopSignal);
+  std::signal(SIGTERM, OnStopSignal);
+  training::TrainRequest request;
+  request.run_dir = args.out;
+  request.resume = args.resume;
+  request.stop_flag = &g_stop;
+  const training::TrainSummary s = training::TrainCycleVo(config, request);
+  std::cout << (s.interrupted ? "interrupted" : "finished") << " at step " << s.final_step
+            << " (" << s.seconds << " s, " << s.pairs_per_second << " pairs/s)\n"
+            << "  run:        " << args.out.string() << "\n"
+            << "  last:       " << (args.out / "checkpoints" / "last.pt").string() << "\n";
+  if (!s.interrupted) std::cout << "  best:       " << s.best_checkpoint.string() << "\n";
+  if (s.has_validation)
+    std::cout << "  validation: ATE " << s.last_validation.ate << " RTE " << s.last_validation.rte
+              << " RRE " << s.last_validation.rre_deg << " deg (last)\n";
+  log::CloseFile();
+  if (s.interrupted) {
+    std::cout << "resume with: bodyslam train --config " << (args.out / "config.yaml").string()
+              << " --out " << args.out.string() << " --resume\n";
+    throw ExitWith{128 + g_signal.load()};
+  }
+}
+
+}  // namespace
+
+void RegisterTrain(CLI::App& app) {
+  auto args = std::make_shared<TrainArgs>();
+  CLI::App* cmd = app.add_subcommand("train", "Train CycleVO on unlabelled video (frames or mp4)");
+  cmd->add_option("--out", args->out, "Run folder (config, metrics.csv, samples, checkpoints)");
+  cmd->add_flag("--resume", args->resume,
+                "Continue from RUN/checkpoints/last.pt (starts fresh, saying so, when absent)");
+  cmd->add_flag("--print-config", args->print_config, "Print the resolved config and exit");
+  AddConfigOptions(cmd, &args->config);
+  cmd->callback([args] { RunTrain(*args); });
+}
+
+}  // namespace bodyslam::exe
