@@ -1,14 +1,16 @@
 // `bodyslam synth` end to end: the written sequence is geometrically exact and consistent.
-#include <algorithm>
-#include <cstdio>
-#include <cmath>
-#include <filesystem>
-#include <unordered_map>
-#include <vector>
+#include "bodyslam/sim/synth.h"
+
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <opencv2/core.hpp>
+#include <unordered_map>
+#include <vector>
 
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
@@ -19,7 +21,6 @@
 #include "bodyslam/io/sequence.h"
 #include "bodyslam/io/video.h"
 #include "bodyslam/sim/render.h"
-#include "bodyslam/sim/synth.h"
 #include "bodyslam/sim/tube.h"
 #include "support/test_support.h"
 
@@ -61,8 +62,8 @@ bool SampleDepth(const cv::Mat& depth, double u, double v, double* out) {
 }
 
 struct Reprojection {
-  double median_rel = 0;   // median |z_transformed - depth_b| / z over the compared pixels
-  double agree = 0;        // fraction of compared pixels within 1%
+  double median_rel = 0;  // median |z_transformed - depth_b| / z over the compared pixels
+  double agree = 0;       // fraction of compared pixels within 1%
   size_t compared = 0;
 };
 
@@ -231,12 +232,14 @@ TEST_F(SynthSequence, DepthReprojectsOntoTheNextFrame) {
   const io::Sequence seq = io::Sequence::Open(*dir_);
   const io::Intrinsics& in = seq.intrinsics();
   for (size_t k = 0; k + 1 < seq.size(); ++k) {
-    const Reprojection r = Reproject(in, seq.Depth(k), seq.Depth(k + 1),
-                                     seq.groundtruth()[k].world_from_cam,
-                                     seq.groundtruth()[k + 1].world_from_cam);
+    const Reprojection r =
+        Reproject(in, seq.Depth(k), seq.Depth(k + 1), seq.groundtruth()[k].world_from_cam,
+                  seq.groundtruth()[k + 1].world_from_cam);
     SCOPED_TRACE(Str("frames ", k, " -> ", k + 1));
-    std::printf("frames %zu -> %zu: %zu pixels compared, median relative depth error %.2e, "
-                "%.1f%% within 1%%\n", k, k + 1, r.compared, r.median_rel, 100 * r.agree);
+    std::printf(
+        "frames %zu -> %zu: %zu pixels compared, median relative depth error %.2e, "
+        "%.1f%% within 1%%\n",
+        k, k + 1, r.compared, r.median_rel, 100 * r.agree);
     EXPECT_GT(r.compared, 0.5 * in.width * in.height);
     // The acceptance is a median under 1%; the renderer is far better than that (the
     // depth PNG quantisation is 1e-5 m, bilinear interpolation of depth_{k+1} the rest).
@@ -307,6 +310,55 @@ TEST_F(SynthSequence, VideoHasOneFramePerFrame) {
   const cv::Mat decoded = video.Read(2);
   const cv::Mat png = io::ReadColorImage(*dir_ / "rgb/000002.png");
   EXPECT_LT(cv::norm(decoded, png, cv::NORM_L1) / decoded.total() / 3, 8.0);  // lossy codec
+}
+
+TEST(RenderSynthetic, DeformingWallMatchesTheMeshOnlyAtTimeZero) {
+  SynthOptions o = SmallOptions(16, 8);
+  o.width = 96;
+  o.height = 80;
+  o.fx = o.fy = 54;
+  o.deformation_amplitude = 0.1;
+  o.deformation_period = 2.0;  // frame 15 is a quarter period (0.5 s) later: the largest change
+  const fs::path dir = testing::TempDir("deforming");
+  RenderSynthetic(o, dir);
+  const io::Sequence seq = io::Sequence::Open(dir);
+  const io::Mesh mesh = io::ReadPly(dir / "mesh.ply");
+  const MeshDistance distance(mesh, 0.004);
+  auto median_distance = [&](size_t k) {
+    const cv::Mat depth = seq.Depth(k);
+    std::vector<double> d;
+    for (int v = 0; v < depth.rows; v += 2) {
+      for (int u = 0; u < depth.cols; u += 2) {
+        const double z = depth.at<float>(v, u);
+        if (z > 0) {
+          d.push_back(distance(seq.groundtruth()[k].world_from_cam *
+                               BackProject(seq.intrinsics(), u, v, z)));
+        }
+      }
+    }
+    return Median(d);
+  };
+  EXPECT_LT(median_distance(0), 0.1 * o.mesh_resolution);
+  // The wall has moved by up to 10% of the radius (~1.5 mm); the visible part by less.
+  EXPECT_GT(median_distance(15), 0.2 * o.mesh_resolution);
+}
+
+TEST(RenderSynthetic, RerenderingIntoAFolderReplacesTheEarlierSequence) {
+  SynthOptions o = SmallOptions(3, 1);
+  o.width = 48;
+  o.height = 40;
+  o.fx = o.fy = 27;
+  o.video = true;
+  const fs::path dir = testing::TempDir("rerender");
+  RenderSynthetic(o, dir);
+  o.frames = 2;
+  o.video = false;
+  RenderSynthetic(o, dir);
+  const io::Sequence seq = io::Sequence::Open(dir);
+  EXPECT_EQ(seq.size(), 2u);
+  EXPECT_FALSE(fs::exists(dir / "rgb/000002.png"));
+  EXPECT_FALSE(fs::exists(dir / "depth/000002.png"));
+  EXPECT_FALSE(fs::exists(dir / "rgb.mp4"));
 }
 
 TEST(RenderSynthetic, DefaultDepthsSpanTheColonRange) {
@@ -426,7 +478,8 @@ TEST(MakeTrajectory, LongDefaultFlightStaysInTheColonMotionRange) {
   ASSERT_EQ(cams.size(), 300u);
   double rot_sum = 0, rot_max = 0;
   for (size_t k = 1; k < cams.size(); ++k) {
-    const double dt = geometry::TranslationDistance(cams[k - 1].scene_from_cam, cams[k].scene_from_cam);
+    const double dt =
+        geometry::TranslationDistance(cams[k - 1].scene_from_cam, cams[k].scene_from_cam);
     const double dr =
         geometry::RotationDistance(cams[k - 1].scene_from_cam, cams[k].scene_from_cam) * 180 / M_PI;
     EXPECT_GT(dt, 0.8 * o.speed);

@@ -1,11 +1,12 @@
 // The tube's parametric and implicit descriptions agree, and ray casting lands on the wall.
-#include <cmath>
+#include "bodyslam/sim/tube.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "bodyslam/core/error.h"
 #include "bodyslam/sim/noise.h"
-#include "bodyslam/sim/tube.h"
 #include "support/test_support.h"
 
 namespace bodyslam::sim {
@@ -132,7 +133,7 @@ TEST(TubeScene, TextureIsPinkishRedAndVaries) {
   mean /= n;
   EXPECT_GT(mean.x(), 2.5 * mean.y());  // red dominates green and blue
   EXPECT_GT(mean.x(), 2.5 * mean.z());
-  EXPECT_GT(hi.x() - lo.x(), 0.2);      // mottling and vessels
+  EXPECT_GT(hi.x() - lo.x(), 0.2);  // mottling and vessels
 }
 
 }  // namespace

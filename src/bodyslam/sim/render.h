@@ -4,9 +4,8 @@
 
 #include <cstdint>
 #include <limits>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/io/ply.h"

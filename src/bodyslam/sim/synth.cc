@@ -1,15 +1,14 @@
 #include "bodyslam/sim/synth.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/file_util.h"
@@ -41,16 +40,19 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("wobble_period", wobble_period, "Typical period of the rotation wobble, frames.");
   v.Field("camera_offset", camera_offset,
           "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
-  v.Field("curvature", curvature,
-          "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
+  v.Field(
+      "curvature", curvature,
+      "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
   v.Field("bend_wavelength", bend_wavelength, "Typical wavelength of the centreline's bends, m.");
   v.Field("radius_min", radius_min, "Smallest lumen radius (before folds), m.");
   v.Field("radius_max", radius_max, "Largest lumen radius, m.");
-  v.Field("radius_wavelength", radius_wavelength, "Typical length over which the radius varies, m.");
+  v.Field("radius_wavelength", radius_wavelength,
+          "Typical length over which the radius varies, m.");
   v.Field("fold_amplitude", fold_amplitude,
           "Depth of the haustral folds, fraction of the radius (0 = no folds).");
   v.Field("fold_spacing", fold_spacing, "Distance between haustral folds, m.");
-  v.Field("fold_sharpness", fold_sharpness, "Fold profile exponent (1..32): higher = thinner folds.");
+  v.Field("fold_sharpness", fold_sharpness,
+          "Fold profile exponent (1..32): higher = thinner folds.");
   v.Field("triangularity", triangularity,
           "Triangular cross-section (the three taeniae), fraction of the radius.");
   v.Field("deformation_amplitude", deformation_amplitude,
@@ -64,7 +66,8 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("light_falloff", light_falloff,
           "Exponent of the light's distance falloff (2 = inverse square).");
   v.Field("specular_strength", specular_strength, "Weight of the Blinn-Phong highlights.");
-  v.Field("specular_shininess", specular_shininess, "Blinn-Phong exponent (sharpness of highlights).");
+  v.Field("specular_shininess", specular_shininess,
+          "Blinn-Phong exponent (sharpness of highlights).");
   v.Field("bump_strength", bump_strength,
           "Shading-only micro relief of the mucosa (0..1; breaks highlights into glints).");
   v.Field("vignetting", vignetting, "Brightness lost in the image corners (0..1).");
@@ -95,11 +98,13 @@ void SynthOptions::Check() const {
   CheckOption(bend_wavelength > 0, "bend_wavelength", "must be > 0");
   CheckOption(radius_min > 0, "radius_min", "must be > 0");
   CheckOption(radius_max >= radius_min, "radius_max", "must be >= radius_min");
-  CheckOption(curvature * radius_max <= 0.7, "curvature",
-              Str("curvature * radius_max must be <= 0.7 (bends tighter than the tube is wide), got ",
-                  curvature * radius_max));
+  CheckOption(
+      curvature * radius_max <= 0.7, "curvature",
+      Str("curvature * radius_max must be <= 0.7 (bends tighter than the tube is wide), got ",
+          curvature * radius_max));
   CheckOption(radius_wavelength > 0, "radius_wavelength", "must be > 0");
-  CheckOption(fold_amplitude >= 0 && fold_amplitude <= 0.6, "fold_amplitude", "must be in [0, 0.6]");
+  CheckOption(fold_amplitude >= 0 && fold_amplitude <= 0.6, "fold_amplitude",
+              "must be in [0, 0.6]");
   CheckOption(fold_spacing > 0, "fold_spacing", "must be > 0");
   CheckOption(fold_sharpness >= 1 && fold_sharpness <= 32, "fold_sharpness", "must be in [1, 32]");
   CheckOption(triangularity >= 0 && triangularity <= 0.3, "triangularity", "must be in [0, 0.3]");
@@ -107,11 +112,11 @@ void SynthOptions::Check() const {
               "must be in [0, 0.2]");
   CheckOption(deformation_period > 0, "deformation_period", "must be > 0 seconds");
   // The camera must stay inside the narrowest lumen with a margin.
-  const double narrowest =
-      (1 - fold_amplitude) * (1 - triangularity) * (1 - deformation_amplitude);
-  CheckOption(narrowest - camera_offset >= 0.25, "camera_offset",
-              Str("camera_offset ", camera_offset, " leaves too little room in the narrowest lumen (",
-                  narrowest, " of the radius after folds, triangularity and deformation)"));
+  const double narrowest = (1 - fold_amplitude) * (1 - triangularity) * (1 - deformation_amplitude);
+  CheckOption(
+      narrowest - camera_offset >= 0.25, "camera_offset",
+      Str("camera_offset ", camera_offset, " leaves too little room in the narrowest lumen (",
+          narrowest, " of the radius after folds, triangularity and deformation)"));
   CheckOption(texture_contrast >= 0 && texture_contrast <= 1, "texture_contrast",
               "must be in [0, 1]");
   CheckOption(vessel_density >= 0 && vessel_density <= 1, "vessel_density", "must be in [0, 1]");
@@ -137,6 +142,28 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
+
+// Removes frames (`NNNNNN.png`) a previous, longer render left in out/rgb and out/depth, so the
+// folder never mixes two sequences.
+void RemoveStaleFrames(const std::filesystem::path& out) {
+  int removed = 0;
+  for (const char* sub : {"rgb", "depth"}) {
+    const std::filesystem::path dir = out / sub;
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec)) continue;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      const std::string stem = entry.path().stem().string();
+      if (entry.path().extension() == ".png" && stem.size() == 6 &&
+          std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+        std::filesystem::remove(entry.path());
+        ++removed;
+      }
+    }
+  }
+  if (removed > 0) {
+    log::Info("synth: removed ", removed, " frames of an earlier render in ", out.string());
+  }
+}
 
 // s of the first camera: leaves room behind it so nothing visible lies outside the tables.
 double FirstCameraS(const SynthOptions& o) { return 2.0 * o.radius_max + 0.005; }
@@ -201,6 +228,74 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
   return cams;
 }
 
+namespace {
+
+// Linear radiance seen through image point (u, v) (pixel units, may be fractional).
+class Shader {
+ public:
+  Shader(const TubeScene& scene, const SynthOptions& o, const CameraState& cam)
+      : scene_(scene),
+        o_(o),
+        cam_(cam),
+        R_(cam.scene_from_cam.linear()),
+        origin_(cam.scene_from_cam.translation()),
+        cx_(o.ResolvedCx()),
+        cy_(o.ResolvedCy()),
+        tex_r_(0.5 * (o.radius_min + o.radius_max)) {}
+
+  // Returns false (and black) when no wall lies within max_depth.
+  bool Shade(double u, double v, Eigen::Vector3d* colour, TubeScene::Hit* hit) const {
+    const Eigen::Vector3d dir = R_ * Eigen::Vector3d((u - cx_) / o_.fx, (v - cy_) / o_.fy, 1.0);
+    *colour = Eigen::Vector3d::Zero();
+    if (!scene_.Intersect(origin_, dir, kNear, o_.max_depth, cam_.s, cam_.time, hit)) return false;
+    Eigen::Vector3d n = scene_.Normal(hit->s, hit->theta, cam_.time);
+    const Eigen::Vector3d to_light = origin_ - hit->point;
+    const double dist = to_light.norm();
+    const Eigen::Vector3d l = to_light / dist;
+    const double footprint = dist / (o_.fx * std::max(0.2, n.dot(l)));
+    if (o_.bump_strength > 0) {
+      const TubeScene::CentreFrame f = scene_.Frame(hit->s);
+      const Eigen::Vector3d es = (f.t - f.t.dot(n) * n).normalized();
+      const Eigen::Vector3d et = n.cross(es);
+      const double dth = kBumpDelta / tex_r_;
+      const double hs = (scene_.Relief(hit->s + kBumpDelta, hit->theta, footprint) -
+                         scene_.Relief(hit->s - kBumpDelta, hit->theta, footprint)) /
+                        (2 * kBumpDelta);
+      const double ht = (scene_.Relief(hit->s, hit->theta + dth, footprint) -
+                         scene_.Relief(hit->s, hit->theta - dth, footprint)) /
+                        (2 * kBumpDelta);
+      // The sign of et relative to increasing theta does not matter for random relief.
+      n = (n - o_.bump_strength * (hs * es + ht * et)).normalized();
+    }
+    const double ndl = std::max(0.0, n.dot(l));
+    const double irradiance =
+        o_.light_intensity * std::pow(kReferenceDistance / dist, o_.light_falloff);
+    const Eigen::Vector3d albedo = scene_.AlbedoFiltered(hit->s, hit->theta, footprint);
+    // Light at the camera: the half vector is l itself.
+    const double spec = o_.specular_strength * std::pow(ndl, o_.specular_shininess);
+    *colour = irradiance * (albedo * ndl + spec * kSpecularColour);
+    return true;
+  }
+
+ private:
+  static constexpr double kNear = 1e-4;              // rays start 0.1 mm in front of the lens
+  static constexpr double kReferenceDistance = 0.01;  // light_intensity is the brightness at 10 mm
+  static constexpr double kBumpDelta = 1e-4;          // finite-difference step of the relief, m
+  inline static const Eigen::Vector3d kSpecularColour{1.0, 0.96, 0.90};
+  const TubeScene& scene_;
+  const SynthOptions& o_;
+  const CameraState& cam_;
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d origin_;
+  double cx_, cy_, tex_r_;
+};
+
+// A pixel is on a depth edge (a fold's silhouette, the end of the visible lumen) when a
+// 4-neighbour's depth differs by more than this fraction, or only one of them has a wall.
+constexpr double kEdgeDepthRatio = 0.1;
+
+}  // namespace
+
 RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const CameraState& cam,
                           uint64_t noise_seed) {
   const int W = o.width, H = o.height;
@@ -208,73 +303,88 @@ RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const C
   RenderedFrame out;
   out.bgr.create(H, W, CV_8UC3);
   out.depth.create(H, W, CV_32FC1);
+  cv::Mat radiance(H, W, CV_32FC3);
   std::vector<double> row_smin(H, std::numeric_limits<double>::infinity());
   std::vector<double> row_smax(H, -std::numeric_limits<double>::infinity());
-  const Eigen::Matrix3d R = cam.scene_from_cam.linear();
-  const Eigen::Vector3d origin = cam.scene_from_cam.translation();
-  const double corner2 = std::max(cx, W - 1 - cx) * std::max(cx, W - 1 - cx) +
-                         std::max(cy, H - 1 - cy) * std::max(cy, H - 1 - cy);
-  const double inv_gamma = 1.0 / o.gamma;
-  const Eigen::Vector3d spec_colour(1.0, 0.96, 0.90);
-  const double tex_r = 0.5 * (o.radius_min + o.radius_max);
-  constexpr double kReferenceDistance = 0.01;  // light_intensity is the brightness at 10 mm
-  constexpr double kBumpDelta = 1e-4;          // finite-difference step of the relief, m
-  constexpr double kWhitePoint = 1.5;          // linear radiance that maps to full scale
-  const double kShoulderScale = 1.0 / (1.0 - std::exp(-kWhitePoint));
+  const Shader shader(scene, o, cam);
 
+  // Pass 1: one ray through each pixel centre gives the exact depth and the radiance.
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
-      SplitMix64 rng(MixSeed(noise_seed, static_cast<uint64_t>(v)));
-      auto* px = out.bgr.ptr<cv::Vec3b>(v);
+      auto* rp = radiance.ptr<cv::Vec3f>(v);
       auto* dp = out.depth.ptr<float>(v);
       for (int u = 0; u < W; ++u) {
-        const Eigen::Vector3d dir = R * Eigen::Vector3d((u - cx) / o.fx, (v - cy) / o.fy, 1.0);
+        Eigen::Vector3d colour;
         TubeScene::Hit hit;
-        Eigen::Vector3d colour = Eigen::Vector3d::Zero();
-        if (scene.Intersect(origin, dir, 1e-4, o.max_depth, cam.s, cam.time, &hit)) {
+        if (shader.Shade(u, v, &colour, &hit)) {
           dp[u] = static_cast<float>(hit.z);
           row_smin[v] = std::min(row_smin[v], hit.s);
           row_smax[v] = std::max(row_smax[v], hit.s);
-          Eigen::Vector3d n = scene.Normal(hit.s, hit.theta, cam.time);
-          const Eigen::Vector3d to_light = origin - hit.point;
-          const double dist = to_light.norm();
-          const Eigen::Vector3d l = to_light / dist;
-          const double footprint = dist / (o.fx * std::max(0.2, n.dot(l)));
-          if (o.bump_strength > 0) {
-            const TubeScene::CentreFrame f = scene.Frame(hit.s);
-            const Eigen::Vector3d es = (f.t - f.t.dot(n) * n).normalized();
-            const Eigen::Vector3d et = n.cross(es);
-            const double dth = kBumpDelta / tex_r;
-            const double hs = (scene.Relief(hit.s + kBumpDelta, hit.theta, footprint) -
-                               scene.Relief(hit.s - kBumpDelta, hit.theta, footprint)) /
-                              (2 * kBumpDelta);
-            double ht = (scene.Relief(hit.s, hit.theta + dth, footprint) -
-                         scene.Relief(hit.s, hit.theta - dth, footprint)) /
-                        (2 * kBumpDelta);
-            // The sign of et relative to increasing theta does not matter for random relief.
-            n = (n - o.bump_strength * (hs * es + ht * et)).normalized();
-          }
-          const double ndl = std::max(0.0, n.dot(l));
-          const double irradiance =
-              o.light_intensity * std::pow(kReferenceDistance / dist, o.light_falloff);
-          const Eigen::Vector3d albedo = scene.AlbedoFiltered(hit.s, hit.theta, footprint);
-          // Light at the camera: the half vector is l itself.
-          const double spec = o.specular_strength * std::pow(ndl, o.specular_shininess);
-          colour = irradiance * (albedo * ndl + spec * spec_colour);
         } else {
           dp[u] = 0.0f;
         }
+        rp[u] = cv::Vec3f(colour.x(), colour.y(), colour.z());
+      }
+    }
+  });
+
+  // Pass 2: antialiasing of depth edges only. Their radiance is the mean of the centre and four
+  // rotated-grid samples; depth keeps the centre ray's exact value.
+  const cv::Mat depth_copy = out.depth.clone();
+  auto is_edge = [&](int u, int v) {
+    const float d = depth_copy.at<float>(v, u);
+    const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+    for (int k = 0; k < 4; ++k) {
+      const int uu = u + du[k], vv = v + dv[k];
+      if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+      const float e = depth_copy.at<float>(vv, uu);
+      if ((d > 0) != (e > 0)) return true;
+      if (d > 0 && std::abs(d - e) > kEdgeDepthRatio * std::min(d, e)) return true;
+    }
+    return false;
+  };
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    static constexpr double kOffsets[4][2] = {
+        {0.125, 0.375}, {0.375, -0.125}, {-0.125, -0.375}, {-0.375, 0.125}};
+    for (int v = rows.start; v < rows.end; ++v) {
+      auto* rp = radiance.ptr<cv::Vec3f>(v);
+      for (int u = 0; u < W; ++u) {
+        if (!is_edge(u, v)) continue;
+        Eigen::Vector3d sum(rp[u][0], rp[u][1], rp[u][2]);
+        for (const auto& off : kOffsets) {
+          Eigen::Vector3d colour;
+          TubeScene::Hit hit;
+          shader.Shade(u + off[0], v + off[1], &colour, &hit);
+          sum += colour;
+        }
+        sum /= 5.0;
+        rp[u] = cv::Vec3f(sum.x(), sum.y(), sum.z());
+      }
+    }
+  });
+
+  // Pass 3: vignetting, film-like exposure, gamma and sensor noise.
+  const double corner2 = std::max(cx, W - 1 - cx) * std::max(cx, W - 1 - cx) +
+                         std::max(cy, H - 1 - cy) * std::max(cy, H - 1 - cy);
+  const double inv_gamma = 1.0 / o.gamma;
+  constexpr double kWhitePoint = 1.5;  // linear radiance that maps to full scale
+  const double shoulder_scale = 1.0 / (1.0 - std::exp(-kWhitePoint));
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      SplitMix64 rng(MixSeed(noise_seed, static_cast<uint64_t>(v)));
+      const auto* rp = radiance.ptr<cv::Vec3f>(v);
+      auto* px = out.bgr.ptr<cv::Vec3b>(v);
+      for (int u = 0; u < W; ++u) {
         const double r2 = ((u - cx) * (u - cx) + (v - cy) * (v - cy)) / corner2;
         const double vignette = std::max(0.0, 1.0 - o.vignetting * r2 * std::sqrt(r2));
-        cv::Vec3b& p = px[u];
         for (int c = 0; c < 3; ++c) {
-          // Film-like soft shoulder reaching white at kWhitePoint (saturated highlights as in real
+          // A soft shoulder reaching white at kWhitePoint (saturated highlights as in real
           // endoscopy), then display gamma and noise.
           const double exposed =
-              std::min(1.0, (1.0 - std::exp(-colour[c] * vignette)) * kShoulderScale);
-          double y = std::pow(exposed, inv_gamma) + o.noise_sigma * rng.Gaussian();
-          y = std::clamp(y, 0.0, 1.0);
-          p[2 - c] = static_cast<uint8_t>(std::lround(255.0 * y));  // BGR
+              std::min(1.0, (1.0 - std::exp(-rp[u][c] * vignette)) * shoulder_scale);
+          const double y =
+              std::clamp(std::pow(exposed, inv_gamma) + o.noise_sigma * rng.Gaussian(), 0.0, 1.0);
+          px[u][2 - c] = static_cast<uint8_t>(std::lround(255.0 * y));  // BGR
         }
       }
     }
@@ -339,6 +449,11 @@ SynthSummary RenderSynthetic(const SynthOptions& options, const std::filesystem:
   const SynthOptions& o = options;
   Stopwatch watch;
   EnsureDirectory(out);
+  RemoveStaleFrames(out);
+  if (!o.video && std::filesystem::exists(out / "rgb.mp4")) {
+    log::Info("synth: removing the earlier render's ", (out / "rgb.mp4").string());
+    std::filesystem::remove(out / "rgb.mp4");
+  }
   const double length =
       FirstCameraS(o) + (o.frames - 1) * o.speed + 1.3 * o.max_depth + 3 * o.radius_max;
   const TubeScene scene(o, length);

@@ -33,30 +33,30 @@ namespace bodyslam::sim {
 
 struct SynthOptions {
   // --- Sequence and camera ---
-  int frames = 300;      // number of frames
-  int width = 320;       // image width in pixels
-  int height = 256;      // image height in pixels
+  int frames = 300;           // number of frames
+  int width = 320;            // image width in pixels
+  int height = 256;           // image height in pixels
   double fx = 180, fy = 180;  // focal lengths in pixels
   double cx = -1, cy = -1;    // principal point; negative = image centre, (W - 1) / 2, (H - 1) / 2
-  int64_t seed = 0;      // scene, trajectory and sensor-noise seed
-  double fps = 30;       // frame rate (timestamps, video)
-  double speed = 0.0025; // camera motion along the centreline, metres per frame
-  double wobble_deg = 8.0;      // amplitude of the camera's slow rotation wobble, degrees
+  int64_t seed = 0;           // scene, trajectory and sensor-noise seed
+  double fps = 30;            // frame rate (timestamps, video)
+  double speed = 0.0025;      // camera motion along the centreline, metres per frame
+  double wobble_deg = 8.0;    // amplitude of the camera's slow rotation wobble, degrees
   double wobble_period = 40.0;  // typical period of the wobble, frames
   double camera_offset = 0.2;   // camera's distance from the centreline, fraction of the radius
 
   // --- Tube geometry (metres) ---
-  double curvature = 12.0;         // largest centreline curvature, 1/m (bend radius 1/curvature)
-  double bend_wavelength = 0.25;   // typical wavelength of the centreline's bends
-  double radius_min = 0.010;       // smallest lumen radius (between folds)
-  double radius_max = 0.025;       // largest lumen radius
-  double radius_wavelength = 0.12; // typical length over which the radius varies
-  double fold_amplitude = 0.25;    // how far a haustral fold narrows the lumen, fraction of radius
-  double fold_spacing = 0.025;     // distance between haustral folds
-  int fold_sharpness = 6;          // fold profile exponent: higher = thinner ridges
-  double triangularity = 0.04;     // triangular cross-section (taeniae), fraction of radius
-  double deformation_amplitude = 0;// peristaltic wall motion, fraction of radius (0 = rigid)
-  double deformation_period = 2.0; // period of the wall motion, seconds
+  double curvature = 12.0;          // largest centreline curvature, 1/m (bend radius 1/curvature)
+  double bend_wavelength = 0.25;    // typical wavelength of the centreline's bends
+  double radius_min = 0.010;        // smallest lumen radius (between folds)
+  double radius_max = 0.025;        // largest lumen radius
+  double radius_wavelength = 0.12;  // typical length over which the radius varies
+  double fold_amplitude = 0.25;     // how far a haustral fold narrows the lumen, fraction of radius
+  double fold_spacing = 0.025;      // distance between haustral folds
+  int fold_sharpness = 6;           // fold profile exponent: higher = thinner ridges
+  double triangularity = 0.04;      // triangular cross-section (taeniae), fraction of radius
+  double deformation_amplitude = 0;  // peristaltic wall motion, fraction of radius (0 = rigid)
+  double deformation_period = 2.0;   // period of the wall motion, seconds
 
   // --- Appearance ---
   double texture_contrast = 0.3;   // mucosa mottling contrast (0 = flat colour)
@@ -89,14 +89,15 @@ struct SynthOptions {
 struct SynthSummary {
   std::filesystem::path out;
   int frames = 0;
-  double path_length_m = 0;  // sum of the camera's frame-to-frame translations
+  double path_length_m = 0;                 // sum of the camera's frame-to-frame translations
   double min_depth_m = 0, max_depth_m = 0;  // over all valid depth pixels
-  double invalid_fraction = 0;  // pixels with no surface within max_depth (depth 0)
-  double seconds = 0;           // wall-clock time of the whole job
+  double invalid_fraction = 0;              // pixels with no surface within max_depth (depth 0)
+  double seconds = 0;                       // wall-clock time of the whole job
   int mesh_vertices = 0, mesh_triangles = 0;
 };
 
-// Renders the sequence into `out` (created when missing; existing frames are overwritten) with a
+// Renders the sequence into `out` (created when missing; frames of an earlier render there are
+// removed first, and so is rgb.mp4 when `video` is off; other files are left alone) with a
 // progress bar on stderr. Checks the options first (ConfigError). Throws Error when the scene
 // cannot be built (e.g. the camera would leave the lumen) or an output cannot be written.
 SynthSummary RenderSynthetic(const SynthOptions& options, const std::filesystem::path& out);

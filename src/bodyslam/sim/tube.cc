@@ -1,10 +1,9 @@
 #include "bodyslam/sim/tube.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Geometry>
 
 #include "bodyslam/core/error.h"
 
@@ -63,7 +62,8 @@ inline double Smoothstep(double e0, double e1, double x) {
 // Cubic Hermite interpolation of a scalar with derivatives (per metre) on a segment of length h.
 inline double HermiteScalar(double u, double a, double da, double b, double db, double h) {
   const double u2 = u * u, u3 = u2 * u;
-  return (2 * u3 - 3 * u2 + 1) * a + (-2 * u3 + 3 * u2) * b + h * ((u3 - 2 * u2 + u) * da + (u3 - u2) * db);
+  return (2 * u3 - 3 * u2 + 1) * a + (-2 * u3 + 3 * u2) * b +
+         h * ((u3 - 2 * u2 + u) * da + (u3 - u2) * db);
 }
 
 inline double IntPow(double x, int n) {
@@ -153,8 +153,8 @@ TubeScene::TubeScene(const SynthOptions& options, double length)
   // Rotation-minimising frame by double reflection (Wang et al. 2008).
   {
     const Eigen::Vector3d t0 = nodes_[0].t;
-    Eigen::Vector3d ref = std::abs(t0.x()) < 0.9 ? Eigen::Vector3d::UnitX()
-                                                 : Eigen::Vector3d::UnitY();
+    Eigen::Vector3d ref =
+        std::abs(t0.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     nodes_[0].n = (ref - ref.dot(t0) * t0).normalized();
     for (int i = 0; i + 1 < n; ++i) {
       const Eigen::Vector3d v1 = nodes_[i + 1].c - nodes_[i].c;
@@ -196,8 +196,8 @@ TubeScene::TubeScene(const SynthOptions& options, double length)
         node_rmin[i] = std::min(node_rmin[i], r);
         max_r = std::max(max_r, r);
         const double lo = std::max(s - es, 0.0), hi = std::min(s + es, (n - 1) * ds_);
-        node_rs[i] = std::max(node_rs[i], std::abs(Radius(hi, ct, st, t) -
-                                                   Radius(lo, ct, st, t)) / (hi - lo));
+        node_rs[i] = std::max(node_rs[i],
+                              std::abs(Radius(hi, ct, st, t) - Radius(lo, ct, st, t)) / (hi - lo));
         max_rth = std::max(max_rth, std::abs(Radius(s, std::cos(th + eth), std::sin(th + eth), t) -
                                              Radius(s, std::cos(th - eth), std::sin(th - eth), t)) /
                                         (2 * eth));
@@ -278,15 +278,15 @@ double TubeScene::RadiusFromScalars(const Node& nd, double s, double ct, double 
                                     double time) const {
   // cos(3 theta), sin(3 theta) from cos/sin of theta.
   const double c3 = ct * (4 * ct * ct - 3), s3 = st * (3 - 4 * st * st);
-  const double tri = c3 * nd.tri_cos + s3 * nd.tri_sin;   // cos(3 (theta - psi_tri))
-  const double gap = c3 * nd.gap_cos + s3 * nd.gap_sin;   // cos(3 (theta - psi_gap))
+  const double tri = c3 * nd.tri_cos + s3 * nd.tri_sin;  // cos(3 (theta - psi_tri))
+  const double gap = c3 * nd.gap_cos + s3 * nd.gap_sin;  // cos(3 (theta - psi_gap))
   const double phase = nd.fold_phase - std::floor(nd.fold_phase);
   const double bump = IntPow(0.5 + 0.5 * std::cos(kTwoPi * phase), o_.fold_sharpness);
   // Folds fade out towards the three taeniae (crescent-shaped haustral folds).
   const double g = 0.5 + 0.5 * gap;
   const double fold_extent = 1.0 - 0.75 * g * g;
-  double r = nd.r_base * (1.0 + o_.triangularity * tri) *
-             (1.0 - o_.fold_amplitude * bump * fold_extent);
+  double r =
+      nd.r_base * (1.0 + o_.triangularity * tri) * (1.0 - o_.fold_amplitude * bump * fold_extent);
   if (o_.deformation_amplitude > 0) {
     r *= 1.0 + o_.deformation_amplitude * (0.75 + 0.25 * ct) *
                    std::sin(kTwoPi * (time / o_.deformation_period - s / kDeformWavelength));
@@ -349,7 +349,8 @@ TubeScene::Local TubeScene::Locate(const Eigen::Vector3d& x, double s_guess, dou
         ds_ * ((u3 - 2 * u2 + u) * a.t + (u3 - u2) * b.t);
     const double k6 = 6 * u2 - 6 * u;
     dc = (k6 * (a.c - b.c)) / ds_ + (3 * u2 - 4 * u + 1) * a.t + (3 * u2 - 2 * u) * b.t;
-    ddc = ((12 * u - 6) * (a.c - b.c)) / (ds_ * ds_) + ((6 * u - 4) * a.t + (6 * u - 2) * b.t) / ds_;
+    ddc =
+        ((12 * u - 6) * (a.c - b.c)) / (ds_ * ds_) + ((6 * u - 4) * a.t + (6 * u - 2) * b.t) / ds_;
     const Eigen::Vector3d d = x - c;
     const double g = d.dot(dc);
     const double dc2 = dc.squaredNorm();
@@ -404,8 +405,8 @@ double TubeScene::ImplicitStep(const Local& l) const {
   //     any d1 (here d1 = min(g(0), rho / 2, W s_reach)). Also windowed (lip_s of the window).
   // Valid inside the wall too (there bound (1) is negative and unused).
   const double f = std::abs(l.f);
-  const int i = std::clamp(static_cast<int>((l.s - s0_) / ds_ + 0.5), 0,
-                           static_cast<int>(nodes_.size()) - 1);
+  const int i =
+      std::clamp(static_cast<int>((l.s - s0_) / ds_ + 0.5), 0, static_cast<int>(nodes_.size()) - 1);
   double best = radius_floor_ - l.rho;
   auto lipschitz_bound = [&](double lip_s, double cap) {
     const double a = 1.0 + lip_s;
@@ -553,8 +554,8 @@ Eigen::Vector3d TubeScene::AlbedoFiltered(double s, double theta, double fp) con
       const double wz = qz + warp * vessel_noise_(qx * wf, qy * wf + 51.0, qz * wf);
       double cover = 0;
       // (lattice wavelength, half width, strength): larger vessels and finer capillaries.
-      const double layers[3][3] = {{0.010, 0.00035, 1.0}, {0.004, 0.00016, 0.7},
-                                   {0.0018, 0.00008, 0.45}};
+      const double layers[3][3] = {
+          {0.010, 0.00035, 1.0}, {0.004, 0.00016, 0.7}, {0.0018, 0.00008, 0.45}};
       for (int k = 0; k < 3; ++k) {
         const double lam = layers[k][0], half = layers[k][1];
         auto field = [&](double x, double y, double z) {

@@ -12,10 +12,9 @@
 // synth.cc re-expresses everything in the first camera's frame.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "bodyslam/sim/noise.h"
 #include "bodyslam/sim/synth.h"
@@ -81,11 +80,11 @@ class TubeScene {
  private:
   struct Node {
     Eigen::Vector3d c, t, n;
-    double r_base;      // mean radius
-    double fold_phase;  // fold index coordinate: folds at integer values
+    double r_base;                        // mean radius
+    double fold_phase;                    // fold index coordinate: folds at integer values
     double dr_base = 0, dfold_phase = 0;  // their derivatives in s (cubic Hermite: C1 in s)
-    double tri_cos, tri_sin;    // cos/sin of 3 * (orientation of the triangular section)
-    double gap_cos, gap_sin;    // cos/sin of 3 * (orientation of the fold gaps)
+    double tri_cos, tri_sin;              // cos/sin of 3 * (orientation of the triangular section)
+    double gap_cos, gap_sin;              // cos/sin of 3 * (orientation of the fold gaps)
   };
   // Interpolates the node tables at s (clamped to the range).
   void Interp(double s, Eigen::Vector3d* c, Eigen::Vector3d* dc, Node* scalars) const;

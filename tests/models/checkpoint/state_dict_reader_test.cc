@@ -48,11 +48,16 @@ std::vector<ManifestEntry> ReadManifest(const fs::path& path) {
 
 std::string DtypeName(const at::Tensor& t) {
   switch (t.scalar_type()) {
-    case at::kFloat: return "float32";
-    case at::kLong: return "int64";
-    case at::kDouble: return "float64";
-    case at::kInt: return "int32";
-    default: return std::string(c10::toString(t.scalar_type()));
+    case at::kFloat:
+      return "float32";
+    case at::kLong:
+      return "int64";
+    case at::kDouble:
+      return "float64";
+    case at::kInt:
+      return "int32";
+    default:
+      return std::string(c10::toString(t.scalar_type()));
   }
 }
 
@@ -143,7 +148,8 @@ TEST(StateDictReader, TruncatedFilesGiveClearErrors) {
   const auto pt = TinyCheckpoints(shared)[1];
   const std::string bytes = ReadFileToString(pt);
   const fs::path dir = testing::TempDir("truncated");
-  for (const size_t keep : {bytes.size() - 1, bytes.size() / 2, size_t{100}, size_t{3}, size_t{0}}) {
+  for (const size_t keep :
+       {bytes.size() - 1, bytes.size() / 2, size_t{100}, size_t{3}, size_t{0}}) {
     SCOPED_TRACE(keep);
     const fs::path file = dir / ("cut_" + std::to_string(keep) + ".pt");
     WriteFileAtomic(file, bytes.substr(0, keep));
@@ -172,6 +178,12 @@ TEST(StateDictReader, ForeignFilesGiveClearErrors) {
   const fs::path list_file = dir / "list.pt";
   WriteFileAtomic(list_file, std::string(list_bytes.begin(), list_bytes.end()));
   ExpectErrorNaming([&] { ReadStateDict(list_file); }, list_file, "not a dict");
+
+  // torch::save (C++) writes a TorchScript module archive, not the torch.save format: its
+  // data.pkl holds a module object, which is refused by name rather than misread.
+  const fs::path script_file = dir / "torch_save.pt";
+  torch::save(torch::ones({2}), script_file.string());
+  ExpectErrorNaming([&] { ReadStateDict(script_file); }, script_file, "not a dict");
 }
 
 TEST(StateDictReader, CorruptPickleOrStorageGivesClearErrors) {
@@ -213,7 +225,8 @@ TEST(StateDictReader, CorruptPickleOrStorageGivesClearErrors) {
   bad_op[2] = '\xff';  // right after PROTO 2: an opcode that does not exist
   const fs::path bad_opcode = dir / "bad_opcode.pt";
   write_archive(bad_opcode, bad_op, false, 1 << 20);
-  ExpectErrorNaming([&] { ReadStateDict(bad_opcode, ""); }, bad_opcode, "unsupported pickle opcode 0xff");
+  ExpectErrorNaming([&] { ReadStateDict(bad_opcode, ""); }, bad_opcode,
+                    "unsupported pickle opcode 0xff");
 }
 
 }  // namespace

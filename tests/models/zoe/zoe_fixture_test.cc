@@ -8,7 +8,6 @@
 
 #include <cstdlib>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "bodyslam/core/error.h"
@@ -57,7 +56,8 @@ std::vector<fs::path> FixtureSets(const fs::path& root) {
   std::vector<fs::path> sets;
   if (!fs::is_directory(root)) return sets;
   for (const auto& entry : fs::directory_iterator(root)) {
-    if (entry.is_directory() && fs::exists(entry.path() / "config.json")) sets.push_back(entry.path());
+    if (entry.is_directory() && fs::exists(entry.path() / "config.json"))
+      sets.push_back(entry.path());
   }
   std::sort(sets.begin(), sets.end());
   return sets;
@@ -66,7 +66,8 @@ std::vector<fs::path> FixtureSets(const fs::path& root) {
 ZoeDepth BuildFromFixture(const fs::path& set) {
   const ZoeConfig config = ZoeConfigFromFixtureJson(set / "config.json");
   ZoeDepth model(config);
-  model->LoadCheckpoint(set / ReadJson(set / "config.json").at("checkpoint").at("file").get<std::string>());
+  model->LoadCheckpoint(
+      set / ReadJson(set / "config.json").at("checkpoint").at("file").get<std::string>());
   model->eval();
   return model;
 }
@@ -89,7 +90,8 @@ TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
       const ZoeOutput out = model->Forward(x, &trace);
       std::vector<std::string> domains;
       trace["infer"] = model->Infer(x, /*with_flip_aug=*/true, /*pad_input=*/true, &domains);
-      trace["infer_noflip"] = model->Infer(x, /*with_flip_aug=*/false, /*pad_input=*/true, &domains);
+      trace["infer_noflip"] =
+          model->Infer(x, /*with_flip_aug=*/false, /*pad_input=*/true, &domains);
 
       const json& run = index.at("run_info").at(input_name);
       if (run.contains("routed_domain")) {
@@ -102,28 +104,31 @@ TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
         const auto ref = ReadBin(set / "expected" / input_name / (name + ".bin"), meta);
         const auto it = trace.find(name);
         if (it == trace.end()) {
-          ADD_FAILURE() << set_name << "/" << input_name << ": the port does not produce '" << name << "'";
+          ADD_FAILURE() << set_name << "/" << input_name << ": the port does not produce '" << name
+                        << "'";
           continue;
         }
         const auto got = it->second.to(torch::kCPU);
         if (got.sizes() != ref.sizes()) {
-          ADD_FAILURE() << set_name << "/" << input_name << "/" << name << ": shape " << got.sizes() << ", expected "
-                        << ref.sizes();
+          ADD_FAILURE() << set_name << "/" << input_name << "/" << name << ": shape " << got.sizes()
+                        << ", expected " << ref.sizes();
           continue;
         }
         const double max_ref = ref.abs().max().item<double>();
         const double max_err = (got - ref).abs().max().item<double>();
         const double rel = max_err / std::max(max_ref, 1e-30);
-        std::printf("[zoe fixture] %-14s %-5s %-24s max_abs_err %.3e  max|ref| %.3e  rel %.3e  %s\n", set_name.c_str(),
-                    input_name.c_str(), name.c_str(), max_err, max_ref, rel, rel <= kRelTolerance ? "ok" : "FAIL");
+        std::printf(
+            "[zoe fixture] %-14s %-5s %-24s max_abs_err %.3e  max|ref| %.3e  rel %.3e  %s\n",
+            set_name.c_str(), input_name.c_str(), name.c_str(), max_err, max_ref, rel,
+            rel <= kRelTolerance ? "ok" : "FAIL");
         EXPECT_LE(rel, kRelTolerance) << set_name << "/" << input_name << "/" << name;
         if (rel > worst) {
           worst = rel;
           worst_name = name;
         }
       }
-      std::printf("[zoe fixture] %s/%s: worst relative error %.3e (%s)\n", set_name.c_str(), input_name.c_str(),
-                  worst, worst_name.c_str());
+      std::printf("[zoe fixture] %s/%s: worst relative error %.3e (%s)\n", set_name.c_str(),
+                  input_name.c_str(), worst, worst_name.c_str());
     }
   }
 }
@@ -134,7 +139,8 @@ TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
 TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
   const auto root = FixtureRoot();
   for (const char* name : {"tiny_ZoeD_N", "tiny_ZoeD_K"}) {
-    if (!root || !fs::exists(*root / name / "config.json")) GTEST_SKIP() << "no " << name << " fixture";
+    if (!root || !fs::exists(*root / name / "config.json"))
+      GTEST_SKIP() << "no " << name << " fixture";
     SCOPED_TRACE(name);
     torch::NoGradGuard no_grad;
     ZoeDepth model = BuildFromFixture(*root / name);
@@ -145,7 +151,8 @@ TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
     auto rel_error = [&] {
       Trace trace;
       model->Forward(x, &trace);
-      return (trace.at("attractor_3_centers") - ref).abs().max().item<double>() / ref.abs().max().item<double>();
+      return (trace.at("attractor_3_centers") - ref).abs().max().item<double>() /
+             ref.abs().max().item<double>();
     };
     const double with_default = rel_error();
     int changed = 0;
@@ -157,8 +164,8 @@ TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
     }
     EXPECT_EQ(changed, 4);
     const double with_configured = rel_error();
-    std::printf("[zoe fixture] %s attractor_3_centers rel error: alpha 300 %.3e, alpha 1000 %.3e\n", name,
-                with_default, with_configured);
+    std::printf("[zoe fixture] %s attractor_3_centers rel error: alpha 300 %.3e, alpha 1000 %.3e\n",
+                name, with_default, with_configured);
     EXPECT_LE(with_default, kRelTolerance);
     EXPECT_GT(with_configured, kRelTolerance);
   }
@@ -194,7 +201,8 @@ TEST(ZoeFixtures, ResizeRuleMatchesTheOfficialGetSize) {
 // A batch gives each image what it gets alone (ZoeD_N/K; ZoeD_NK routes a batch as one).
 TEST(ZoeFixtures, BatchedInferenceMatchesSingleImages) {
   const auto root = FixtureRoot();
-  if (!root || !fs::exists(*root / "tiny_ZoeD_K/config.json")) GTEST_SKIP() << "no tiny_ZoeD_K fixture";
+  if (!root || !fs::exists(*root / "tiny_ZoeD_K/config.json"))
+    GTEST_SKIP() << "no tiny_ZoeD_K fixture";
   torch::NoGradGuard no_grad;
   ZoeDepth model = BuildFromFixture(*root / "tiny_ZoeD_K");
   const json index = ReadJson(*root / "tiny_ZoeD_K/index.json");
@@ -241,7 +249,8 @@ TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
       expected.erase(it);
       ++matched;
     }
-    for (const auto& [key, shape] : expected) ADD_FAILURE() << "module expects a key the manifest lacks: " << key;
+    for (const auto& [key, shape] : expected)
+      ADD_FAILURE() << "module expects a key the manifest lacks: " << key;
     // 24 relative_position_index buffers + fc_norm.{weight,bias} + head.{weight,bias}.
     EXPECT_EQ(ignored, 28u);
     EXPECT_GT(matched, 500u);
@@ -250,7 +259,8 @@ TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
 
 TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
   const auto root = FixtureRoot();
-  if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json")) GTEST_SKIP() << "no tiny_ZoeD_N fixture";
+  if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json"))
+    GTEST_SKIP() << "no tiny_ZoeD_N fixture";
   const fs::path n_set = *root / "tiny_ZoeD_N";
   ZoeDepth model(ZoeConfigFromFixtureJson(n_set / "config.json"));
   auto state = checkpoint::ReadStateDict(n_set / "tiny_ZoeD_N.pt");
@@ -278,7 +288,8 @@ TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
     s[1].second = torch::zeros({3});
     expect_error(s, "1 with the wrong shape or dtype:\n    " + state[1].first);
   }
-  // The K checkpoint does not fit the N model (normed attractors have twice the outputs, other sizes).
+  // The K checkpoint does not fit the N model (normed attractors have twice the outputs, other
+  // sizes).
   if (fs::exists(*root / "tiny_ZoeD_K/tiny_ZoeD_K.pt")) {
     expect_error(checkpoint::ReadStateDict(*root / "tiny_ZoeD_K/tiny_ZoeD_K.pt"), "wrong shape");
   }

@@ -209,6 +209,21 @@ TEST(PoseGraph, RobustLossLimitsAWrongLoop) {
   EXPECT_LT(rmse[1], 0.25 * rmse[0]);
 }
 
+TEST(PoseGraph, GaugeIsTheFirstPoseWithAnEdge) {
+  PoseGraph g;
+  const Pose3 p1 = geometry::MakePose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(1, 2, 3));
+  g.AddPose(0, Pose3::Identity());  // no edge: not part of the problem
+  g.AddPose(1, p1);
+  g.AddPose(2, Pose3::Identity());
+  const Pose3 m =
+      geometry::MakePose(geometry::ExpSO3(Eigen::Vector3d(0, 0.1, 0)), Eigen::Vector3d(0.01, 0, 0));
+  g.AddEdge({1, 2, m, Matrix6d::Identity() * 1e4, EdgeKind::kOdometry});
+  const PoseGraphSummary s = g.Optimize(PoseGraphOptions{});
+  EXPECT_EQ(s.gauge_id, 1);
+  EXPECT_TRUE(g.Pose(1).isApprox(p1, 1e-12));
+  EXPECT_TRUE(g.Pose(2).isApprox(p1 * m, 1e-8));
+}
+
 TEST(PoseGraph, RejectsBadInput) {
   PoseGraph g;
   g.AddPose(0, Pose3::Identity());

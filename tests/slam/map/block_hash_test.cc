@@ -1,9 +1,9 @@
 #include "bodyslam/slam/map/block_hash.h"
 
+#include <gtest/gtest.h>
+
 #include <random>
 #include <unordered_map>
-
-#include <gtest/gtest.h>
 
 namespace bodyslam::slam {
 namespace {

@@ -1,13 +1,12 @@
 // Helpers of the map tests: mesh topology checks and analytic depth renderers.
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
 #include <map>
-#include <utility>
-
-#include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <utility>
 
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/io/ply.h"
@@ -17,9 +16,9 @@ namespace bodyslam::slam::testing {
 
 struct Topology {
   int64_t edges = 0;
-  int64_t boundary_edges = 0;      // used by one triangle
-  int64_t nonmanifold_edges = 0;   // used by more than two
-  int64_t misoriented_edges = 0;   // two triangles traverse it in the same direction
+  int64_t boundary_edges = 0;        // used by one triangle
+  int64_t nonmanifold_edges = 0;     // used by more than two
+  int64_t misoriented_edges = 0;     // two triangles traverse it in the same direction
   int64_t degenerate_triangles = 0;  // repeated vertex index
 };
 
@@ -65,7 +64,8 @@ inline cv::Mat RenderSphereDepth(const io::Intrinsics& K, const geometry::Pose3&
       const Eigen::Vector3d dir = world_from_cam.linear() * ray_cam;  // z-component 1 in camera
       // |o + s dir - c|^2 = r^2
       const Eigen::Vector3d oc = o - centre;
-      const double a = dir.squaredNorm(), b = 2 * dir.dot(oc), c = oc.squaredNorm() - radius * radius;
+      const double a = dir.squaredNorm(), b = 2 * dir.dot(oc),
+                   c = oc.squaredNorm() - radius * radius;
       const double disc = b * b - 4 * a * c;
       if (disc < 0) continue;
       const double s = (-b - std::sqrt(disc)) / (2 * a);

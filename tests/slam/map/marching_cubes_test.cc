@@ -1,9 +1,9 @@
 #include "bodyslam/slam/map/marching_cubes.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "bodyslam/slam/map/tsdf_volume.h"
 #include "map_test_util.h"
@@ -19,7 +19,8 @@ TEST(MarchingCubesTables, EveryCaseTriangulatesItsCrossingEdges) {
     // Triangles use exactly the crossing edges, each vertex's edge in the mask.
     uint16_t used = 0;
     int n = 0;
-    for (int k = 0; t.triangles[cube][k] >= 0; ++k, ++n) used |= uint16_t(1u << t.triangles[cube][k]);
+    for (int k = 0; t.triangles[cube][k] >= 0; ++k, ++n)
+      used |= uint16_t(1u << t.triangles[cube][k]);
     EXPECT_EQ(used, t.edge_mask[cube]) << "case " << cube;
     EXPECT_EQ(n % 3, 0) << "case " << cube;
     // Complementary cases cut the same edges.
@@ -48,7 +49,8 @@ TEST(MarchingCubes, RandomFieldGivesClosedConsistentlyOrientedMesh) {
     if (x <= 0 || y <= 0 || z <= 0 || x >= 19 || y >= 19 || z >= 19) return 1.0;
     return field[size_t((z * 20 + y) * 20 + x)];
   };
-  volume.IntegrateSdf(sdf, Eigen::AlignedBox3d(Eigen::Vector3d(-3, -3, -3), Eigen::Vector3d(22, 22, 22)));
+  volume.IntegrateSdf(
+      sdf, Eigen::AlignedBox3d(Eigen::Vector3d(-3, -3, -3), Eigen::Vector3d(22, 22, 22)));
   const io::Mesh mesh = volume.ExtractMesh();
   ASSERT_GT(mesh.triangles.size(), 5000u);
   const auto topo = MeshTopology(mesh);
@@ -89,7 +91,8 @@ TEST(MarchingCubes, AnalyticSphereIsClosedAndOnTheSphere) {
   // Triangles wind counter-clockwise seen from outside.
   int outward = 0;
   for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(), b = mesh.vertices[t[1]].cast<double>(),
+    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(),
+                          b = mesh.vertices[t[1]].cast<double>(),
                           d = mesh.vertices[t[2]].cast<double>();
     outward += (b - a).cross(d - a).dot((a + b + d) / 3 - c) > 0;
   }

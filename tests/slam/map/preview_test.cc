@@ -1,8 +1,8 @@
 #include "bodyslam/slam/map/preview.h"
 
-#include <cstdlib>
-
 #include <gtest/gtest.h>
+
+#include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 
 #include "bodyslam/slam/map/tsdf_volume.h"

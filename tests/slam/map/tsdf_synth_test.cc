@@ -1,8 +1,8 @@
 // TSDF fusion with ground-truth poses and depth against the true surface of `bodyslam synth`.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <gtest/gtest.h>
 
 #include "bodyslam/io/ply.h"
 #include "bodyslam/io/sequence.h"
@@ -81,7 +81,8 @@ TEST(TsdfSynth, GroundTruthPosesAndDepthReproduceTheTrueSurface) {
   const std::vector<double> completeness = to_ours.Distances(seen);
 
   const double acc_med = Quantile(accuracy, 0.5) * 1e3, acc_90 = Quantile(accuracy, 0.9) * 1e3;
-  const double com_med = Quantile(completeness, 0.5) * 1e3, com_90 = Quantile(completeness, 0.9) * 1e3;
+  const double com_med = Quantile(completeness, 0.5) * 1e3,
+               com_90 = Quantile(completeness, 0.9) * 1e3;
   std::cout << "[tsdf synth] " << ours.vertices.size() << " vertices, " << seen.size()
             << " observed true vertices; accuracy median " << acc_med << " mm, p90 " << acc_90
             << " mm; completeness median " << com_med << " mm, p90 " << com_90 << " mm\n";

@@ -1,11 +1,11 @@
 #include "bodyslam/slam/map/tsdf_volume.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <map>
-#include <tuple>
-
-#include <gtest/gtest.h>
 #include <opencv2/core/utility.hpp>
+#include <tuple>
 
 #include "bodyslam/core/error.h"
 #include "map_test_util.h"
@@ -150,8 +150,9 @@ TEST(TsdfVolume, SphereFromManyViewsIsClosedAndAccurate) {
   const double mean_err = sum / double(mesh.vertices.size());
   double signed_sum = 0;
   for (const auto& v : mesh.vertices) signed_sum += v.cast<double>().norm() - R;
-  std::cout << "[sphere] mean |err| " << mean_err / o.voxel_size << " max " << max_err / o.voxel_size
-            << " signed mean " << signed_sum / mesh.vertices.size() / o.voxel_size << " voxels\n";
+  std::cout << "[sphere] mean |err| " << mean_err / o.voxel_size << " max "
+            << max_err / o.voxel_size << " signed mean "
+            << signed_sum / mesh.vertices.size() / o.voxel_size << " voxels\n";
   RecordProperty("mean_err_voxels", std::to_string(mean_err / o.voxel_size));
   RecordProperty("max_err_voxels", std::to_string(max_err / o.voxel_size));
   EXPECT_LT(mean_err, 0.12 * o.voxel_size);
@@ -189,7 +190,8 @@ TEST(TsdfVolume, DeintegrateRestoresThePreviousVolume) {
   cv::Mat bgr(K.height, K.width, CV_8UC3);
   cv::randu(bgr, 0, 255);
   std::vector<cv::Mat> depths;
-  for (const auto& pose : views) depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
+  for (const auto& pose : views)
+    depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
 
   volume.Integrate(depths[0], bgr, K, views[0]);
   volume.Integrate(depths[1], bgr, K, views[1]);
@@ -212,7 +214,8 @@ TEST(TsdfVolume, ReintegrateMovesAFrameToItsNewPose) {
   const io::Intrinsics K = MakeIntrinsics(96, 96, 100);
   const auto views = SphereViews(4, 0.06);
   std::vector<cv::Mat> depths;
-  for (const auto& pose : views) depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
+  for (const auto& pose : views)
+    depths.push_back(RenderSphereDepth(K, pose, Eigen::Vector3d::Zero(), 0.015));
   TsdfVolume reference, moved;
   for (int i = 0; i < 4; ++i) reference.Integrate(depths[i], {}, K, views[i]);
   // Frame 2 first fused with a wrong pose (3 mm off, 4 degrees), then corrected.

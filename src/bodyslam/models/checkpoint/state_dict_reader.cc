@@ -23,23 +23,32 @@ using ValuePtr = std::shared_ptr<Value>;
 
 struct Value {
   enum class Kind {
-    kNone, kBool, kInt, kFloat, kString, kBytes, kTuple, kList, kDict, kSet,
+    kNone,
+    kBool,
+    kInt,
+    kFloat,
+    kString,
+    kBytes,
+    kTuple,
+    kList,
+    kDict,
+    kSet,
     kGlobal,   // a class or function named by `module` + `name`
     kObject,   // the result of calling a global we do not interpret (kept, never used)
     kStorage,  // a tensor storage from a persistent id
     kTensor,
-    kMark,     // the MARK sentinel on the stack
+    kMark,  // the MARK sentinel on the stack
   };
   Kind kind = Kind::kNone;
   bool b = false;
   int64_t i = 0;
   double f = 0.0;
-  std::string s;       // kString/kBytes text; kGlobal module
-  std::string name;    // kGlobal name
-  std::vector<ValuePtr> items;                        // kTuple/kList/kSet, kObject args
+  std::string s;                                       // kString/kBytes text; kGlobal module
+  std::string name;                                    // kGlobal name
+  std::vector<ValuePtr> items;                         // kTuple/kList/kSet, kObject args
   std::vector<std::pair<ValuePtr, ValuePtr>> entries;  // kDict, in insertion order
-  ValuePtr callee;     // kObject: the global that was called
-  at::Tensor tensor;   // kStorage (1-D, whole storage) or kTensor
+  ValuePtr callee;                                     // kObject: the global that was called
+  at::Tensor tensor;                                   // kStorage (1-D, whole storage) or kTensor
 
   static ValuePtr Make(Kind k) {
     auto v = std::make_shared<Value>();
@@ -51,21 +60,36 @@ struct Value {
 
 const char* KindName(Value::Kind k) {
   switch (k) {
-    case Value::Kind::kNone: return "None";
-    case Value::Kind::kBool: return "bool";
-    case Value::Kind::kInt: return "int";
-    case Value::Kind::kFloat: return "float";
-    case Value::Kind::kString: return "str";
-    case Value::Kind::kBytes: return "bytes";
-    case Value::Kind::kTuple: return "tuple";
-    case Value::Kind::kList: return "list";
-    case Value::Kind::kDict: return "dict";
-    case Value::Kind::kSet: return "set";
-    case Value::Kind::kGlobal: return "global";
-    case Value::Kind::kObject: return "object";
-    case Value::Kind::kStorage: return "storage";
-    case Value::Kind::kTensor: return "tensor";
-    case Value::Kind::kMark: return "mark";
+    case Value::Kind::kNone:
+      return "None";
+    case Value::Kind::kBool:
+      return "bool";
+    case Value::Kind::kInt:
+      return "int";
+    case Value::Kind::kFloat:
+      return "float";
+    case Value::Kind::kString:
+      return "str";
+    case Value::Kind::kBytes:
+      return "bytes";
+    case Value::Kind::kTuple:
+      return "tuple";
+    case Value::Kind::kList:
+      return "list";
+    case Value::Kind::kDict:
+      return "dict";
+    case Value::Kind::kSet:
+      return "set";
+    case Value::Kind::kGlobal:
+      return "global";
+    case Value::Kind::kObject:
+      return "object";
+    case Value::Kind::kStorage:
+      return "storage";
+    case Value::Kind::kTensor:
+      return "tensor";
+    case Value::Kind::kMark:
+      return "mark";
   }
   return "?";
 }
@@ -73,11 +97,16 @@ const char* KindName(Value::Kind k) {
 // Storage class name (torch.FloatStorage, ...) -> dtype.
 std::optional<at::ScalarType> StorageDtype(const std::string& name) {
   static const std::map<std::string, at::ScalarType> kTypes = {
-      {"FloatStorage", at::kFloat},       {"DoubleStorage", at::kDouble},
-      {"HalfStorage", at::kHalf},         {"BFloat16Storage", at::kBFloat16},
-      {"LongStorage", at::kLong},         {"IntStorage", at::kInt},
-      {"ShortStorage", at::kShort},       {"CharStorage", at::kChar},
-      {"ByteStorage", at::kByte},         {"BoolStorage", at::kBool},
+      {"FloatStorage", at::kFloat},
+      {"DoubleStorage", at::kDouble},
+      {"HalfStorage", at::kHalf},
+      {"BFloat16Storage", at::kBFloat16},
+      {"LongStorage", at::kLong},
+      {"IntStorage", at::kInt},
+      {"ShortStorage", at::kShort},
+      {"CharStorage", at::kChar},
+      {"ByteStorage", at::kByte},
+      {"BoolStorage", at::kBool},
       {"ComplexFloatStorage", at::kComplexFloat},
       {"ComplexDoubleStorage", at::kComplexDouble},
   };
@@ -101,31 +130,71 @@ class Unpickler {
       const size_t op_pos = pos_;
       const uint8_t op = ReadU8();
       switch (op) {
-        case 0x80: ReadU8(); break;           // PROTO
-        case 0x95: ReadBytes(8); break;       // FRAME (length only; data follows inline)
-        case '.': {                            // STOP
+        case 0x80:
+          ReadU8();
+          break;  // PROTO
+        case 0x95:
+          ReadBytes(8);
+          break;     // FRAME (length only; data follows inline)
+        case '.': {  // STOP
           if (stack_.size() != 1) Fail("STOP with ", stack_.size(), " values on the stack");
           return Pop();
         }
-        case '(': Push(Value::Make(Value::Kind::kMark)); break;
-        case '}': Push(Value::Make(Value::Kind::kDict)); break;
-        case ']': Push(Value::Make(Value::Kind::kList)); break;
-        case ')': Push(Value::Make(Value::Kind::kTuple)); break;
-        case 0x8f: Push(Value::Make(Value::Kind::kSet)); break;  // EMPTY_SET
-        case 'X': PushString(ReadU32(), Value::Kind::kString); break;     // BINUNICODE
-        case 0x8c: PushString(ReadU8(), Value::Kind::kString); break;     // SHORT_BINUNICODE
-        case 0x8d: PushString(ReadU64(), Value::Kind::kString); break;    // BINUNICODE8
-        case 'T': PushString(ReadU32(), Value::Kind::kString); break;     // BINSTRING
-        case 'U': PushString(ReadU8(), Value::Kind::kString); break;      // SHORT_BINSTRING
-        case 'B': PushString(ReadU32(), Value::Kind::kBytes); break;      // BINBYTES
-        case 'C': PushString(ReadU8(), Value::Kind::kBytes); break;       // SHORT_BINBYTES
-        case 0x8e: PushString(ReadU64(), Value::Kind::kBytes); break;     // BINBYTES8
-        case 'J': PushInt(static_cast<int32_t>(ReadU32())); break;       // BININT
-        case 'K': PushInt(ReadU8()); break;                               // BININT1
-        case 'M': PushInt(ReadU16()); break;                              // BININT2
-        case 0x8a: PushLong(ReadU8()); break;                             // LONG1
-        case 0x8b: PushLong(ReadU32()); break;                            // LONG4
-        case 'G': {                                                       // BINFLOAT
+        case '(':
+          Push(Value::Make(Value::Kind::kMark));
+          break;
+        case '}':
+          Push(Value::Make(Value::Kind::kDict));
+          break;
+        case ']':
+          Push(Value::Make(Value::Kind::kList));
+          break;
+        case ')':
+          Push(Value::Make(Value::Kind::kTuple));
+          break;
+        case 0x8f:
+          Push(Value::Make(Value::Kind::kSet));
+          break;  // EMPTY_SET
+        case 'X':
+          PushString(ReadU32(), Value::Kind::kString);
+          break;  // BINUNICODE
+        case 0x8c:
+          PushString(ReadU8(), Value::Kind::kString);
+          break;  // SHORT_BINUNICODE
+        case 0x8d:
+          PushString(ReadU64(), Value::Kind::kString);
+          break;  // BINUNICODE8
+        case 'T':
+          PushString(ReadU32(), Value::Kind::kString);
+          break;  // BINSTRING
+        case 'U':
+          PushString(ReadU8(), Value::Kind::kString);
+          break;  // SHORT_BINSTRING
+        case 'B':
+          PushString(ReadU32(), Value::Kind::kBytes);
+          break;  // BINBYTES
+        case 'C':
+          PushString(ReadU8(), Value::Kind::kBytes);
+          break;  // SHORT_BINBYTES
+        case 0x8e:
+          PushString(ReadU64(), Value::Kind::kBytes);
+          break;  // BINBYTES8
+        case 'J':
+          PushInt(static_cast<int32_t>(ReadU32()));
+          break;  // BININT
+        case 'K':
+          PushInt(ReadU8());
+          break;  // BININT1
+        case 'M':
+          PushInt(ReadU16());
+          break;  // BININT2
+        case 0x8a:
+          PushLong(ReadU8());
+          break;  // LONG1
+        case 0x8b:
+          PushLong(ReadU32());
+          break;     // LONG4
+        case 'G': {  // BINFLOAT
           const char* p = ReadBytes(8);
           uint64_t bits = 0;
           for (int k = 0; k < 8; ++k) bits = (bits << 8) | static_cast<uint8_t>(p[k]);
@@ -134,20 +203,25 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'N': Push(Value::Make(Value::Kind::kNone)); break;
-        case 0x88: case 0x89: {                                           // NEWTRUE/NEWFALSE
+        case 'N':
+          Push(Value::Make(Value::Kind::kNone));
+          break;
+        case 0x88:
+        case 0x89: {  // NEWTRUE/NEWFALSE
           auto v = Value::Make(Value::Kind::kBool);
           v->b = op == 0x88;
           Push(v);
           break;
         }
-        case 't': {                                                       // TUPLE
+        case 't': {  // TUPLE
           auto v = Value::Make(Value::Kind::kTuple);
           v->items = PopToMark();
           Push(v);
           break;
         }
-        case 0x85: case 0x86: case 0x87: {                                // TUPLE1/2/3
+        case 0x85:
+        case 0x86:
+        case 0x87: {  // TUPLE1/2/3
           const size_t n = op - 0x84;
           auto v = Value::Make(Value::Kind::kTuple);
           v->items.resize(n);
@@ -155,28 +229,29 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'l': {                                                       // LIST
+        case 'l': {  // LIST
           auto v = Value::Make(Value::Kind::kList);
           v->items = PopToMark();
           Push(v);
           break;
         }
-        case 'd': {                                                       // DICT
+        case 'd': {  // DICT
           auto v = Value::Make(Value::Kind::kDict);
           const auto items = PopToMark();
           if (items.size() % 2 != 0) Fail("DICT with an odd number of items");
-          for (size_t k = 0; k < items.size(); k += 2) v->entries.emplace_back(items[k], items[k + 1]);
+          for (size_t k = 0; k < items.size(); k += 2)
+            v->entries.emplace_back(items[k], items[k + 1]);
           Push(v);
           break;
         }
-        case 'c': {                                                       // GLOBAL
+        case 'c': {  // GLOBAL
           auto v = Value::Make(Value::Kind::kGlobal);
           v->s = ReadLine();
           v->name = ReadLine();
           Push(v);
           break;
         }
-        case 0x93: {                                                      // STACK_GLOBAL
+        case 0x93: {  // STACK_GLOBAL
           auto name = Pop();
           auto module = Pop();
           if (name->kind != Value::Kind::kString || module->kind != Value::Kind::kString) {
@@ -188,56 +263,76 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'R': {                                                       // REDUCE
+        case 'R': {  // REDUCE
           auto args = Pop();
           auto callee = Pop();
           Push(Call(callee, args));
           break;
         }
-        case 0x81: {                                                      // NEWOBJ
+        case 0x81: {  // NEWOBJ
           auto args = Pop();
           auto cls = Pop();
           Push(Call(cls, args));
           break;
         }
-        case 'b': {                                                       // BUILD
-          Pop();  // the state: OrderedDict._metadata and the like, not needed
+        case 'b': {  // BUILD
+          Pop();     // the state: OrderedDict._metadata and the like, not needed
           if (stack_.empty()) Fail("BUILD on an empty stack");
           break;
         }
-        case 'Q': Push(PersistentLoad(Pop())); break;                     // BINPERSID
-        case 'q': memo_[ReadU8()] = Top(); break;                          // BINPUT
-        case 'r': memo_[ReadU32()] = Top(); break;                         // LONG_BINPUT
-        case 0x94: memo_[memo_.size()] = Top(); break;                     // MEMOIZE
-        case 'h': Push(MemoGet(ReadU8())); break;                          // BINGET
-        case 'j': Push(MemoGet(ReadU32())); break;                         // LONG_BINGET
-        case 's': {                                                       // SETITEM
+        case 'Q':
+          Push(PersistentLoad(Pop()));
+          break;  // BINPERSID
+        case 'q':
+          memo_[ReadU8()] = Top();
+          break;  // BINPUT
+        case 'r':
+          memo_[ReadU32()] = Top();
+          break;  // LONG_BINPUT
+        case 0x94:
+          memo_[memo_.size()] = Top();
+          break;  // MEMOIZE
+        case 'h':
+          Push(MemoGet(ReadU8()));
+          break;  // BINGET
+        case 'j':
+          Push(MemoGet(ReadU32()));
+          break;     // LONG_BINGET
+        case 's': {  // SETITEM
           auto value = Pop();
           auto key = Pop();
           DictOf(Top())->entries.emplace_back(key, value);
           break;
         }
-        case 'u': {                                                       // SETITEMS
+        case 'u': {  // SETITEMS
           const auto items = PopToMark();
           if (items.size() % 2 != 0) Fail("SETITEMS with an odd number of items");
           auto dict = DictOf(Top());
-          for (size_t k = 0; k < items.size(); k += 2) dict->entries.emplace_back(items[k], items[k + 1]);
+          for (size_t k = 0; k < items.size(); k += 2)
+            dict->entries.emplace_back(items[k], items[k + 1]);
           break;
         }
-        case 'a': {                                                       // APPEND
+        case 'a': {  // APPEND
           auto value = Pop();
           ListOf(Top())->items.push_back(value);
           break;
         }
-        case 'e': case 0x90: {                                            // APPENDS / ADDITEMS
+        case 'e':
+        case 0x90: {  // APPENDS / ADDITEMS
           const auto items = PopToMark();
           auto list = ListOf(Top());
           list->items.insert(list->items.end(), items.begin(), items.end());
           break;
         }
-        case '0': Pop(); break;                                            // POP
-        case '2': Push(Top()); break;                                      // DUP
-        case '1': PopToMark(); break;                                      // POP_MARK
+        case '0':
+          Pop();
+          break;  // POP
+        case '2':
+          Push(Top());
+          break;  // DUP
+        case '1':
+          PopToMark();
+          break;  // POP_MARK
         default:
           Fail("unsupported pickle opcode 0x", Hex(op), " at byte ", op_pos);
       }
@@ -288,7 +383,8 @@ class Unpickler {
     return v;
   }
   const ValuePtr& Top() {
-    if (stack_.empty() || stack_.back()->kind == Value::Kind::kMark) Fail("needs a value on the stack");
+    if (stack_.empty() || stack_.back()->kind == Value::Kind::kMark)
+      Fail("needs a value on the stack");
     return stack_.back();
   }
   std::vector<ValuePtr> PopToMark() {
@@ -352,7 +448,8 @@ class Unpickler {
   // becomes an opaque object (fine as long as nobody asks for it as a tensor).
   ValuePtr Call(const ValuePtr& callee, const ValuePtr& args) {
     if (callee->kind != Value::Kind::kGlobal) Fail("REDUCE on a ", KindName(callee->kind));
-    if (args->kind != Value::Kind::kTuple) Fail("REDUCE of ", callee->GlobalName(), " without an argument tuple");
+    if (args->kind != Value::Kind::kTuple)
+      Fail("REDUCE of ", callee->GlobalName(), " without an argument tuple");
     const std::string g = callee->GlobalName();
     if (g == "collections.OrderedDict" || g == "builtins.dict" || g == "__builtin__.dict") {
       if (!args->items.empty()) Fail(g, " called with arguments (unsupported)");
@@ -366,20 +463,24 @@ class Unpickler {
     if (g == "torch._utils._rebuild_tensor_v2" || g == "torch._utils._rebuild_tensor") {
       if (args->items.size() < 4) Fail(g, " with ", args->items.size(), " arguments");
       const auto& storage = args->items[0];
-      if (storage->kind != Value::Kind::kStorage) Fail(g, " whose first argument is a ", KindName(storage->kind));
+      if (storage->kind != Value::Kind::kStorage)
+        Fail(g, " whose first argument is a ", KindName(storage->kind));
       if (args->items[1]->kind != Value::Kind::kInt) Fail(g, " with a non-integer storage offset");
       bool ok_size = false, ok_stride = false;
       const auto sizes = IntTuple(args->items[2], &ok_size);
       const auto strides = IntTuple(args->items[3], &ok_stride);
-      if (!ok_size || !ok_stride || sizes.size() != strides.size()) Fail(g, " with malformed sizes/strides");
+      if (!ok_size || !ok_stride || sizes.size() != strides.size())
+        Fail(g, " with malformed sizes/strides");
       const int64_t offset = args->items[1]->i;
       // Bounds check: the furthest element must lie inside the storage.
       int64_t last = offset;
       bool empty = false;
       for (size_t k = 0; k < sizes.size(); ++k) {
         if (sizes[k] < 0 || strides[k] < 0) Fail(g, " with negative sizes/strides");
-        if (sizes[k] == 0) empty = true;
-        else last += (sizes[k] - 1) * strides[k];
+        if (sizes[k] == 0)
+          empty = true;
+        else
+          last += (sizes[k] - 1) * strides[k];
       }
       const int64_t numel = storage->tensor.numel();
       if (offset < 0 || (!empty && last >= numel)) {
@@ -390,8 +491,10 @@ class Unpickler {
       v->tensor = storage->tensor.as_strided(sizes, strides, offset);
       return v;
     }
-    if (g == "torch._utils._rebuild_parameter" || g == "torch._utils._rebuild_parameter_with_state") {
-      if (args->items.empty() || args->items[0]->kind != Value::Kind::kTensor) Fail(g, " without a tensor");
+    if (g == "torch._utils._rebuild_parameter" ||
+        g == "torch._utils._rebuild_parameter_with_state") {
+      if (args->items.empty() || args->items[0]->kind != Value::Kind::kTensor)
+        Fail(g, " without a tensor");
       return args->items[0];
     }
     auto v = Value::Make(Value::Kind::kObject);
@@ -419,7 +522,8 @@ class Unpickler {
     if (cached != storages_.end()) return cached->second;
 
     const std::string record = "data/" + key->s;
-    if (!reader_->hasRecord(record)) Fail("storage record ", record, " is missing from the archive");
+    if (!reader_->hasRecord(record))
+      Fail("storage record ", record, " is missing from the archive");
     at::DataPtr data;
     size_t nbytes = 0;
     try {
@@ -430,13 +534,15 @@ class Unpickler {
     const int64_t numel = numel_v->i;
     const size_t elem = c10::elementSize(*dtype);
     if (numel < 0 || static_cast<uint64_t>(numel) * elem > nbytes) {
-      Fail("record ", record, " holds ", nbytes, " bytes, but the storage needs ", numel, " x ", elem);
+      Fail("record ", record, " holds ", nbytes, " bytes, but the storage needs ", numel, " x ",
+           elem);
     }
     auto holder = std::make_shared<at::DataPtr>(std::move(data));
     void* ptr = holder->get();
     auto v = Value::Make(Value::Kind::kStorage);
-    v->tensor = torch::from_blob(ptr, {numel}, [holder](void*) mutable { holder.reset(); },
-                                 torch::TensorOptions().dtype(*dtype));
+    v->tensor = torch::from_blob(
+        ptr, {numel}, [holder](void*) mutable { holder.reset(); },
+        torch::TensorOptions().dtype(*dtype));
     storages_[key->s] = v;
     return v;
   }
@@ -462,13 +568,14 @@ ValuePtr LoadTopLevel(const std::filesystem::path& pt_file) {
   try {
     reader = std::make_unique<caffe2::serialize::PyTorchStreamReader>(file);
   } catch (const c10::Error& e) {
-    throw Error(Str(file, ": not a readable PyTorch zip checkpoint (", e.what_without_backtrace(),
-                    ")"));
+    throw Error(
+        Str(file, ": not a readable PyTorch zip checkpoint (", e.what_without_backtrace(), ")"));
   }
   // The reader resolves names below the archive's own prefix (`archive/`, `<stem>/`, ...).
   if (!reader->hasRecord("data.pkl")) {
-    throw Error(Str(file, ": zip archive without a <prefix>/data.pkl record (not a torch.save file;"
-                          " TorchScript archives and legacy formats are not supported)"));
+    throw Error(Str(file,
+                    ": zip archive without a <prefix>/data.pkl record (not a torch.save file;"
+                    " TorchScript archives and legacy formats are not supported)"));
   }
   at::DataPtr pickle;
   size_t nbytes = 0;
@@ -478,7 +585,8 @@ ValuePtr LoadTopLevel(const std::filesystem::path& pt_file) {
     throw Error(Str(file, ": cannot read data.pkl: ", e.what_without_backtrace()));
   }
   try {
-    Unpickler unpickler(file, "data.pkl", static_cast<const char*>(pickle.get()), nbytes, reader.get());
+    Unpickler unpickler(file, "data.pkl", static_cast<const char*>(pickle.get()), nbytes,
+                        reader.get());
     return unpickler.Run();
   } catch (const c10::Error& e) {
     throw Error(Str(file, ": ", e.what_without_backtrace()));
@@ -497,8 +605,8 @@ NamedTensors ReadStateDict(const std::filesystem::path& pt_file, const std::stri
   ValuePtr dict = top;
   if (!entry.empty()) {
     if (top->kind != Value::Kind::kDict) {
-      throw Error(Str(file, ": top-level object is a ", KindName(top->kind), ", not a dict with '",
-                      entry, "'"));
+      throw Error(Str(file, ": top-level object has type '", KindName(top->kind),
+                      "', not a dict with '", entry, "'"));
     }
     dict = nullptr;
     std::string keys;
@@ -506,17 +614,20 @@ NamedTensors ReadStateDict(const std::filesystem::path& pt_file, const std::stri
       keys += (keys.empty() ? "" : ", ") + KeyText(k);
       if (k->kind == Value::Kind::kString && k->s == entry) dict = v;
     }
-    if (!dict) throw Error(Str(file, ": no '", entry, "' entry in the top-level dict (keys: ", keys, ")"));
+    if (!dict)
+      throw Error(Str(file, ": no '", entry, "' entry in the top-level dict (keys: ", keys, ")"));
   }
   if (dict->kind != Value::Kind::kDict) {
-    throw Error(Str(file, ": '", entry, "' is a ", KindName(dict->kind), ", not a state dict"));
+    throw Error(
+        Str(file, ": '", entry, "' has type '", KindName(dict->kind), "', not a state dict"));
   }
   NamedTensors out;
   out.reserve(dict->entries.size());
   for (const auto& [k, v] : dict->entries) {
-    if (k->kind != Value::Kind::kString) throw Error(Str(file, ": state dict key is a ", KindName(k->kind)));
+    if (k->kind != Value::Kind::kString)
+      throw Error(Str(file, ": state dict key is a ", KindName(k->kind)));
     if (v->kind != Value::Kind::kTensor) {
-      throw Error(Str(file, ": state dict entry '", k->s, "' is a ", KindName(v->kind),
+      throw Error(Str(file, ": state dict entry '", k->s, "' has type '", KindName(v->kind), "'",
                       (v->kind == Value::Kind::kObject ? " (" + v->callee->GlobalName() + ")" : ""),
                       ", not a tensor"));
     }
@@ -528,7 +639,8 @@ NamedTensors ReadStateDict(const std::filesystem::path& pt_file, const std::stri
 std::vector<std::string> ReadTopLevelKeys(const std::filesystem::path& pt_file) {
   ValuePtr top = LoadTopLevel(pt_file);
   if (top->kind != Value::Kind::kDict) {
-    throw Error(Str(pt_file.string(), ": top-level object is a ", KindName(top->kind), ", not a dict"));
+    throw Error(Str(pt_file.string(), ": top-level object has type '", KindName(top->kind),
+                    "', not a dict"));
   }
   std::vector<std::string> keys;
   for (const auto& [k, v] : top->entries) keys.push_back(KeyText(k));

@@ -8,12 +8,12 @@
 // dict (and the usual `{"model": ..., "optimizer": ..., "epoch": ...}` wrapper) uses.
 #pragma once
 
+#include <ATen/core/Tensor.h>
+
 #include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <ATen/core/Tensor.h>
 
 namespace bodyslam::checkpoint {
 

@@ -9,20 +9,24 @@ namespace F = torch::nn::functional;
 
 namespace {
 template <typename T>
-std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name, std::shared_ptr<T> child) {
+std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name,
+                       std::shared_ptr<T> child) {
   return parent.register_module(name, std::move(child));
 }
 std::shared_ptr<Holder> AddHolder(torch::nn::Module& parent, const std::string& name) {
   return Add(parent, name, std::make_shared<Holder>());
 }
 torch::Tensor Bilinear(const torch::Tensor& x, std::vector<int64_t> size, bool align_corners) {
-  return F::interpolate(x, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(align_corners));
+  return F::interpolate(
+      x,
+      F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(align_corners));
 }
 }  // namespace
 
 // ---- primitives -------------------------------------------------------------------------------
 
-Conv::Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride_, int64_t padding_, bool has_bias)
+Conv::Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride_, int64_t padding_,
+           bool has_bias)
     : stride(stride_), padding(padding_) {
   weight = register_parameter("weight", torch::empty({out, in, kernel, kernel}));
   if (has_bias) bias = register_parameter("bias", torch::empty({out}));
@@ -31,7 +35,8 @@ torch::Tensor Conv::forward(const torch::Tensor& x) const {
   return torch::conv2d(x, weight, bias, {stride, stride}, {padding, padding});
 }
 
-ConvTranspose::ConvTranspose(int64_t in, int64_t out, int64_t kernel, int64_t stride_) : stride(stride_) {
+ConvTranspose::ConvTranspose(int64_t in, int64_t out, int64_t kernel, int64_t stride_)
+    : stride(stride_) {
   weight = register_parameter("weight", torch::empty({in, out, kernel, kernel}));
   bias = register_parameter("bias", torch::empty({out}));
 }
@@ -43,7 +48,9 @@ Linear::Linear(int64_t in, int64_t out, bool has_bias) {
   weight = register_parameter("weight", torch::empty({out, in}));
   if (has_bias) bias = register_parameter("bias", torch::empty({out}));
 }
-torch::Tensor Linear::forward(const torch::Tensor& x) const { return torch::linear(x, weight, bias); }
+torch::Tensor Linear::forward(const torch::Tensor& x) const {
+  return torch::linear(x, weight, bias);
+}
 
 LayerNorm::LayerNorm(int64_t dim_, double eps_) : dim(dim_), eps(eps_) {
   weight = register_parameter("weight", torch::empty({dim}));
@@ -80,7 +87,8 @@ BeitAttention::BeitAttention(const BeitConfig& c)
   q_bias = register_parameter("q_bias", torch::empty({e}));
   v_bias = register_parameter("v_bias", torch::empty({e}));
   const int64_t rows = (2 * window[0] - 1) * (2 * window[1] - 1) + 3;
-  relative_position_bias_table = register_parameter("relative_position_bias_table", torch::empty({rows, num_heads}));
+  relative_position_bias_table =
+      register_parameter("relative_position_bias_table", torch::empty({rows, num_heads}));
   qkv = Add(*this, "qkv", std::make_shared<Linear>(e, 3 * e, false));
   proj = Add(*this, "proj", std::make_shared<Linear>(e, e));
 }
@@ -108,7 +116,9 @@ torch::Tensor BeitAttention::RelPosBias(int64_t grid_h, int64_t grid_w) {
 torch::Tensor BeitAttention::forward(const torch::Tensor& x, int64_t grid_h, int64_t grid_w) {
   const int64_t b = x.size(0), n = x.size(1);
   const auto qkv_bias = torch::cat({q_bias, torch::zeros_like(v_bias), v_bias});
-  auto t = torch::linear(x, qkv->weight, qkv_bias).reshape({b, n, 3, num_heads, -1}).permute({2, 0, 3, 1, 4});
+  auto t = torch::linear(x, qkv->weight, qkv_bias)
+               .reshape({b, n, 3, num_heads, -1})
+               .permute({2, 0, 3, 1, 4});
   auto q = t[0] * scale;
   auto k = t[1];
   auto v = t[2];
@@ -138,7 +148,8 @@ torch::Tensor BeitBlock::forward(const torch::Tensor& x, int64_t grid_h, int64_t
 Beit::Beit(const BeitConfig& c) : config(c) {
   cls_token = register_parameter("cls_token", torch::empty({1, 1, c.embed_dim}));
   auto patch_embed = AddHolder(*this, "patch_embed");
-  patch_proj = Add(*patch_embed, "proj", std::make_shared<Conv>(c.in_chans, c.embed_dim, c.patch_size, c.patch_size));
+  patch_proj = Add(*patch_embed, "proj",
+                   std::make_shared<Conv>(c.in_chans, c.embed_dim, c.patch_size, c.patch_size));
   auto blocks_holder = AddHolder(*this, "blocks");
   for (int i = 0; i < c.depth; ++i) {
     blocks.push_back(Add(*blocks_holder, std::to_string(i), std::make_shared<BeitBlock>(c)));
@@ -161,7 +172,8 @@ std::array<torch::Tensor, 4> Beit::forward(const torch::Tensor& x) {
   return hooked;
 }
 
-// ---- DPT ------------------------------------------------------------------------------------------
+// ---- DPT
+// ------------------------------------------------------------------------------------------
 
 Reassemble::Reassemble(int stage_, int64_t vit_features, int64_t features) : stage(stage_) {
   auto readout_holder = AddHolder(*this, "0");
@@ -173,7 +185,8 @@ Reassemble::Reassemble(int stage_, int64_t vit_features, int64_t features) : sta
   if (stage == 4) down = Add(*this, "4", std::make_shared<Conv>(features, features, 3, 2, 1));
 }
 
-torch::Tensor Reassemble::forward(const torch::Tensor& tokens, int64_t grid_h, int64_t grid_w) const {
+torch::Tensor Reassemble::forward(const torch::Tensor& tokens, int64_t grid_h,
+                                  int64_t grid_w) const {
   // ProjectReadout: cat(patch tokens, cls token expanded) -> Linear(2E, E) -> exact GELU.
   const auto patches = tokens.slice(1, 1);
   const auto cls = tokens.select(1, 0).unsqueeze(1).expand_as(patches);
@@ -213,29 +226,35 @@ torch::Tensor FusionBlock::forward(const torch::Tensor& x0, const std::optional<
   return out_conv->forward(out);
 }
 
-Dpt::Dpt(const BeitConfig& bc, const DptConfig& dc) : beit_config(bc), non_negative(dc.non_negative) {
+Dpt::Dpt(const BeitConfig& bc, const DptConfig& dc)
+    : beit_config(bc), non_negative(dc.non_negative) {
   auto pretrained = AddHolder(*this, "pretrained");
   beit = Add(*pretrained, "model", std::make_shared<Beit>(bc));
   for (int i = 0; i < 4; ++i) {
-    reassemble[i] = Add(*pretrained, "act_postprocess" + std::to_string(i + 1),
-                        std::make_shared<Reassemble>(i + 1, bc.embed_dim, dc.reassemble_features[i]));
+    reassemble[i] =
+        Add(*pretrained, "act_postprocess" + std::to_string(i + 1),
+            std::make_shared<Reassemble>(i + 1, bc.embed_dim, dc.reassemble_features[i]));
   }
   auto scratch = AddHolder(*this, "scratch");
   for (int i = 0; i < 4; ++i) {
-    layer_rn[i] = Add(*scratch, "layer" + std::to_string(i + 1) + "_rn",
-                      std::make_shared<Conv>(dc.reassemble_features[i], dc.features, 3, 1, 1, false));
+    layer_rn[i] =
+        Add(*scratch, "layer" + std::to_string(i + 1) + "_rn",
+            std::make_shared<Conv>(dc.reassemble_features[i], dc.features, 3, 1, 1, false));
   }
   for (int i = 0; i < 4; ++i) {
-    refinenet[i] = Add(*scratch, "refinenet" + std::to_string(i + 1), std::make_shared<FusionBlock>(dc.features));
+    refinenet[i] = Add(*scratch, "refinenet" + std::to_string(i + 1),
+                       std::make_shared<FusionBlock>(dc.features));
   }
   auto output_conv = AddHolder(*scratch, "output_conv");
   head0 = Add(*output_conv, "0", std::make_shared<Conv>(dc.features, dc.features / 2, 3, 1, 1));
-  head2 = Add(*output_conv, "2", std::make_shared<Conv>(dc.features / 2, dc.head_features_2, 3, 1, 1));
+  head2 =
+      Add(*output_conv, "2", std::make_shared<Conv>(dc.features / 2, dc.head_features_2, 3, 1, 1));
   head4 = Add(*output_conv, "4", std::make_shared<Conv>(dc.head_features_2, 1, 1));
 }
 
 DptOutputs Dpt::forward(const torch::Tensor& x, Trace* trace) {
-  const int64_t grid_h = x.size(2) / beit_config.patch_size, grid_w = x.size(3) / beit_config.patch_size;
+  const int64_t grid_h = x.size(2) / beit_config.patch_size,
+                grid_w = x.size(3) / beit_config.patch_size;
   const auto tokens = beit->forward(x);
   std::array<torch::Tensor, 4> rn;
   for (int i = 0; i < 4; ++i) {
@@ -247,7 +266,9 @@ DptOutputs Dpt::forward(const torch::Tensor& x, Trace* trace) {
     rn[i] = layer_rn[i]->forward(layer);
     Record(trace, "layer" + std::to_string(i + 1) + "_rn", rn[i]);
   }
-  auto size_of = [](const torch::Tensor& t) { return std::array<int64_t, 2>{t.size(2), t.size(3)}; };
+  auto size_of = [](const torch::Tensor& t) {
+    return std::array<int64_t, 2>{t.size(2), t.size(3)};
+  };
   DptOutputs out;
   out.l4_rn = rn[3];
   const auto path4 = refinenet[3]->forward(rn[3], std::nullopt, size_of(rn[2]));

@@ -10,11 +10,15 @@ namespace F = torch::nn::functional;
 
 namespace {
 template <typename T>
-std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name, std::shared_ptr<T> child) {
+std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name,
+                       std::shared_ptr<T> child) {
   return parent.register_module(name, std::move(child));
 }
 torch::Tensor BilinearAc(const torch::Tensor& x, int64_t h, int64_t w) {
-  return F::interpolate(x, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(true));
+  return F::interpolate(x, F::InterpolateFuncOptions()
+                               .size(std::vector<int64_t>{h, w})
+                               .mode(torch::kBilinear)
+                               .align_corners(true));
 }
 }  // namespace
 
@@ -23,12 +27,14 @@ Mlp1x1::Mlp1x1(int64_t in, int64_t hidden, int64_t out) {
   c0 = Add(*net, "0", std::make_shared<Conv>(in, hidden, 1));
   c2 = Add(*net, "2", std::make_shared<Conv>(hidden, out, 1));
 }
-torch::Tensor Mlp1x1::forward(const torch::Tensor& x) const { return c2->forward(torch::relu(c0->forward(x))); }
+torch::Tensor Mlp1x1::forward(const torch::Tensor& x) const {
+  return c2->forward(torch::relu(c0->forward(x)));
+}
 
 // ---- seed bins ------------------------------------------------------------------------------
 
-SeedBinRegressor::SeedBinRegressor(int64_t in, int64_t n_bins, int64_t mlp_dim, bool normed_, double min_d,
-                                   double max_d)
+SeedBinRegressor::SeedBinRegressor(int64_t in, int64_t n_bins, int64_t mlp_dim, bool normed_,
+                                   double min_d, double max_d)
     : Mlp1x1(in, mlp_dim, n_bins), normed(normed_), min_depth(min_d), max_depth(max_d) {}
 
 std::pair<torch::Tensor, torch::Tensor> SeedBinRegressor::forward(const torch::Tensor& x) const {
@@ -41,7 +47,8 @@ std::pair<torch::Tensor, torch::Tensor> SeedBinRegressor::forward(const torch::T
   auto b = torch::relu(Net(x)) + kEps;
   auto widths_normed = b / b.sum(1, true);
   auto widths = (max_depth - min_depth) * widths_normed;
-  widths = F::pad(widths, F::PadFuncOptions({0, 0, 0, 0, 1, 0}).mode(torch::kConstant).value(min_depth));
+  widths =
+      F::pad(widths, F::PadFuncOptions({0, 0, 0, 0, 1, 0}).mode(torch::kConstant).value(min_depth));
   auto edges = torch::cumsum(widths, 1);
   const int64_t n = edges.size(1);
   auto centers = 0.5 * (edges.slice(1, 0, n - 1) + edges.slice(1, 1, n));
@@ -50,8 +57,8 @@ std::pair<torch::Tensor, torch::Tensor> SeedBinRegressor::forward(const torch::T
 
 // ---- attractors -----------------------------------------------------------------------------
 
-Attractor::Attractor(int64_t in, int64_t n_attractors_, int64_t mlp_dim, bool normed_, const MetricHeadConfig& c,
-                     double min_d, double max_d)
+Attractor::Attractor(int64_t in, int64_t n_attractors_, int64_t mlp_dim, bool normed_,
+                     const MetricHeadConfig& c, double min_d, double max_d)
     : Mlp1x1(in, mlp_dim, normed_ ? 2 * n_attractors_ : n_attractors_),
       n_attractors(n_attractors_),
       normed(normed_),
@@ -66,8 +73,9 @@ Attractor::Attractor(int64_t in, int64_t n_attractors_, int64_t mlp_dim, bool no
   // first is used), hence 2 * n_attractors outputs.
 }
 
-std::pair<torch::Tensor, torch::Tensor> Attractor::forward(const torch::Tensor& x_in, const torch::Tensor& b_prev_in,
-                                                           const torch::Tensor& prev_b_embedding) const {
+std::pair<torch::Tensor, torch::Tensor> Attractor::forward(
+    const torch::Tensor& x_in, const torch::Tensor& b_prev_in,
+    const torch::Tensor& prev_b_embedding) const {
   auto x = x_in + BilinearAc(prev_b_embedding, x_in.size(2), x_in.size(3));
   auto a = Net(x);
   torch::Tensor points;  // (n, n_attractors, h, w)
@@ -91,7 +99,8 @@ std::pair<torch::Tensor, torch::Tensor> Attractor::forward(const torch::Tensor& 
     delta = kind_mean ? d.mean(1) : d.sum(1);
   } else {
     delta = torch::zeros_like(b_centers);
-    for (int64_t i = 0; i < n_attractors; ++i) delta += dist(points.select(1, i).unsqueeze(1) - b_centers);
+    for (int64_t i = 0; i < n_attractors; ++i)
+      delta += dist(points.select(1, i).unsqueeze(1) - b_centers);
     if (kind_mean) delta = delta / n_attractors;
   }
   auto b_new = b_centers + delta;
@@ -104,19 +113,23 @@ std::pair<torch::Tensor, torch::Tensor> Attractor::forward(const torch::Tensor& 
 
 // ---- conditional log-binomial ---------------------------------------------------------------
 
-ConditionalLogBinomial::ConditionalLogBinomial(int64_t in, int64_t condition_dim, int64_t n_classes_,
-                                               int64_t bottleneck_factor, double min_t, double max_t)
+ConditionalLogBinomial::ConditionalLogBinomial(int64_t in, int64_t condition_dim,
+                                               int64_t n_classes_, int64_t bottleneck_factor,
+                                               double min_t, double max_t)
     : n_classes(n_classes_), min_temp(min_t), max_temp(max_t) {
   transform = Add(*this, "log_binomial_transform", std::make_shared<Holder>());
-  k_idx = transform->register_buffer("k_idx", torch::arange(n_classes, torch::kLong).view({1, -1, 1, 1}));
-  K_minus_1 = transform->register_buffer("K_minus_1", torch::full({1, 1, 1, 1}, static_cast<float>(n_classes - 1)));
+  k_idx = transform->register_buffer("k_idx",
+                                     torch::arange(n_classes, torch::kLong).view({1, -1, 1, 1}));
+  K_minus_1 = transform->register_buffer(
+      "K_minus_1", torch::full({1, 1, 1, 1}, static_cast<float>(n_classes - 1)));
   auto mlp = Add(*this, "mlp", std::make_shared<Holder>());
   const int64_t bottleneck = (in + condition_dim) / bottleneck_factor;
   m0 = Add(*mlp, "0", std::make_shared<Conv>(in + condition_dim, bottleneck, 1));
   m2 = Add(*mlp, "2", std::make_shared<Conv>(bottleneck, 4, 1));
 }
 
-torch::Tensor ConditionalLogBinomial::forward(const torch::Tensor& x, const torch::Tensor& cond, Trace* trace) const {
+torch::Tensor ConditionalLogBinomial::forward(const torch::Tensor& x, const torch::Tensor& cond,
+                                              Trace* trace) const {
   constexpr double kPEps = 1e-4;
   const auto pt = torch::softplus(m2->forward(torch::gelu(m0->forward(torch::cat({x, cond}, 1)))));
   auto p = pt.slice(1, 0, 2) + kPEps;
@@ -135,8 +148,10 @@ torch::Tensor ConditionalLogBinomial::forward(const torch::Tensor& x, const torc
   px = torch::clamp(px, kClampEps, 1);
   const auto n = K_minus_1 + kBinomEps;
   const auto k = k_idx + kBinomEps;
-  const auto log_binom = n * torch::log(n) - k * torch::log(k) - (n - k) * torch::log(n - k + kBinomEps);
-  const auto y = log_binom + k_idx * torch::log(px) + (n_classes - 1 - k_idx) * torch::log(one_minus);
+  const auto log_binom =
+      n * torch::log(n) - k * torch::log(k) - (n - k) * torch::log(n - k + kBinomEps);
+  const auto y =
+      log_binom + k_idx * torch::log(px) + (n_classes - 1 - k_idx) * torch::log(one_minus);
   return torch::softmax(y / t, 1);
 }
 
@@ -155,12 +170,15 @@ EncoderLayer::EncoderLayer(const RouterConfig& c) : num_heads(c.num_heads) {
 }
 
 torch::Tensor EncoderLayer::forward(const torch::Tensor& x) const {
-  // nn.TransformerEncoderLayer, post-norm, eval (no dropout): x = norm1(x + SA(x)); x = norm2(x + FF(x)).
+  // nn.TransformerEncoderLayer, post-norm, eval (no dropout): x = norm1(x + SA(x)); x = norm2(x +
+  // FF(x)).
   const int64_t s = x.size(0), n = x.size(1), e = x.size(2);
   const int64_t hd = e / num_heads;
   auto qkv = torch::linear(x, in_proj_weight, in_proj_bias).chunk(3, -1);
   // (S, N, E) -> (N*heads, S, hd) as nn.MultiheadAttention does.
-  auto heads = [&](const torch::Tensor& t) { return t.contiguous().view({s, n * num_heads, hd}).transpose(0, 1); };
+  auto heads = [&](const torch::Tensor& t) {
+    return t.contiguous().view({s, n * num_heads, hd}).transpose(0, 1);
+  };
   auto q = heads(qkv[0]) * std::pow(static_cast<double>(hd), -0.5);
   auto k = heads(qkv[1]);
   auto v = heads(qkv[2]);
@@ -178,14 +196,15 @@ PatchTransformer::PatchTransformer(int64_t in_channels, const RouterConfig& c) {
   for (int i = 0; i < c.num_layers; ++i) {
     layers.push_back(Add(*layers_holder, std::to_string(i), std::make_shared<EncoderLayer>(c)));
   }
-  embedding = Add(*this, "embedding_convPxP",
-                  std::make_shared<Conv>(in_channels, c.embedding_dim, c.patch_size, c.patch_size, 0));
+  embedding =
+      Add(*this, "embedding_convPxP",
+          std::make_shared<Conv>(in_channels, c.embedding_dim, c.patch_size, c.patch_size, 0));
 }
 
 torch::Tensor PatchTransformer::forward(const torch::Tensor& x) const {
-  auto emb = embedding->forward(x).flatten(2);         // n, E, s
-  emb = F::pad(emb, F::PadFuncOptions({1, 0}));        // zero class token first
-  emb = emb.permute({2, 0, 1});                        // S, N, E
+  auto emb = embedding->forward(x).flatten(2);   // n, E, s
+  emb = F::pad(emb, F::PadFuncOptions({1, 0}));  // zero class token first
+  emb = emb.permute({2, 0, 1});                  // S, N, E
   const int64_t s = emb.size(0), n = emb.size(1), e = emb.size(2);
   // positional_encoding_1d: cat(sin(pos * div), cos(pos * div)), float32 as the original.
   const auto opts = torch::TensorOptions().dtype(torch::kFloat).device(x.device());

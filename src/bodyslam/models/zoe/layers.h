@@ -7,13 +7,13 @@
 // checkpoint, or filled by RandomizeParameters() for benchmarks.
 #pragma once
 
+#include <torch/torch.h>
+
 #include <map>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "bodyslam/models/zoe/zoe_config.h"
 
@@ -30,7 +30,8 @@ struct Holder : torch::nn::Module {};
 
 // nn.Conv2d / nn.ConvTranspose2d / nn.Linear / nn.LayerNorm with the official parameter names.
 struct Conv : torch::nn::Module {
-  Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride = 1, int64_t padding = 0, bool bias = true);
+  Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride = 1, int64_t padding = 0,
+       bool bias = true);
   torch::Tensor forward(const torch::Tensor& x) const;
   torch::Tensor weight, bias;
   int64_t stride, padding;
@@ -125,9 +126,9 @@ struct FusionBlock : torch::nn::Module {
 
 // DPTDepthModel + ZoeDepth's MidasCore hooks. Registered as `core.core`.
 struct DptOutputs {
-  torch::Tensor rel_depth;   // (B, h, w)
-  torch::Tensor out_conv;    // output_conv[3] (B, head_features_2, h, w)
-  torch::Tensor l4_rn;       // scratch.layer4_rn output
+  torch::Tensor rel_depth;         // (B, h, w)
+  torch::Tensor out_conv;          // output_conv[3] (B, head_features_2, h, w)
+  torch::Tensor l4_rn;             // scratch.layer4_rn output
   std::array<torch::Tensor, 4> r;  // refinenet4, refinenet3, refinenet2, refinenet1
 };
 struct Dpt : torch::nn::Module {
@@ -153,18 +154,21 @@ struct Mlp1x1 : torch::nn::Module {
 };
 
 struct SeedBinRegressor : Mlp1x1 {
-  SeedBinRegressor(int64_t in, int64_t n_bins, int64_t mlp_dim, bool normed, double min_depth, double max_depth);
-  // Returns (first output, bin centres): normed: (widths_normed, centres); softplus: (centres, centres).
+  SeedBinRegressor(int64_t in, int64_t n_bins, int64_t mlp_dim, bool normed, double min_depth,
+                   double max_depth);
+  // Returns (first output, bin centres): normed: (widths_normed, centres); softplus: (centres,
+  // centres).
   std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x) const;
   bool normed;
   double min_depth, max_depth;
 };
 
 struct Attractor : Mlp1x1 {
-  Attractor(int64_t in, int64_t n_attractors, int64_t mlp_dim, bool normed, const MetricHeadConfig& c,
-            double min_depth, double max_depth);
+  Attractor(int64_t in, int64_t n_attractors, int64_t mlp_dim, bool normed,
+            const MetricHeadConfig& c, double min_depth, double max_depth);
   // Returns (b_new_centers, B_centers) as AttractorLayer(Unnormed).forward(x, b_prev, prev_emb).
-  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x, const torch::Tensor& b_prev,
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x,
+                                                  const torch::Tensor& b_prev,
                                                   const torch::Tensor& prev_b_embedding) const;
   int64_t n_attractors;
   bool normed, memory_efficient, kind_mean, type_inv;
@@ -174,8 +178,8 @@ struct Attractor : Mlp1x1 {
 };
 
 struct ConditionalLogBinomial : torch::nn::Module {
-  ConditionalLogBinomial(int64_t in, int64_t condition_dim, int64_t n_classes, int64_t bottleneck_factor,
-                         double min_temp, double max_temp);
+  ConditionalLogBinomial(int64_t in, int64_t condition_dim, int64_t n_classes,
+                         int64_t bottleneck_factor, double min_temp, double max_temp);
   // Returns the bin probabilities (B, K, h, w); records clb_p (B,h,w) and clb_t (B,1,h,w).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& cond, Trace* trace) const;
   std::shared_ptr<Holder> transform;  // log_binomial_transform: buffers k_idx, K_minus_1

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "bodyslam/core/error.h"
@@ -11,9 +10,12 @@ namespace bodyslam::zoe {
 
 std::string VariantName(Variant v) {
   switch (v) {
-    case Variant::kN: return "ZoeD_N";
-    case Variant::kK: return "ZoeD_K";
-    case Variant::kNK: return "ZoeD_NK";
+    case Variant::kN:
+      return "ZoeD_N";
+    case Variant::kK:
+      return "ZoeD_K";
+    case Variant::kNK:
+      return "ZoeD_NK";
   }
   return "?";
 }
@@ -50,19 +52,22 @@ ZoeConfig ZoeConfig::Official(Variant variant) {
 }
 
 void ZoeConfig::Check() const {
-  CheckOption(beit.embed_dim % beit.num_heads == 0, "beit.embed_dim", "must be a multiple of beit.num_heads");
-  for (int h : beit.hooks) CheckOption(h >= 0 && h < beit.depth, "beit.hooks", "must index blocks of beit.depth");
+  CheckOption(beit.embed_dim % beit.num_heads == 0, "beit.embed_dim",
+              "must be a multiple of beit.num_heads");
+  for (int h : beit.hooks)
+    CheckOption(h >= 0 && h < beit.depth, "beit.hooks", "must index blocks of beit.depth");
   CheckOption(prep.ensure_multiple_of > 0, "prep.ensure_multiple_of", "must be positive");
   CheckOption(prep.resize_method == "minimal" || prep.resize_method == "lower_bound" ||
                   prep.resize_method == "upper_bound",
               "prep.resize_method", "must be minimal, lower_bound or upper_bound");
   CheckOption(head.bin_centers_type == "softplus" || head.bin_centers_type == "normed",
               "metric_head.bin_centers_type", "must be softplus or normed");
-  CheckOption(head.attractor_kind == "mean" || head.attractor_kind == "sum", "metric_head.attractor_kind",
-              "must be mean or sum");
-  CheckOption(head.attractor_type == "inv" || head.attractor_type == "exp", "metric_head.attractor_type",
-              "must be inv or exp");
-  CheckOption(head.n_attractors.size() == 4, "metric_head.n_attractors", "needs one entry per decoder level (4)");
+  CheckOption(head.attractor_kind == "mean" || head.attractor_kind == "sum",
+              "metric_head.attractor_kind", "must be mean or sum");
+  CheckOption(head.attractor_type == "inv" || head.attractor_type == "exp",
+              "metric_head.attractor_type", "must be inv or exp");
+  CheckOption(head.n_attractors.size() == 4, "metric_head.n_attractors",
+              "needs one entry per decoder level (4)");
   CheckOption(!head.heads.empty(), "metric_head.heads", "needs at least one head");
   CheckOption(head.has_router == (head.heads.size() > 1), "metric_head.heads",
               "several heads need the router (and only they)");
@@ -88,7 +93,8 @@ class Reader {
     size_t start = 0;
     while (start <= path.size()) {
       const size_t dot = path.find('.', start);
-      const std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+      const std::string key =
+          path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
       if (!node->is_object() || !node->contains(key)) {
         throw Error(Str(file_, ": missing field '", path, "'"));
       }
@@ -144,10 +150,14 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
   const Reader r(file, root);
   const std::string variant = r.Get<std::string>("variant");
   ZoeConfig c;
-  if (variant == "ZoeD_N") c.variant = Variant::kN;
-  else if (variant == "ZoeD_K") c.variant = Variant::kK;
-  else if (variant == "ZoeD_NK") c.variant = Variant::kNK;
-  else throw Error(Str(file, ": unknown variant '", variant, "'"));
+  if (variant == "ZoeD_N")
+    c.variant = Variant::kN;
+  else if (variant == "ZoeD_K")
+    c.variant = Variant::kK;
+  else if (variant == "ZoeD_NK")
+    c.variant = Variant::kNK;
+  else
+    throw Error(Str(file, ": unknown variant '", variant, "'"));
 
   c.beit.patch_size = r.Get<int>("beit.patch_size");
   c.beit.in_chans = r.Get<int>("beit.in_chans");
@@ -173,14 +183,16 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
   c.prep.resize_method = r.Get<std::string>("midas_core.prep.resize_method");
   const auto mean = r.Get<std::vector<double>>("midas_core.prep.normalize_mean");
   const auto stdv = r.Get<std::vector<double>>("midas_core.prep.normalize_std");
-  if (mean.size() != 3 || stdv.size() != 3) throw Error(Str(file, ": normalize_mean/std need 3 entries"));
+  if (mean.size() != 3 || stdv.size() != 3)
+    throw Error(Str(file, ": normalize_mean/std need 3 entries"));
   for (int i = 0; i < 3; ++i) {
     c.prep.mean[i] = mean[i];
     c.prep.std[i] = stdv[i];
   }
   const auto channels = r.Get<std::vector<int>>("midas_core.output_channels");
   for (int ch : channels) {
-    if (ch != c.dpt.features) throw Error(Str(file, ": midas_core.output_channels must all equal dpt.features"));
+    if (ch != c.dpt.features)
+      throw Error(Str(file, ": midas_core.output_channels must all equal dpt.features"));
   }
 
   auto& h = c.head;
@@ -205,7 +217,8 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
     h.heads.clear();
     for (const auto& b : r.At("metric_head.bin_conf")) {
       h.heads.push_back(BinConfig{b.at("name").get<std::string>(), b.at("n_bins").get<int>(),
-                                  b.at("min_depth").get<double>(), b.at("max_depth").get<double>()});
+                                  b.at("min_depth").get<double>(),
+                                  b.at("max_depth").get<double>()});
     }
     h.use_rel_depth = r.Get<bool>("metric_head.rel_depth_used");
     h.inverse_midas = false;
@@ -217,10 +230,13 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
     rt.num_layers = r.Get<int>("metric_head.router.num_layers");
     rt.layer_norm_eps = r.Get<double>("metric_head.router.layer_norm_eps");
     rt.domains = r.Get<std::vector<std::string>>("metric_head.router.domains");
-    rt.classifier_hidden = r.At("metric_head.router.classifier_layers")[0].at("out_features").get<int>();
-    if (r.Get<bool>("metric_head.router.norm_first")) throw Error(Str(file, ": pre-norm router not supported"));
+    rt.classifier_hidden =
+        r.At("metric_head.router.classifier_layers")[0].at("out_features").get<int>();
+    if (r.Get<bool>("metric_head.router.norm_first"))
+      throw Error(Str(file, ": pre-norm router not supported"));
   } else {
-    h.heads = {BinConfig{"", r.Get<int>("metric_head.n_bins"), r.Get<double>("metric_head.min_depth"),
+    h.heads = {BinConfig{"", r.Get<int>("metric_head.n_bins"),
+                         r.Get<double>("metric_head.min_depth"),
                          r.Get<double>("metric_head.max_depth")}};
     h.use_rel_depth = true;
     h.inverse_midas = r.Get<bool>("metric_head.inverse_midas");
@@ -261,14 +277,20 @@ std::array<int, 2> ResizeSize(const PrepConfig& prep, int in_h, int in_w) {
   const std::string& method = prep.resize_method;
   if (prep.keep_aspect_ratio) {
     if (method == "lower_bound") {
-      if (scale_w > scale_h) scale_h = scale_w;
-      else scale_w = scale_h;
+      if (scale_w > scale_h)
+        scale_h = scale_w;
+      else
+        scale_w = scale_h;
     } else if (method == "upper_bound") {
-      if (scale_w < scale_h) scale_h = scale_w;
-      else scale_w = scale_h;
+      if (scale_w < scale_h)
+        scale_h = scale_w;
+      else
+        scale_w = scale_h;
     } else {  // minimal: scale as little as possible
-      if (std::abs(1 - scale_w) < std::abs(1 - scale_h)) scale_h = scale_w;
-      else scale_w = scale_h;
+      if (std::abs(1 - scale_w) < std::abs(1 - scale_h))
+        scale_h = scale_w;
+      else
+        scale_w = scale_h;
     }
   }
   const int m = prep.ensure_multiple_of;
@@ -280,12 +302,14 @@ std::array<int, 2> ResizeSize(const PrepConfig& prep, int in_h, int in_w) {
     return {ConstrainToMultipleOf(scale_h * in_h, m, 0, prep.net_hw[0]),
             ConstrainToMultipleOf(scale_w * in_w, m, 0, prep.net_hw[1])};
   }
-  return {ConstrainToMultipleOf(scale_h * in_h, m, 0, 0), ConstrainToMultipleOf(scale_w * in_w, m, 0, 0)};
+  return {ConstrainToMultipleOf(scale_h * in_h, m, 0, 0),
+          ConstrainToMultipleOf(scale_w * in_w, m, 0, 0)};
 }
 
 std::array<int, 2> InferPadding(const InferConfig& infer, int in_h, int in_w) {
   if (!infer.pad_input) return {0, 0};
-  return {static_cast<int>(std::sqrt(in_h / 2.0) * infer.fh), static_cast<int>(std::sqrt(in_w / 2.0) * infer.fw)};
+  return {static_cast<int>(std::sqrt(in_h / 2.0) * infer.fh),
+          static_cast<int>(std::sqrt(in_w / 2.0) * infer.fw)};
 }
 
 }  // namespace bodyslam::zoe

@@ -30,8 +30,8 @@ struct BeitConfig {
 // MiDaS DPTDepthModel decoder and head.
 struct DptConfig {
   std::array<int, 4> reassemble_features = {256, 512, 1024, 1024};
-  int features = 256;         // fusion width (head_features_1)
-  int head_features_2 = 32;   // channels of the head's `out_conv` (ZoeDepth's N_MIDAS_OUT)
+  int features = 256;        // fusion width (head_features_1)
+  int head_features_2 = 32;  // channels of the head's `out_conv` (ZoeDepth's N_MIDAS_OUT)
   bool non_negative = true;
 };
 
@@ -86,7 +86,7 @@ struct MetricHeadConfig {
   double max_temp = 50.0;
   bool use_rel_depth = true;  // concatenate relative depth to the CLB input (ZoeD_N/K)
   bool inverse_midas = false;
-  bool has_router = false;    // ZoeD_NK
+  bool has_router = false;  // ZoeD_NK
   RouterConfig router;
 };
 

@@ -12,15 +12,18 @@ namespace F = torch::nn::functional;
 
 namespace {
 template <typename T>
-std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name, std::shared_ptr<T> child) {
+std::shared_ptr<T> Add(torch::nn::Module& parent, const std::string& name,
+                       std::shared_ptr<T> child) {
   return parent.register_module(name, std::move(child));
 }
 std::shared_ptr<Holder> AddHolder(torch::nn::Module& parent, const std::string& name) {
   return Add(parent, name, std::make_shared<Holder>());
 }
 torch::Tensor BilinearAc(const torch::Tensor& x, int64_t h, int64_t w) {
-  return F::interpolate(
-      x, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(true));
+  return F::interpolate(x, F::InterpolateFuncOptions()
+                               .size(std::vector<int64_t>{h, w})
+                               .mode(torch::kBilinear)
+                               .align_corners(true));
 }
 bool StartsWith(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
 bool EndsWith(const std::string& s, const std::string& p) {
@@ -44,7 +47,7 @@ ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
   config_.Check();
   const auto& hc = config_.head;
   const bool normed = hc.bin_centers_type == "normed";
-  const int64_t btlnck = config_.dpt.features;   // MIDAS_SETTINGS[0]: layer4_rn channels
+  const int64_t btlnck = config_.dpt.features;          // MIDAS_SETTINGS[0]: layer4_rn channels
   const int64_t level_features = config_.dpt.features;  // r4..r1 channels
   const int64_t emb = hc.bin_embedding_dim;
 
@@ -52,21 +55,26 @@ ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
   dpt_ = Add(*core, "core", std::make_shared<Dpt>(config_.beit, config_.dpt));
   conv2_ = Add(*this, "conv2", std::make_shared<Conv>(btlnck, btlnck, 1));
   if (hc.has_router) {
-    router_ = Add(*this, "patch_transformer", std::make_shared<PatchTransformer>(btlnck, hc.router));
+    router_ =
+        Add(*this, "patch_transformer", std::make_shared<PatchTransformer>(btlnck, hc.router));
     auto mlp = AddHolder(*this, "mlp_classifier");
-    classifier0_ = Add(*mlp, "0", std::make_shared<Linear>(hc.router.embedding_dim, hc.router.classifier_hidden));
-    classifier2_ = Add(*mlp, "2", std::make_shared<Linear>(hc.router.classifier_hidden,
-                                                           static_cast<int64_t>(hc.router.domains.size())));
+    classifier0_ = Add(
+        *mlp, "0", std::make_shared<Linear>(hc.router.embedding_dim, hc.router.classifier_hidden));
+    classifier2_ = Add(*mlp, "2",
+                       std::make_shared<Linear>(hc.router.classifier_hidden,
+                                                static_cast<int64_t>(hc.router.domains.size())));
   }
   // Keyed (ZoeD_NK: ModuleDict by head name) or plain (ZoeD_N/K) containers.
   std::shared_ptr<Holder> seeds = hc.has_router ? AddHolder(*this, "seed_bin_regressors") : nullptr;
   for (const auto& bins : hc.heads) {
-    auto seed = std::make_shared<SeedBinRegressor>(btlnck, bins.n_bins, hc.seed_mlp_dim, normed, bins.min_depth,
-                                                   bins.max_depth);
-    heads_[bins.name].seed = seeds ? Add(*seeds, bins.name, seed) : Add(*this, "seed_bin_regressor", seed);
+    auto seed = std::make_shared<SeedBinRegressor>(btlnck, bins.n_bins, hc.seed_mlp_dim, normed,
+                                                   bins.min_depth, bins.max_depth);
+    heads_[bins.name].seed =
+        seeds ? Add(*seeds, bins.name, seed) : Add(*this, "seed_bin_regressor", seed);
     heads_[bins.name].bins = bins;
   }
-  seed_projector_ = Add(*this, "seed_projector", std::make_shared<Mlp1x1>(btlnck, hc.projector_mlp_dim, emb));
+  seed_projector_ =
+      Add(*this, "seed_projector", std::make_shared<Mlp1x1>(btlnck, hc.projector_mlp_dim, emb));
   auto projectors = AddHolder(*this, "projectors");
   for (int i = 0; i < 4; ++i) {
     projectors_.push_back(Add(*projectors, std::to_string(i),
@@ -78,30 +86,36 @@ ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
     for (int i = 0; i < 4; ++i) {
       heads_[bins.name].attractors.push_back(
           Add(*parent, std::to_string(i),
-              std::make_shared<Attractor>(emb, hc.n_attractors[i], hc.attractor_mlp_dim, normed, hc, bins.min_depth,
-                                          bins.max_depth)));
+              std::make_shared<Attractor>(emb, hc.n_attractors[i], hc.attractor_mlp_dim, normed, hc,
+                                          bins.min_depth, bins.max_depth)));
     }
   }
   const int64_t clb_in = config_.dpt.head_features_2 + (hc.use_rel_depth ? 1 : 0);
-  std::shared_ptr<Holder> clbs = hc.has_router ? AddHolder(*this, "conditional_log_binomial") : nullptr;
+  std::shared_ptr<Holder> clbs =
+      hc.has_router ? AddHolder(*this, "conditional_log_binomial") : nullptr;
   for (const auto& bins : hc.heads) {
-    auto clb = std::make_shared<ConditionalLogBinomial>(clb_in, emb, bins.n_bins, hc.clb_bottleneck_factor,
-                                                        hc.min_temp, hc.max_temp);
-    heads_[bins.name].clb = clbs ? Add(*clbs, bins.name, clb) : Add(*this, "conditional_log_binomial", clb);
+    auto clb = std::make_shared<ConditionalLogBinomial>(
+        clb_in, emb, bins.n_bins, hc.clb_bottleneck_factor, hc.min_temp, hc.max_temp);
+    heads_[bins.name].clb =
+        clbs ? Add(*clbs, bins.name, clb) : Add(*this, "conditional_log_binomial", clb);
   }
 }
 
 torch::Tensor ZoeDepthImpl::Prep(const torch::Tensor& x) const {
-  const auto size = ResizeSize(config_.prep, static_cast<int>(x.size(2)), static_cast<int>(x.size(3)));
+  const auto size =
+      ResizeSize(config_.prep, static_cast<int>(x.size(2)), static_cast<int>(x.size(3)));
   auto y = BilinearAc(x, size[0], size[1]);
   const auto opts = torch::TensorOptions().dtype(y.dtype()).device(y.device());
-  const auto mean = torch::tensor({config_.prep.mean[0], config_.prep.mean[1], config_.prep.mean[2]}).to(opts);
-  const auto stdv = torch::tensor({config_.prep.std[0], config_.prep.std[1], config_.prep.std[2]}).to(opts);
+  const auto mean =
+      torch::tensor({config_.prep.mean[0], config_.prep.mean[1], config_.prep.mean[2]}).to(opts);
+  const auto stdv =
+      torch::tensor({config_.prep.std[0], config_.prep.std[1], config_.prep.std[2]}).to(opts);
   return (y - mean.view({1, 3, 1, 1})) / stdv.view({1, 3, 1, 1});
 }
 
 ZoeOutput ZoeDepthImpl::Forward(const torch::Tensor& x_in, Trace* trace) {
-  TORCH_CHECK(x_in.dim() == 4 && x_in.size(1) == 3, "ZoeDepth expects (B, 3, H, W), got ", x_in.sizes());
+  TORCH_CHECK(x_in.dim() == 4 && x_in.size(1) == 3, "ZoeDepth expects (B, 3, H, W), got ",
+              x_in.sizes());
   const auto& hc = config_.head;
   const bool normed = hc.bin_centers_type == "normed";
   const auto x = Prep(x_in);
@@ -125,8 +139,9 @@ ZoeOutput ZoeDepthImpl::Forward(const torch::Tensor& x_in, Trace* trace) {
   auto [seed_first, seed_centers] = head.seed->forward(x0);
   Record(trace, "seed_bin_centers", seed_centers);
   if (normed) Record(trace, "seed_bin_widths_normed", seed_first);
-  auto b_prev = normed ? (seed_centers - head.bins.min_depth) / (head.bins.max_depth - head.bins.min_depth)
-                       : seed_centers;
+  auto b_prev =
+      normed ? (seed_centers - head.bins.min_depth) / (head.bins.max_depth - head.bins.min_depth)
+             : seed_centers;
   auto prev_embedding = seed_projector_->forward(x0);
   Record(trace, "seed_projector", prev_embedding);
   torch::Tensor embedding, centers;
@@ -168,7 +183,8 @@ torch::Tensor ZoeDepthImpl::Infer(const torch::Tensor& x, bool with_flip_aug, bo
     auto padded = in;
     if (pad_input && (pad[0] > 0 || pad[1] > 0)) {
       // F.pad(x, [pad_w, pad_w, pad_h, pad_h], mode="reflect").
-      padded = F::pad(in, F::PadFuncOptions({pad[1], pad[1], pad[0], pad[0]}).mode(torch::kReflect));
+      padded =
+          F::pad(in, F::PadFuncOptions({pad[1], pad[1], pad[0], pad[0]}).mode(torch::kReflect));
     }
     const ZoeOutput o = Forward(padded);
     if (domains) domains->push_back(o.domain);
@@ -203,8 +219,9 @@ void ZoeDepthImpl::LoadStateDict(const checkpoint::NamedTensors& state, const st
     }
     seen.insert(key);
     if (it->second.sizes() != t.sizes() || it->second.scalar_type() != t.scalar_type()) {
-      mismatched.push_back(Str(key, " (checkpoint ", ShapeText(t.sizes()), " ", t.scalar_type(), ", model ",
-                               ShapeText(it->second.sizes()), " ", it->second.scalar_type(), ")"));
+      mismatched.push_back(Str(key, " (checkpoint ", ShapeText(t.sizes()), " ", t.scalar_type(),
+                               ", model ", ShapeText(it->second.sizes()), " ",
+                               it->second.scalar_type(), ")"));
     }
   }
   for (const auto& [key, t] : targets) {
@@ -221,8 +238,10 @@ void ZoeDepthImpl::LoadStateDict(const checkpoint::NamedTensors& state, const st
     std::string msg = Str(source, ": state dict does not fit the ", VariantName(config_.variant),
                           " model built from the config");
     if (!missing.empty()) msg += Str("\n  ", missing.size(), " missing:", list(missing));
-    if (!unexpected.empty()) msg += Str("\n  ", unexpected.size(), " unexpected:", list(unexpected));
-    if (!mismatched.empty()) msg += Str("\n  ", mismatched.size(), " with the wrong shape or dtype:", list(mismatched));
+    if (!unexpected.empty())
+      msg += Str("\n  ", unexpected.size(), " unexpected:", list(unexpected));
+    if (!mismatched.empty())
+      msg += Str("\n  ", mismatched.size(), " with the wrong shape or dtype:", list(mismatched));
     throw Error(msg);
   }
   torch::NoGradGuard no_grad;
@@ -238,8 +257,10 @@ void ZoeDepthImpl::LoadCheckpoint(const std::filesystem::path& pt_file) {
 
 std::vector<std::pair<std::string, std::vector<int64_t>>> ZoeDepthImpl::ExpectedKeys() const {
   std::vector<std::pair<std::string, std::vector<int64_t>>> out;
-  for (const auto& item : named_parameters(true)) out.emplace_back(item.key(), item.value().sizes().vec());
-  for (const auto& item : named_buffers(true)) out.emplace_back(item.key(), item.value().sizes().vec());
+  for (const auto& item : named_parameters(true))
+    out.emplace_back(item.key(), item.value().sizes().vec());
+  for (const auto& item : named_buffers(true))
+    out.emplace_back(item.key(), item.value().sizes().vec());
   return out;
 }
 
@@ -256,7 +277,8 @@ void ZoeDepthImpl::RandomizeParameters(uint64_t seed) {
     } else if (EndsWith(name, "relative_position_bias_table")) {
       v = torch::empty(p.sizes(), opts).normal_(0, 1, gen);
     } else if (p.dim() >= 2) {
-      v = torch::empty(p.sizes(), opts).normal_(0, 1, gen) / std::sqrt(static_cast<double>(p.numel() / p.size(0)));
+      v = torch::empty(p.sizes(), opts).normal_(0, 1, gen) /
+          std::sqrt(static_cast<double>(p.numel() / p.size(0)));
     } else if (name.find("norm") != std::string::npos && EndsWith(name, "weight")) {
       v = 1 + 0.1 * torch::empty(p.sizes(), opts).normal_(0, 1, gen);
     } else {

@@ -9,14 +9,14 @@
 // every input grid), and BEiT's classification `fc_norm` / `head`.
 #pragma once
 
+#include <torch/torch.h>
+
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "bodyslam/models/checkpoint/state_dict_reader.h"
 #include "bodyslam/models/zoe/zoe_config.h"

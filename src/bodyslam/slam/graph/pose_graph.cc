@@ -299,11 +299,13 @@ PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options) {
     s.seconds = watch.Seconds();
     return s;
   }
-  // Gauge: the first pose stays where it is (when it takes part in any edge).
-  PoseData& first = impl_->poses.begin()->second;
-  if (problem.HasParameterBlock(first.p.data())) {
-    problem.SetParameterBlockConstant(first.p.data());
-    problem.SetParameterBlockConstant(first.q.coeffs().data());
+  // Gauge: the first pose (smallest id) that takes part in an edge stays where it is.
+  for (auto& [id, d] : impl_->poses) {
+    if (!problem.HasParameterBlock(d.p.data())) continue;
+    problem.SetParameterBlockConstant(d.p.data());
+    problem.SetParameterBlockConstant(d.q.coeffs().data());
+    s.gauge_id = id;
+    break;
   }
 
   ceres::Solver::Options solver;

@@ -6,8 +6,8 @@
 //   p_ab_est = R_a^T (p_b - p_a),  q_ab_est = q_a^-1 q_b,
 // (translation error in a's axes, rotation as a left perturbation in a's axes: the convention of
 // edge_covariance.h), sqrt_info the upper Cholesky factor of the information. The first pose
-// (smallest id) is held constant: the gauge. Poses are metric (depth gives the scale), so no scale
-// gauge is needed.
+// (smallest id among those with an edge) is held constant: the gauge. Poses are metric (depth gives
+// the scale), so no scale gauge is needed.
 //
 // Loop-closure edges, precisely. A loop i -> j is first checked against the odometry chain
 // between i and j (the odometry edges followed from i to j, composed with their covariances,
@@ -103,7 +103,7 @@ class PoseGraph {
   int num_edges() const;
   int num_loop_edges() const;
 
-  // Optimises all poses but the first (the smallest id). With no edges or a single pose it does
+  // Optimises all poses but the gauge (the smallest id with an edge). With no edges it does
   // nothing and returns a summary with usable = true. Throws ConfigError on invalid options.
   PoseGraphSummary Optimize(const PoseGraphOptions& options);
 

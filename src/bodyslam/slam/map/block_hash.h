@@ -3,12 +3,11 @@
 // Block coordinates are packed into 64 bits (21 bits per axis, +-2^20 blocks: +-8 km at 8 mm).
 #pragma once
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace bodyslam::slam {
 

@@ -1,10 +1,9 @@
 #include "bodyslam/slam/map/marching_cubes.h"
 
-#include <algorithm>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <vector>
 
 #include "bodyslam/core/error.h"
 
@@ -71,7 +70,8 @@ MarchingCubesTables BuildTables() {
     bool visited[12] = {};
     for (int start = 0; start < 12; ++start) {
       if (!(mask >> start & 1) || visited[start]) continue;
-      if (adj[start].size() != 2) throw Error(Str("marching cubes table: case ", cube, " edge ", start));
+      if (adj[start].size() != 2)
+        throw Error(Str("marching cubes table: case ", cube, " edge ", start));
       std::vector<int> poly;
       int prev = -1, cur = start;
       do {
@@ -81,12 +81,15 @@ MarchingCubesTables BuildTables() {
         prev = cur;
         cur = next;
       } while (cur != start);
-      // Newell normal of the polygon through the edge midpoints vs. the inside -> outside direction.
+      // Newell normal of the polygon through the edge midpoints vs. the inside -> outside
+      // direction.
       Eigen::Vector3d normal = Eigen::Vector3d::Zero(), outward = Eigen::Vector3d::Zero();
       for (size_t i = 0; i < poly.size(); ++i) {
         const int e = poly[i], f = poly[(i + 1) % poly.size()];
-        const Eigen::Vector3d me = 0.5 * (CornerPos(EdgeCorner(e, 0)) + CornerPos(EdgeCorner(e, 1)));
-        const Eigen::Vector3d mf = 0.5 * (CornerPos(EdgeCorner(f, 0)) + CornerPos(EdgeCorner(f, 1)));
+        const Eigen::Vector3d me =
+            0.5 * (CornerPos(EdgeCorner(e, 0)) + CornerPos(EdgeCorner(e, 1)));
+        const Eigen::Vector3d mf =
+            0.5 * (CornerPos(EdgeCorner(f, 0)) + CornerPos(EdgeCorner(f, 1)));
         normal += me.cross(mf);
         const int c0 = EdgeCorner(e, 0), c1 = EdgeCorner(e, 1);
         outward += inside(c0) ? CornerPos(c1) - CornerPos(c0) : CornerPos(c0) - CornerPos(c1);

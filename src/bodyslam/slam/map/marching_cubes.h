@@ -5,7 +5,8 @@
 //   corner c in 0..7 sits at offset (c & 1, (c >> 1) & 1, (c >> 2) & 1) in voxels;
 //   edge e in 0..11 runs along axis a = e / 4 from corner EdgeCorner(e, 0) to EdgeCorner(e, 1) =
 //   EdgeCorner(e, 0) + unit(a), i.e. edges 0-3 along x, 4-7 along y, 8-11 along z.
-// Case index: bit c set when corner c is inside (value < iso level; for a TSDF: behind the surface).
+// Case index: bit c set when corner c is inside (value < iso level; for a TSDF: behind the
+// surface).
 //
 // The rule: on every cube face the crossing edges are joined into segments; a face with four
 // crossings (the ambiguous case: diagonal corners of equal sign) always cuts off each inside

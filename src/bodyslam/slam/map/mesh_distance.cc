@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/core/utility.hpp>
 
 #include "bodyslam/core/error.h"
@@ -86,7 +85,8 @@ double MeshDistance::Distance(const Eigen::Vector3d& p) const {
 std::vector<double> MeshDistance::Distances(const std::vector<Eigen::Vector3f>& points) const {
   std::vector<double> out(points.size());
   cv::parallel_for_(cv::Range(0, int(points.size())), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) out[size_t(i)] = Distance(points[size_t(i)].cast<double>());
+    for (int i = r.start; i < r.end; ++i)
+      out[size_t(i)] = Distance(points[size_t(i)].cast<double>());
   });
   return out;
 }

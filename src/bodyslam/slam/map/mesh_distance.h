@@ -3,11 +3,10 @@
 // hashed uniform grid whose cell is the query radius, so a query visits 27 cells.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <unordered_map>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "bodyslam/io/ply.h"
 

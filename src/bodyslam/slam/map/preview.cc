@@ -1,11 +1,10 @@
 #include "bodyslam/slam/map/preview.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
 
 #include "bodyslam/core/error.h"
 
@@ -50,8 +49,7 @@ cv::Mat RenderPreview(const io::Mesh& mesh, const PreviewOptions& o) {
                                   : std::clamp(int(std::lround(o.width * extent.y() / extent.x())),
                                                std::max(1, o.width / 4), o.width);
   cv::Mat image(height, o.width, CV_8UC3, o.background);
-  const double scale = (1.0 - 2.0 * o.margin) *
-                       std::min(o.width / extent.x(), height / extent.y());
+  const double scale = (1.0 - 2.0 * o.margin) * std::min(o.width / extent.x(), height / extent.y());
   const Eigen::Vector2d centre = 0.5 * (lo + hi);
   for (auto& p : proj) {
     p.x() = (p.x() - centre.x()) * scale + 0.5 * (o.width - 1);

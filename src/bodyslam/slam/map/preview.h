@@ -10,15 +10,15 @@
 namespace bodyslam::slam {
 
 struct PreviewOptions {
-  int width = 800;   // image width in pixels
-  int height = 0;    // image height; 0 = from the mesh's projected aspect (width/4 .. width)
+  int width = 800;  // image width in pixels
+  int height = 0;   // image height; 0 = from the mesh's projected aspect (width/4 .. width)
   // View: the camera looks at the mesh's centre along its axis of least extent (PCA of the
   // vertices), tilted by `elevation_deg` towards the middle axis so that depth is visible; the
   // longest axis runs left to right. The whole mesh fits with `margin` (fraction) to spare.
   double elevation_deg = 30;
   double margin = 0.05;
-  double ambient = 0.25;          // shade of surfaces seen edge-on (0..1)
-  bool use_colors = true;         // vertex colours when the mesh has them, else light grey
+  double ambient = 0.25;   // shade of surfaces seen edge-on (0..1)
+  bool use_colors = true;  // vertex colours when the mesh has them, else light grey
   // Scale vertex colours so that their median brightness becomes this (endoscope images are dark
   // away from the light; gain limited to 1..8); 0 = colours as they are.
   double auto_exposure = 170;

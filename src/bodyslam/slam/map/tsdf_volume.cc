@@ -4,7 +4,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-
 #include <opencv2/core/utility.hpp>
 
 #include "bodyslam/core/error.h"
@@ -281,10 +280,10 @@ struct TsdfVolume::Impl {
           const bool l = u > 0 && valid(row[u - 1]), r = u + 1 < W && valid(row[u + 1]);
           const bool t = up && valid(up[u]), b = down && valid(down[u]);
           if (!(l || r) || !(t || b)) continue;
-          const Eigen::Vector3f gx = (r ? point(u + 1, v, row[u + 1]) : c) -
-                                     (l ? point(u - 1, v, row[u - 1]) : c);
-          const Eigen::Vector3f gy = (b ? point(u, v + 1, down[u]) : c) -
-                                     (t ? point(u, v - 1, up[u]) : c);
+          const Eigen::Vector3f gx =
+              (r ? point(u + 1, v, row[u + 1]) : c) - (l ? point(u - 1, v, row[u - 1]) : c);
+          const Eigen::Vector3f gy =
+              (b ? point(u, v + 1, down[u]) : c) - (t ? point(u, v - 1, up[u]) : c);
           const Eigen::Vector3f n = gx.cross(gy);
           const float denom = n.norm() * c.norm();
           if (denom > 0) o[u] = std::max(kMinIncidenceWeight, std::abs(n.dot(c)) / denom);
@@ -312,8 +311,8 @@ struct TsdfVolume::Impl {
     const float W = float(depth.cols) - 0.5f, H = float(depth.rows) - 0.5f;
     const float min_d = float(options.min_depth), max_d = float(options.max_depth);
     const float inv_trunc = 1.0f / trunc;
-    const float max_w = options.max_weight > 0 ? float(options.max_weight)
-                                               : std::numeric_limits<float>::infinity();
+    const float max_w =
+        options.max_weight > 0 ? float(options.max_weight) : std::numeric_limits<float>::infinity();
     const float reset_w = 1e-4f * kMinIncidenceWeight * std::abs(weight);
     const cv::Mat incidence = IncidenceWeights(depth, K);
     const float* wptr = incidence.empty() ? nullptr : incidence.ptr<float>();
@@ -353,7 +352,8 @@ struct TsdfVolume::Impl {
               const float obs = std::min(1.0f, sdf * inv_trunc);
               const float w_old = Wt[i];
               if (remove && w_old <= 0) continue;
-              const float w_obs = wptr ? weight * wptr[size_t(iv) * size_t(depth.cols) + iu] : weight;
+              const float w_obs =
+                  wptr ? weight * wptr[size_t(iv) * size_t(depth.cols) + iu] : weight;
               const float w_new = w_old + w_obs;
               ++n_updated;
               if (w_new <= reset_w) {
@@ -584,7 +584,8 @@ struct TsdfVolume::Impl {
                   const int e = row[k + j];
                   const int c0 = EdgeCorner(e, 0);
                   const int which = corner_block[c0];
-                  const int32_t vi = verts[nb_index[which]].edge_vertex[size_t(corner_off[c0]) * 3 + e / 4];
+                  const int32_t vi =
+                      verts[nb_index[which]].edge_vertex[size_t(corner_off[c0]) * 3 + e / 4];
                   tri[j] = int(offset[nb_index[which]] + vi);
                 }
                 tris.push_back(tri);
@@ -597,7 +598,8 @@ struct TsdfVolume::Impl {
     size_t n_tris = 0;
     for (const auto& t : block_tris) n_tris += t.size();
     mesh.triangles.reserve(n_tris);
-    for (const auto& t : block_tris) mesh.triangles.insert(mesh.triangles.end(), t.begin(), t.end());
+    for (const auto& t : block_tris)
+      mesh.triangles.insert(mesh.triangles.end(), t.begin(), t.end());
 
     // Drop vertices no triangle uses (crossing edges of cells with an unobserved corner).
     std::vector<int32_t> remap(size_t(total), -1);
@@ -629,8 +631,8 @@ TsdfVolume::TsdfVolume(TsdfVolume&&) noexcept = default;
 TsdfVolume& TsdfVolume::operator=(TsdfVolume&&) noexcept = default;
 
 IntegrateStats TsdfVolume::Integrate(const cv::Mat& depth_m, const cv::Mat& bgr,
-                                     const io::Intrinsics& K,
-                                     const geometry::Pose3& world_from_cam, float weight) {
+                                     const io::Intrinsics& K, const geometry::Pose3& world_from_cam,
+                                     float weight) {
   if (!(weight > 0)) throw Error(Str("TSDF integrate: weight must be > 0, got ", weight));
   return impl_->Update(depth_m, bgr, K, world_from_cam, weight);
 }
@@ -642,8 +644,7 @@ IntegrateStats TsdfVolume::Deintegrate(const cv::Mat& depth_m, const cv::Mat& bg
   return impl_->Update(depth_m, bgr, K, world_from_cam, -weight);
 }
 
-void TsdfVolume::Reintegrate(const cv::Mat& depth_m, const cv::Mat& bgr,
-                             const io::Intrinsics& K,
+void TsdfVolume::Reintegrate(const cv::Mat& depth_m, const cv::Mat& bgr, const io::Intrinsics& K,
                              const geometry::Pose3& old_world_from_cam,
                              const geometry::Pose3& new_world_from_cam, float weight) {
   Deintegrate(depth_m, bgr, K, old_world_from_cam, weight);
@@ -718,10 +719,10 @@ void TsdfVolume::ForEachVoxel(const std::function<void(const Eigen::Vector3i&, f
         for (int x = 0; x < m.B; ++x, ++i) {
           const float w = T[m.N + i];
           if (w == 0) continue;
-          const Eigen::Vector3f c = m.color ? Eigen::Vector3f(T[2 * m.N + 3 * i],
-                                                              T[2 * m.N + 3 * i + 1],
-                                                              T[2 * m.N + 3 * i + 2])
-                                            : Eigen::Vector3f::Zero();
+          const Eigen::Vector3f c =
+              m.color ? Eigen::Vector3f(T[2 * m.N + 3 * i], T[2 * m.N + 3 * i + 1],
+                                        T[2 * m.N + 3 * i + 2])
+                      : Eigen::Vector3f::Zero();
           fn(b.coord * m.B + Eigen::Vector3i(x, y, z), T[i], w, c);
         }
       }

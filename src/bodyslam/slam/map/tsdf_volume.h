@@ -43,15 +43,14 @@
 // re-measure.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "bodyslam/core/options.h"
 #include "bodyslam/geometry/pose.h"

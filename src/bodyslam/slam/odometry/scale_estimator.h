@@ -6,6 +6,9 @@
 //               al. 2011; or its ICP / RGB-D+ICP variants), scored on ORB matches.
 // Both give cur_from_prev; the result also carries prev_from_cur (its inverse), which is what the
 // scale filter fuses. Every failure is a clean "no measurement" with a reason.
+// Lens distortion (io::Intrinsics::distortion) is undone for the feature methods (back-projection
+// and PnP); the dense `rgbd` method assumes undistorted images. An estimator is not thread-safe
+// (OpenCV's detectors keep state): use one per thread.
 //
 //   ScaleEstimator estimator(options, intrinsics);
 //   PreparedFrame prev = estimator.Prepare(prev_bgr, prev_depth), cur = ...;

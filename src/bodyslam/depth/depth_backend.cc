@@ -1,0 +1,139 @@
+#include "bodyslam/depth/depth_backend.h"
+
+#include <cmath>
+#include <limits>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/depth/torchscript_backend.h"
+#include "bodyslam/io/sequence.h"
+#ifdef BODYSLAM_HAVE_ZOE_BACKEND
+#include "bodyslam/depth/zoe_backend.h"
+#endif
+
+namespace bodyslam::depth {
+namespace {
+
+// `sequence`: the depth/ maps stored with the sequence.
+class SequenceDepthBackend : public DepthBackend {
+ public:
+  SequenceDepthBackend(const DepthOptions& options, const io::Sequence& sequence)
+      : options_(options), sequence_(sequence) {}
+  cv::Mat Depth(size_t frame_index, const cv::Mat& bgr) override {
+    cv::Mat depth = sequence_.Depth(frame_index);
+    if (depth.type() != CV_32FC1) depth.convertTo(depth, CV_32F);
+    if (!bgr.empty() && depth.size() != bgr.size()) {
+      throw Error(Str(sequence_.FrameName(frame_index), ": its depth map is ", depth.cols, "x",
+                      depth.rows, " but the frame is ", bgr.cols, "x", bgr.rows));
+    }
+    ApplyDepthRange(options_, depth);
+    return depth;
+  }
+  std::string name() const override { return "sequence"; }
+
+ private:
+  DepthOptions options_;
+  const io::Sequence& sequence_;
+};
+
+// `none`: no depth (pose-only mode).
+class NoDepthBackend : public DepthBackend {
+ public:
+  cv::Mat Depth(size_t, const cv::Mat&) override { return {}; }
+  std::string name() const override { return "none"; }
+  bool gives_depth() const override { return false; }
+};
+
+}  // namespace
+
+void TorchScriptOptions::Visit(OptionVisitor& v) {
+  v.Field("input_width", input_width, "Network input width; 0 = the frame's width.");
+  v.Field("input_height", input_height, "Network input height; 0 = the frame's height.");
+  v.Field("mean", mean, "Per-channel (RGB) mean subtracted after scaling to [0, 1].");
+  v.Field("std", std, "Per-channel (RGB) standard deviation divided by after the mean.");
+  v.Field("output_scale", output_scale,
+          "Metres per unit of the network's output (1 = metres, 0.001 = millimetres).");
+}
+
+void TorchScriptOptions::Check() const {
+  CheckOption(input_width >= 0, "input_width", "must be >= 0 (0 = frame width)");
+  CheckOption(input_height >= 0, "input_height", "must be >= 0 (0 = frame height)");
+  CheckOption((input_width == 0) == (input_height == 0), "input_width",
+              "input_width and input_height are set together (both 0 = the frame size)");
+  CheckOption(mean.size() == 3, "mean", "must hold 3 values (R, G, B)");
+  CheckOption(std.size() == 3, "std", "must hold 3 values (R, G, B)");
+  for (double s : std) CheckOption(s > 0, "std", "values must be > 0");
+  CheckOption(output_scale > 0, "output_scale", "must be > 0");
+}
+
+void DepthOptions::Visit(OptionVisitor& v) {
+  v.Choice("backend", backend, {"zoe", "torchscript", "sequence", "none"},
+           "Depth source: zoe (native ZoeDepth, official weights), torchscript (a scripted "
+           "depth network), sequence (the sequence's depth/ maps), none (pose-only; needs "
+           "map.enabled: false).");
+  v.Field("weights", weights,
+          "zoe: the official checkpoint (ZoeD_M12_N.pt, ...); torchscript: the scripted module.");
+  v.Field("min_depth", min_depth, "Depths below this (metres) are invalid (0).");
+  v.Field("max_depth", max_depth, "Depths above this (metres) are invalid; 0 = no limit.");
+  v.Section("torchscript", torchscript,
+            "Input/output contract of the torchscript backend (see depth_backend.h).");
+}
+
+void DepthOptions::Check() const {
+  CheckOption(backend == "zoe" || backend == "torchscript" || backend == "sequence" ||
+                  backend == "none",
+              "backend", "must be zoe, torchscript, sequence or none");
+  if (backend == "zoe" || backend == "torchscript") {
+    CheckOption(!weights.empty(), "weights",
+                Str("is required for depth.backend: ", backend,
+                    backend == "zoe" ? " (the official ZoeD_M12_*.pt file)"
+                                     : " (a file saved with torch.jit.save)"));
+  }
+  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
+  CheckOption(max_depth >= 0, "max_depth", "must be >= 0 (0 = no limit)");
+  CheckOption(max_depth == 0 || max_depth > min_depth, "max_depth", "must be > min_depth");
+  CheckSection("torchscript", torchscript);
+}
+
+void ApplyDepthRange(const DepthOptions& options, cv::Mat& depth_m) {
+  CV_Assert(depth_m.type() == CV_32FC1);
+  const float lo = static_cast<float>(options.min_depth);
+  const float hi = options.max_depth > 0 ? static_cast<float>(options.max_depth)
+                                         : std::numeric_limits<float>::infinity();
+  for (int r = 0; r < depth_m.rows; ++r) {
+    float* row = depth_m.ptr<float>(r);
+    for (int c = 0; c < depth_m.cols; ++c) {
+      const float d = row[c];
+      if (!std::isfinite(d) || d <= 0 || d < lo || d > hi) row[c] = 0.0f;
+    }
+  }
+}
+
+std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
+                                               const io::Sequence& sequence,
+                                               const std::string& device) {
+  try {
+    options.Check();
+  } catch (const ConfigError& e) {
+    throw e.WithPrefix("depth");
+  }
+  if (options.backend == "none") return std::make_unique<NoDepthBackend>();
+  if (options.backend == "sequence") {
+    if (!sequence.has_depth()) {
+      throw ConfigError("depth.backend",
+                        Str("is `sequence`, but ", sequence.path().string(),
+                            " has no depth/ maps (use zoe, torchscript or none)"));
+    }
+    return std::make_unique<SequenceDepthBackend>(options, sequence);
+  }
+  if (options.backend == "torchscript") return MakeTorchScriptDepthBackend(options, device);
+  // zoe
+#ifdef BODYSLAM_HAVE_ZOE_BACKEND
+  return MakeZoeDepthBackend(options, sequence, device);
+#else
+  throw ConfigError("depth.backend",
+                    "zoe backend not built yet (the native ZoeDepth port is not in this build); "
+                    "use sequence, torchscript or none");
+#endif
+}
+
+}  // namespace bodyslam::depth

@@ -1,0 +1,88 @@
+// Metric depth for the SLAM loop and `bodyslam depth`: one interface, several backends
+// (config section `depth`, DESIGN.md "Config keys that scripts rely on"):
+//   sequence     the sequence's own depth/ maps (oracle depth, ablations, synthetic data);
+//   torchscript  any scripted depth network a user exports (contract in TorchScriptOptions);
+//   zoe          the native ZoeDepth port (models/zoe) with the official weights (depth.weights);
+//   none         no depth (pose-only mode: needs map.enabled: false in `infer`).
+// Torch-free header: the torch backends live in .cc files.
+//
+//   auto backend = depth::MakeDepthBackend(options, sequence, "cpu");
+//   cv::Mat d = backend->Depth(i, sequence.Rgb(i));   // CV_32FC1 metres, frame size, 0 = invalid
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "bodyslam/core/options.h"
+
+namespace bodyslam::io {
+class Sequence;
+}
+
+namespace bodyslam::depth {
+
+// The contract of `depth.backend: torchscript` (a module saved with torch.jit.save / script):
+//   input:  one float32 tensor [1, 3, H, W], RGB (not BGR) scaled to [0, 1], then normalised per
+//           channel as (x - mean) / std; H x W = the frame size, or input_height x input_width
+//           when set (bilinear resize, align_corners = false);
+//   output: one tensor [1, 1, h, w], [1, h, w] or [h, w] (any float dtype) of metric z-depth
+//           times 1 / output_scale (output_scale = metres per output unit: 1 for metres, 0.001 for
+//           millimetres); it is resized back to the frame size bilinearly (align_corners =
+//           false) when h x w differs from it. Non-finite and non-positive values become 0
+//           (invalid). A module whose forward returns a tuple/list uses its first element.
+struct TorchScriptOptions {
+  int input_width = 0;   // 0 = the frame's width
+  int input_height = 0;  // 0 = the frame's height
+  std::vector<double> mean = {0.0, 0.0, 0.0};  // per RGB channel, after scaling to [0, 1]
+  std::vector<double> std = {1.0, 1.0, 1.0};
+  double output_scale = 1.0;  // metres per output unit
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+struct DepthOptions {
+  // zoe | torchscript | sequence | none (DESIGN.md).
+  std::string backend = "sequence";
+  // zoe: the official checkpoint (e.g. ZoeD_M12_N.pt); torchscript: the scripted module file.
+  std::filesystem::path weights;
+  // Depths outside [min_depth, max_depth] metres are set to 0 (invalid); max_depth 0 = no limit.
+  double min_depth = 0.0;
+  double max_depth = 0.0;
+  TorchScriptOptions torchscript;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  // Throws ConfigError naming the key (e.g. `weights` missing for torchscript/zoe).
+  void Check() const;
+};
+
+class DepthBackend {
+ public:
+  virtual ~DepthBackend() = default;
+  // Depth of frame `frame_index` whose image is `bgr` (CV_8UC3): CV_32FC1 z-depth in metres of the
+  // frame's size, 0 = invalid. The `none` backend returns an empty Mat. Errors name the frame.
+  virtual cv::Mat Depth(size_t frame_index, const cv::Mat& bgr) = 0;
+  // The backend's config name (`sequence`, `torchscript`, ...).
+  virtual std::string name() const = 0;
+  // False for `none`.
+  virtual bool gives_depth() const { return true; }
+};
+
+// The backend of options.backend for `sequence` (whose depth/ maps the `sequence` backend reads
+// and whose frame names the errors use; the sequence must outlive the backend). `device`: "cpu"
+// or "cuda" for the network backends. Throws ConfigError naming `depth.<key>` for invalid
+// options (e.g. `depth.backend: sequence` on a sequence without depth/, `zoe` while it is not
+// built), Error naming the file when weights cannot be loaded.
+std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
+                                               const io::Sequence& sequence,
+                                               const std::string& device = "cpu");
+
+// Applies options.min_depth / max_depth (in place) and zeroes non-finite values.
+void ApplyDepthRange(const DepthOptions& options, cv::Mat& depth_m);
+
+}  // namespace bodyslam::depth

@@ -1,0 +1,66 @@
+// The SLAM frame loop of `bodyslam infer` (paper section 3.3, DESIGN.md "SLAM loop").
+//
+// For frame 0: identity pose, depth, keyframe 0 (the pose graph's gauge), TSDF integration. For
+// each frame k > 0:
+//   1. pose:  prev_from_cur (R_k, u_k) from the pose source (CycleVO, batched pose.batch pairs per
+//             call, or the ground-truth oracle); u_k in network units;
+//   2. depth: metric depth of frame k from the depth backend (written to OUT/depth/);
+//   3. scale: ScaleEstimator on (frame k-1 + its depth, frame k + its depth): a metric
+//             prev_from_cur translation z_k with its quality, or no measurement;
+//   4. ukf:   ScaleFilter::Step(u_k, z_k) -> t_k (fusion: ukf), or t_k = z_k (fusion:
+//             measurement; where there is no z_k, u_k times the last measured |z|/|u|), or
+//             t_k = u_k (fusion: network; forced in pose-only mode);
+//   5. M_k = [R_k, t_k];  world_from_cam_k = world_from_cam_{k-1} M_k, rotation re-projected onto
+//             SO(3);
+//   6. keyframes: KeyframeSelector; each keyframe becomes a pose-graph node with an odometry edge
+//             from the previous keyframe (the chained M's, information from the chained UKF
+//             covariances and graph.odometry_rotation_sigma_deg) and loop edges from the
+//             LoopDetector; the graph is optimised every graph.optimize_every keyframes, when a
+//             loop is found, and at the end. After an optimisation every frame's pose is its
+//             keyframe's new pose times its fixed pose relative to that keyframe (its anchor: the
+//             last keyframe at or before it), and integrated frames that moved are re-integrated
+//             (TsdfVolume::Reintegrate);
+//   7. tsdf:  the frame (map.integrate: all) or keyframe (keyframes) is fused with its pose.
+// At the end: marching cubes -> mesh.ply, surface points -> cloud.ply, preview.png.
+// Pose-only mode (depth.backend: none, map.enabled: false): steps 2-4 and 6-7 are skipped and
+// the trajectory is in the pose source's units (unscaled), as the log says.
+//
+// OUT: trajectory.txt (TUM world_from_cam; world = the first camera, first pose identity;
+// timestamps Sequence::Timestamp), depth/NNNNNN.png + intrinsics.yaml (output.write_depth),
+// mesh.ply, cloud.ply, preview.png (map.enabled), timing.json, config.yaml, log.txt.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "bodyslam/io/trajectory.h"
+#include "bodyslam/slam/loop/infer_options.h"
+
+namespace bodyslam::slam {
+
+struct InferSummary {
+  int frames = 0;
+  double seconds = 0;  // wall time of the whole run
+  double fps = 0;
+  int measurements = 0;  // frames with a metric scale measurement
+  int keyframes = 0;
+  int loop_edges = 0;     // loop edges added to the graph
+  int optimizations = 0;  // pose-graph optimisations
+  int reintegrations = 0;  // frames re-integrated after optimisations
+  size_t mesh_vertices = 0, mesh_triangles = 0;
+  io::Trajectory trajectory;  // as written to trajectory.txt
+};
+
+// Runs the loop on a sequence folder or video (`intrinsics` as for io::Sequence::Open) and writes
+// OUT (created). Options are checked first (ConfigError). Errors about a frame name its file
+// (`rgb/000017.png`). Writes config.yaml (the resolved options) before the first frame.
+InferSummary RunInfer(const InferOptions& options, const std::filesystem::path& sequence,
+                      const std::filesystem::path& out,
+                      const std::filesystem::path& intrinsics = {});
+
+// The stage names of timing.json, in order.
+inline constexpr const char* kInferStages[] = {"pose", "depth", "scale", "ukf", "posegraph",
+                                               "tsdf", "mesh", "io"};
+
+}  // namespace bodyslam::slam

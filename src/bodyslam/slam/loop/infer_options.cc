@@ -1,0 +1,131 @@
+#include "bodyslam/slam/loop/infer_options.h"
+
+#include "bodyslam/core/error.h"
+
+namespace bodyslam::slam {
+
+void PoseSourceOptions::Visit(OptionVisitor& v) {
+  v.Choice("source", source, {"cyclevo", "groundtruth"},
+           "cyclevo: the pose network of `checkpoint`; groundtruth: an oracle from "
+           "groundtruth.txt (true rotations, true translation directions, wrong scale) for "
+           "ablations and tests.");
+  v.Field("checkpoint", checkpoint,
+          "Exported pose file (bodyslam export) or a training checkpoint (source: cyclevo).");
+  v.Field("batch", batch, "Frame pairs per network call.");
+  v.Field("groundtruth_scale", groundtruth_scale,
+          "Oracle: network units per metre of its translations (a deliberately wrong scale).");
+  v.Field("groundtruth_direction_only", groundtruth_direction_only,
+          "Oracle: unit-length translations (the true direction only, no per-frame length).");
+  v.Field("groundtruth_length_noise", groundtruth_length_noise,
+          "Oracle: relative noise (sigma) of each translation's length.");
+  v.Field("groundtruth_scale_drift", groundtruth_scale_drift,
+          "Oracle: random-walk sigma of the log scale per frame (monocular scale drift).");
+  v.Field("groundtruth_direction_noise_deg", groundtruth_direction_noise_deg,
+          "Oracle: angular noise (sigma, degrees) of each translation's direction.");
+  v.Field("groundtruth_rotation_noise_deg", groundtruth_rotation_noise_deg,
+          "Oracle: angular noise (sigma, degrees) of each relative rotation.");
+  v.Field("groundtruth_seed", groundtruth_seed, "Oracle: seed of its noise.");
+}
+
+void PoseSourceOptions::Check() const {
+  CheckOption(source == "cyclevo" || source == "groundtruth", "source",
+              "must be cyclevo or groundtruth");
+  if (source == "cyclevo") {
+    CheckOption(!checkpoint.empty(), "checkpoint",
+                "is required for pose.source: cyclevo (an exported pose file)");
+  }
+  CheckOption(batch >= 1, "batch", "must be >= 1");
+  CheckOption(groundtruth_scale > 0, "groundtruth_scale", "must be > 0");
+  CheckOption(groundtruth_length_noise >= 0, "groundtruth_length_noise", "must be >= 0");
+  CheckOption(groundtruth_scale_drift >= 0, "groundtruth_scale_drift", "must be >= 0");
+  CheckOption(groundtruth_direction_noise_deg >= 0, "groundtruth_direction_noise_deg",
+              "must be >= 0");
+  CheckOption(groundtruth_rotation_noise_deg >= 0, "groundtruth_rotation_noise_deg",
+              "must be >= 0");
+}
+
+void GraphSectionOptions::Visit(OptionVisitor& v) {
+  v.Field("enabled", enabled,
+          "Keyframe pose graph (odometry + loop edges), optimised every optimize_every "
+          "keyframes and at the end.");
+  pose_graph.Visit(v);
+  v.Section("loops", loops, "Loop detection by feature-verified revisits.");
+}
+
+void GraphSectionOptions::Check() const {
+  pose_graph.Check();
+  CheckSection("loops", loops);
+}
+
+void MapSectionOptions::Visit(OptionVisitor& v) {
+  v.Field("enabled", enabled,
+          "TSDF map, mesh.ply, cloud.ply and preview.png (false = trajectory only, --no-map).");
+  v.Choice("integrate", integrate, {"keyframes", "all"},
+           "Frames fused into the TSDF: keyframes, or every frame (keeps every frame's depth "
+           "and colour in memory for re-integration).");
+  v.Field("reintegrate_translation", reintegrate_translation,
+          "After a pose-graph update, re-integrate frames whose pose moved more than this "
+          "(metres) ...");
+  v.Field("reintegrate_rotation_deg", reintegrate_rotation_deg, "... or turned more than this.");
+  v.Field("preview_width", preview_width, "Width of preview.png in pixels; 0 = no preview.");
+  tsdf.Visit(v);
+}
+
+void MapSectionOptions::Check() const {
+  CheckOption(integrate == "keyframes" || integrate == "all", "integrate",
+              "must be keyframes or all");
+  CheckOption(reintegrate_translation >= 0, "reintegrate_translation", "must be >= 0");
+  CheckOption(reintegrate_rotation_deg >= 0, "reintegrate_rotation_deg", "must be >= 0");
+  CheckOption(preview_width >= 0, "preview_width", "must be >= 0");
+  tsdf.Check();
+}
+
+void InferOutputOptions::Visit(OptionVisitor& v) {
+  v.Field("write_depth", write_depth,
+          "Write OUT/depth/<frame>.png (16-bit) and OUT/intrinsics.yaml (its depth_unit_m).");
+  v.Field("depth_unit_m", depth_unit_m, "Metres per unit of the depth PNGs.");
+  v.Field("write_cloud", write_cloud, "Write OUT/cloud.ply (the map's surface points).");
+}
+
+void InferOutputOptions::Check() const {
+  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+}
+
+void InferOptions::Visit(OptionVisitor& v) {
+  v.Section("pose", pose, "Relative poses: the CycleVO network or the ground-truth oracle.");
+  v.Section("depth", depth, "Metric depth backend.");
+  v.Section("scale", scale,
+            "Metric translation from the pseudo-RGB-D pair (features + PnP, or dense RGB-D "
+            "odometry).");
+  v.Choice("fusion", fusion, {"ukf", "measurement", "network"},
+           "Translation of each step: ukf (CycleVO's translation fused with the metric "
+           "measurement), measurement (the measurement alone; the scaled network translation "
+           "where there is none), network (unscaled network translation).");
+  v.Section("ukf", ukf, "The scale filter (DESIGN.md 'The scale filter (UKF), precisely').");
+  v.Section("keyframes", keyframes, "Keyframe selection.");
+  v.Section("graph", graph, "Keyframe pose graph and loop closure.");
+  v.Section("map", map, "TSDF fusion and meshing (map.voxel_size in metres).");
+  v.Section("output", output, "What infer writes besides trajectory.txt.");
+  v.Section("runtime", runtime, "Threads, device and logging.");
+}
+
+void InferOptions::Check() const {
+  CheckSection("pose", pose);
+  CheckSection("depth", depth);
+  CheckSection("scale", scale);
+  CheckOption(fusion == "ukf" || fusion == "measurement" || fusion == "network", "fusion",
+              "must be ukf, measurement or network");
+  CheckSection("ukf", ukf);
+  CheckSection("keyframes", keyframes);
+  CheckSection("graph", graph);
+  CheckSection("map", map);
+  CheckSection("output", output);
+  CheckSection("runtime", runtime);
+  if (depth.backend == "none") {
+    CheckOption(!map.enabled, "depth.backend",
+                "is none (no depth), but the map needs depth: set map.enabled: false (--no-map) "
+                "for the pose-only mode, or choose a depth backend");
+  }
+}
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,104 @@
+// The config of `bodyslam infer` (configs/infer.yaml): the root Options of the SLAM frame loop.
+// Sections: pose, depth, scale, fusion, ukf, keyframes, graph (+ graph.loops), map, output, runtime.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "bodyslam/core/options.h"
+#include "bodyslam/core/runtime_options.h"
+#include "bodyslam/depth/depth_backend.h"
+#include "bodyslam/slam/filter/options.h"
+#include "bodyslam/slam/graph/keyframes.h"
+#include "bodyslam/slam/graph/loop_detector.h"
+#include "bodyslam/slam/graph/pose_graph.h"
+#include "bodyslam/slam/map/tsdf_volume.h"
+#include "bodyslam/slam/odometry/scale_estimator.h"
+
+namespace bodyslam::slam {
+
+// Where the relative poses come from (section `pose`).
+struct PoseSourceOptions {
+  // cyclevo: the pose network of `checkpoint`. groundtruth: an oracle for ablations and tests,
+  // built from the sequence's groundtruth.txt: the true relative rotation (optionally perturbed)
+  // and the true translation DIRECTION with a wrong, drifting length, i.e. what a monocular
+  // network gives at best (see groundtruth_* below).
+  std::string source = "cyclevo";
+  // Exported pose file (`bodyslam export`) or training checkpoint (G_AB's encoder + pose tail).
+  std::filesystem::path checkpoint;
+  int batch = 8;  // frame pairs per network call
+
+  // --- source: groundtruth. The translation given to the loop is
+  // u_k = groundtruth_scale * exp(w_k) * (1 + e_k) * L_k * dir_k, with dir_k the true direction
+  // perturbed by groundtruth_direction_noise_deg, L_k = |t_k| (or 1 with direction_only),
+  // w_k a random walk of step groundtruth_scale_drift, e_k ~ N(0, groundtruth_length_noise).
+  double groundtruth_scale = 10.0;  // network units per metre (a deliberately wrong scale)
+  bool groundtruth_direction_only = false;  // drop the true per-frame length (L_k = 1)
+  double groundtruth_length_noise = 0.0;    // relative per-frame length noise (sigma)
+  double groundtruth_scale_drift = 0.0;     // random-walk sigma of log scale per frame
+  double groundtruth_direction_noise_deg = 0.0;
+  double groundtruth_rotation_noise_deg = 0.0;
+  int64_t groundtruth_seed = 0;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+// Section `graph`: keyframe pose graph (PoseGraphOptions' keys inline) and loop detection.
+struct GraphSectionOptions {
+  bool enabled = true;
+  PoseGraphOptions pose_graph;  // keys directly under `graph` (optimize_every, loop_loss, ...)
+  LoopDetectorOptions loops;    // `graph.loops`
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+// Section `map`: TSDF fusion (TsdfOptions' keys inline: voxel_size, truncation, ...).
+struct MapSectionOptions {
+  bool enabled = true;
+  std::string integrate = "keyframes";  // keyframes | all (frames fused into the volume)
+  // After a pose-graph update, frames whose pose moved more than this are re-integrated.
+  double reintegrate_translation = 1e-4;  // metres
+  double reintegrate_rotation_deg = 0.05;
+  int preview_width = 800;  // preview.png width (0 = no preview)
+  TsdfOptions tsdf;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+struct InferOutputOptions {
+  bool write_depth = true;     // OUT/depth/<frame>.png (16-bit) and OUT/intrinsics.yaml
+  double depth_unit_m = 1e-5;  // metres per depth PNG unit (0.655 m fits 16 bits)
+  bool write_cloud = true;     // OUT/cloud.ply
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
+struct InferOptions {
+  PoseSourceOptions pose;
+  depth::DepthOptions depth;
+  ScaleEstimatorOptions scale;
+  // How the translation of M_k is formed: ukf (the scale filter fusing CycleVO's translation with
+  // the metric measurement), measurement (the metric measurement alone where there is one, else
+  // the network translation times the last measured scale), network (the network's translation,
+  // unscaled: pose-only). depth.backend: none forces network.
+  std::string fusion = "ukf";
+  UkfOptions ukf;
+  KeyframeOptions keyframes;
+  GraphSectionOptions graph;
+  MapSectionOptions map;
+  InferOutputOptions output;
+  RuntimeOptions runtime;
+
+  void Visit(bodyslam::OptionVisitor& v);
+  // ConfigError naming the key, e.g. `depth.backend` when it is none while map.enabled.
+  void Check() const;
+  // True in pose-only mode (depth.backend: none): no scale, filter, graph or map.
+  bool PoseOnly() const { return depth.backend == "none"; }
+};
+
+}  // namespace bodyslam::slam

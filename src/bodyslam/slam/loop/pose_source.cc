@@ -1,0 +1,114 @@
+#include "bodyslam/slam/loop/pose_source.h"
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/models/posenet/pose_network.h"
+
+namespace bodyslam::slam {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+// A rotation by a random axis and an angle ~ N(0, sigma) (radians).
+Eigen::Matrix3d RandomSmallRotation(std::mt19937_64& rng, double sigma_rad) {
+  if (sigma_rad <= 0) return Eigen::Matrix3d::Identity();
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::Vector3d w(normal(rng), normal(rng), normal(rng));
+  w *= sigma_rad / std::sqrt(3.0);  // each axis sigma/sqrt(3): |w| has rms sigma
+  const double angle = w.norm();
+  if (angle < 1e-15) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+class CycleVoPoseSource : public PoseSource {
+ public:
+  CycleVoPoseSource(const PoseSourceOptions& options, const std::string& device)
+      : file_(options.checkpoint.string()),
+        estimator_(models::PoseEstimator::Load(options.checkpoint, device)) {}
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&, const std::vector<cv::Mat>& prev,
+                                        const std::vector<cv::Mat>& cur) override {
+    return estimator_.Estimate(prev, cur);
+  }
+  std::string Describe() const override {
+    return Str("CycleVO pose network ", file_, " (crop ", estimator_.input().crop,
+               estimator_.input().resize_shorter > 0
+                   ? Str(", shorter side resized to ", estimator_.input().resize_shorter)
+                   : std::string(),
+               ")");
+  }
+
+ private:
+  std::string file_;
+  models::PoseEstimator estimator_;
+};
+
+class GroundTruthPoseSource : public PoseSource {
+ public:
+  GroundTruthPoseSource(const PoseSourceOptions& options, const io::Sequence& sequence)
+      : options_(options), poses_(GroundTruthOraclePoses(options, sequence.groundtruth())) {}
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& cur_index,
+                                        const std::vector<cv::Mat>&,
+                                        const std::vector<cv::Mat>&) override {
+    std::vector<geometry::Pose3> out;
+    out.reserve(cur_index.size());
+    for (size_t k : cur_index) out.push_back(poses_.at(k));
+    return out;
+  }
+  std::string Describe() const override {
+    return Str("ground-truth oracle (scale ", options_.groundtruth_scale, " units/m",
+               options_.groundtruth_direction_only ? ", direction only" : "", ", length noise ",
+               options_.groundtruth_length_noise, ", scale drift ", options_.groundtruth_scale_drift,
+               ", direction noise ", options_.groundtruth_direction_noise_deg,
+               " deg, rotation noise ", options_.groundtruth_rotation_noise_deg, " deg)");
+  }
+
+ private:
+  PoseSourceOptions options_;
+  std::vector<geometry::Pose3> poses_;
+};
+
+}  // namespace
+
+std::vector<geometry::Pose3> GroundTruthOraclePoses(const PoseSourceOptions& o,
+                                                    const io::Trajectory& gt) {
+  std::vector<geometry::Pose3> out(gt.size(), geometry::Pose3::Identity());
+  std::mt19937_64 rng(static_cast<uint64_t>(o.groundtruth_seed));
+  std::normal_distribution<double> normal(0.0, 1.0);
+  double log_drift = 0.0;
+  Eigen::Vector3d last_dir = Eigen::Vector3d::UnitZ();
+  for (size_t k = 1; k < gt.size(); ++k) {
+    const geometry::Pose3 rel = geometry::RelativePose(gt[k - 1].world_from_cam, gt[k].world_from_cam);
+    const Eigen::Matrix3d R =
+        RandomSmallRotation(rng, o.groundtruth_rotation_noise_deg * kDegToRad) * rel.linear();
+    const Eigen::Vector3d t = rel.translation();
+    const double length = t.norm();
+    Eigen::Vector3d dir = length > 1e-12 ? Eigen::Vector3d(t / length) : last_dir;
+    last_dir = dir;
+    dir = RandomSmallRotation(rng, o.groundtruth_direction_noise_deg * kDegToRad) * dir;
+    log_drift += o.groundtruth_scale_drift * normal(rng);
+    const double jitter = std::max(0.0, 1.0 + o.groundtruth_length_noise * normal(rng));
+    const double L = o.groundtruth_direction_only ? 1.0 : length;
+    out[k] = geometry::Orthonormalize(
+        geometry::MakePose(R, o.groundtruth_scale * std::exp(log_drift) * jitter * L * dir));
+  }
+  return out;
+}
+
+std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
+                                           const io::Sequence& sequence,
+                                           const std::string& device) {
+  if (options.source == "groundtruth") {
+    if (!sequence.has_groundtruth()) {
+      throw ConfigError("pose.source", Str("is groundtruth, but ", sequence.path().string(),
+                                           " has no groundtruth.txt"));
+    }
+    return std::make_unique<GroundTruthPoseSource>(options, sequence);
+  }
+  return std::make_unique<CycleVoPoseSource>(options, device);
+}
+
+}  // namespace bodyslam::slam

@@ -1,0 +1,252 @@
+// The frame loop of `bodyslam infer` on small synthetic sequences with exact ground truth.
+#include <torch/torch.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "bodyslam/core/config.h"
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/file_util.h"
+#include "bodyslam/eval/trajectory_metrics.h"
+#include "bodyslam/io/ply.h"
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/io/trajectory.h"
+#include "bodyslam/sim/synth.h"
+#include "bodyslam/slam/loop/frame_loop.h"
+#include "bodyslam/slam/loop/pose_source.h"
+#include "support/test_support.h"
+#include "tiny_pose_file.h"
+
+namespace bodyslam::slam {
+namespace {
+namespace fs = std::filesystem;
+
+// One 160x128 synthetic colon sequence of 60 frames for the whole suite.
+class FrameLoopTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sequence_ = new fs::path(bodyslam::testing::TempDir("loop_seq"));
+    sim::SynthOptions o;
+    o.frames = 60;
+    o.width = 160;
+    o.height = 128;
+    o.fx = o.fy = 90;
+    o.seed = 3;
+    const sim::SynthSummary s = sim::RenderSynthetic(o, *sequence_);
+    path_length_ = s.path_length_m;
+  }
+  static void TearDownTestSuite() {
+    delete sequence_;
+    sequence_ = nullptr;
+  }
+
+  // The oracle with the failure modes of a monocular network: wrong, drifting scale and noisy
+  // per-frame lengths and directions; metric depth from the sequence.
+  static InferOptions OracleOptions() {
+    InferOptions o;
+    o.pose.source = "groundtruth";
+    o.pose.groundtruth_scale = 10.0;
+    o.pose.groundtruth_length_noise = 0.3;
+    o.pose.groundtruth_scale_drift = 0.03;
+    o.pose.groundtruth_direction_noise_deg = 2.0;
+    o.pose.groundtruth_seed = 1;
+    o.depth.backend = "sequence";
+    o.map.enabled = false;
+    o.output.write_depth = false;
+    o.runtime.threads = 2;
+    return o;
+  }
+
+  static double Ate(const io::Trajectory& est) {
+    const io::Sequence seq = io::Sequence::Open(*sequence_);
+    eval::TrajectoryEvalOptions eo;
+    eo.align = "sim3";
+    return eval::EvaluateTrajectory(seq.groundtruth(), est, eo).ate_stats.rmse;
+  }
+
+  static fs::path* sequence_;
+  static double path_length_;
+};
+fs::path* FrameLoopTest::sequence_ = nullptr;
+double FrameLoopTest::path_length_ = 0;
+
+TEST_F(FrameLoopTest, OracleRecoversMetricScaleAndFusionBeatsEitherInput) {
+  InferOptions fused = OracleOptions();
+  const InferSummary s_fused = RunInfer(fused, *sequence_, bodyslam::testing::TempDir("fused"));
+
+  InferOptions raw = OracleOptions();
+  raw.fusion = "measurement";
+  const InferSummary s_raw = RunInfer(raw, *sequence_, bodyslam::testing::TempDir("raw"));
+
+  InferOptions net = OracleOptions();
+  net.fusion = "network";
+  const InferSummary s_net = RunInfer(net, *sequence_, bodyslam::testing::TempDir("net"));
+
+  const double ate_fused = Ate(s_fused.trajectory), ate_raw = Ate(s_raw.trajectory),
+               ate_net = Ate(s_net.trajectory);
+  std::cout << "path " << path_length_ * 1000 << " mm; Sim3 ATE fused " << ate_fused * 1000
+            << " mm (" << 100 * ate_fused / path_length_ << "% of path), measurement only "
+            << ate_raw * 1000 << " mm, network direction only " << ate_net * 1000 << " mm; "
+            << s_fused.measurements << "/" << s_fused.frames - 1 << " measurements\n";
+  EXPECT_GT(s_fused.measurements, (s_fused.frames - 1) * 3 / 4);
+  EXPECT_LT(ate_fused, 0.01 * path_length_);  // DESIGN.md: within 1% of path length
+  EXPECT_LT(ate_fused, ate_raw);
+  EXPECT_LT(ate_fused, ate_net);
+
+  // Metric scale without alignment: the fused path length matches the true one.
+  double length = 0;
+  for (size_t i = 1; i < s_fused.trajectory.size(); ++i)
+    length += (s_fused.trajectory[i].world_from_cam.translation() -
+               s_fused.trajectory[i - 1].world_from_cam.translation()).norm();
+  EXPECT_NEAR(length / path_length_, 1.0, 0.05);
+}
+
+TEST_F(FrameLoopTest, WritesEveryOutputWellFormed) {
+  InferOptions o = OracleOptions();
+  o.map.enabled = true;
+  o.output.write_depth = true;
+  o.graph.pose_graph.optimize_every = 2;
+  const fs::path out = bodyslam::testing::TempDir("outputs");
+  const InferSummary s = RunInfer(o, *sequence_, out);
+  const io::Sequence seq = io::Sequence::Open(*sequence_);
+
+  // trajectory.txt: one line per frame, first pose identity, the ground truth's timestamps.
+  const io::Trajectory traj = io::ReadTumTrajectory(out / "trajectory.txt");
+  ASSERT_EQ(traj.size(), seq.size());
+  EXPECT_TRUE(traj[0].world_from_cam.matrix().isApprox(Eigen::Matrix4d::Identity(), 1e-12));
+  for (size_t i = 0; i < traj.size(); ++i) EXPECT_DOUBLE_EQ(traj[i].timestamp, seq.Timestamp(i));
+  EXPECT_GT(s.keyframes, 2);
+  EXPECT_GT(s.optimizations, 0);
+
+  // timing.json
+  const auto timing = nlohmann::json::parse(ReadFileToString(out / "timing.json"));
+  EXPECT_EQ(timing.at("frames").get<int>(), 60);
+  EXPECT_GT(timing.at("total_s").get<double>(), 0);
+  EXPECT_GT(timing.at("fps").get<double>(), 0);
+  for (const char* stage : {"pose", "depth", "scale", "ukf", "posegraph", "tsdf", "mesh"}) {
+    ASSERT_TRUE(timing.at("stages").contains(stage)) << stage;
+    EXPECT_GE(timing["stages"][stage].at("ms_per_frame").get<double>(), 0) << stage;
+    EXPECT_GE(timing["stages"][stage].at("total_s").get<double>(), 0) << stage;
+  }
+  EXPECT_GT(timing["stages"]["tsdf"]["total_s"].get<double>(), 0);
+  EXPECT_GT(timing["stages"]["mesh"]["total_s"].get<double>(), 0);
+
+  // Map outputs.
+  const io::Mesh mesh = io::ReadPly(out / "mesh.ply");
+  EXPECT_GT(mesh.triangles.size(), 1000u);
+  EXPECT_EQ(mesh.triangles.size(), s.mesh_triangles);
+  EXPECT_EQ(mesh.colors.size(), mesh.vertices.size());
+  EXPECT_GT(io::ReadPly(out / "cloud.ply").vertices.size(), 1000u);
+  EXPECT_TRUE(fs::file_size(out / "preview.png") > 0);
+
+  // Depth maps, the resolved config and the log.
+  for (size_t i : {size_t{0}, size_t{59}}) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "%06zu.png", i);
+    ASSERT_TRUE(fs::exists(out / "depth" / name)) << name;
+  }
+  EXPECT_TRUE(fs::exists(out / "intrinsics.yaml"));
+  const auto config = LoadOptions<InferOptions>(ConfigSource::FromFile(out / "config.yaml"));
+  EXPECT_EQ(config.pose.source, "groundtruth");
+  EXPECT_TRUE(config.map.enabled);
+  EXPECT_NE(ReadFileToString(out / "log.txt").find("done: 60 frames"), std::string::npos);
+}
+
+TEST_F(FrameLoopTest, PoseOnlyModeWithThePoseNetworkWritesATrajectoryAndNoMap) {
+  const fs::path pose_file = bodyslam::testing::TempDir("posefile") / "tiny_pose.pt";
+  testing::WriteTinyPoseFile(pose_file);
+  InferOptions o;
+  o.pose.source = "cyclevo";
+  o.pose.checkpoint = pose_file;
+  o.pose.batch = 7;  // 59 pairs: 8 full batches and one of 3
+  o.depth.backend = "none";
+  o.map.enabled = false;
+  o.runtime.threads = 2;
+  const fs::path out = bodyslam::testing::TempDir("pose_only");
+  const InferSummary s = RunInfer(o, *sequence_, out);
+  const io::Trajectory traj = io::ReadTumTrajectory(out / "trajectory.txt");
+  ASSERT_EQ(traj.size(), 60u);
+  EXPECT_TRUE(traj[0].world_from_cam.matrix().isApprox(Eigen::Matrix4d::Identity(), 1e-12));
+  EXPECT_FALSE(fs::exists(out / "mesh.ply"));
+  EXPECT_FALSE(fs::exists(out / "cloud.ply"));
+  EXPECT_FALSE(fs::exists(out / "depth"));
+  EXPECT_EQ(s.measurements, 0);
+  EXPECT_NE(ReadFileToString(out / "log.txt").find("UNSCALED"), std::string::npos);
+
+  // The loop composes the network's own relative poses (batched = one by one).
+  const io::Sequence seq = io::Sequence::Open(*sequence_);
+  models::PoseEstimator net = models::PoseEstimator::Load(pose_file);
+  for (size_t k : {size_t{1}, size_t{30}, size_t{59}}) {
+    const geometry::Pose3 expected = net.Estimate(seq.Rgb(k - 1), seq.Rgb(k));
+    const geometry::Pose3 got =
+        geometry::RelativePose(traj[k - 1].world_from_cam, traj[k].world_from_cam);
+    EXPECT_LT((got.translation() - expected.translation()).norm(),
+              1e-5 * (1 + expected.translation().norm())) << "frame " << k;
+    EXPECT_LT(geometry::RotationDistance(got, expected), 1e-5) << "frame " << k;
+  }
+}
+
+TEST_F(FrameLoopTest, ACorruptFrameIsAnErrorNamingIt) {
+  const fs::path copy = bodyslam::testing::TempDir("corrupt_seq");
+  fs::copy(*sequence_, copy, fs::copy_options::recursive);
+  std::ofstream(copy / "rgb" / "000017.png", std::ios::trunc) << "not a png";
+  InferOptions o = OracleOptions();
+  try {
+    RunInfer(o, copy, bodyslam::testing::TempDir("corrupt_out"));
+    FAIL() << "expected an Error";
+  } catch (const UsageError& e) {
+    FAIL() << "a corrupt frame is not a usage error: " << e.what();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rgb/000017.png"), std::string::npos) << e.what();
+  }
+}
+
+TEST(InferOptions, NoDepthWithAMapIsAConfigErrorNamingDepthBackend) {
+  try {
+    LoadOptions<InferOptions>(ConfigSource::FromString(
+        "pose: {source: groundtruth}\ndepth: {backend: none}\n"));
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "depth.backend");
+    EXPECT_NE(std::string(e.what()).find("map.enabled"), std::string::npos) << e.what();
+  }
+  const auto o = LoadOptions<InferOptions>(ConfigSource::FromString(
+      "pose: {source: groundtruth}\ndepth: {backend: none}\nmap: {enabled: false}\n"));
+  EXPECT_TRUE(o.PoseOnly());
+  EXPECT_THROW(LoadOptions<InferOptions>(ConfigSource::FromString("pose: {source: cyclevo}\n")),
+               ConfigError);  // pose.checkpoint required
+}
+
+TEST(InferOptions, TheShippedConfigLoads) {
+  const auto o = LoadOptions<InferOptions>(
+      ConfigSource::FromFile(bodyslam::testing::SourceDir() / "configs" / "infer.yaml"));
+  EXPECT_EQ(o.pose.checkpoint.filename(), "cyclevo_synth.pt");
+  EXPECT_TRUE(o.map.enabled);
+  EXPECT_DOUBLE_EQ(o.map.tsdf.voxel_size, 0.001);
+}
+
+TEST(GroundTruthOracle, IsExactWithoutNoiseUpToItsScale) {
+  io::Trajectory gt(4);
+  for (int i = 0; i < 4; ++i) {
+    gt[i].world_from_cam = geometry::MakePose(
+        Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+        Eigen::Vector3d(0.001 * i, 0, 0.002 * i * i));
+  }
+  PoseSourceOptions o;
+  o.groundtruth_scale = 10;
+  const auto rel = GroundTruthOraclePoses(o, gt);
+  for (int k = 1; k < 4; ++k) {
+    const geometry::Pose3 truth = geometry::RelativePose(gt[k - 1].world_from_cam,
+                                                         gt[k].world_from_cam);
+    EXPECT_LT(geometry::RotationDistance(rel[k], truth), 1e-12);
+    EXPECT_LT((rel[k].translation() - 10 * truth.translation()).norm(), 1e-12);
+  }
+  o.groundtruth_direction_only = true;
+  const auto dir = GroundTruthOraclePoses(o, gt);
+  EXPECT_NEAR(dir[2].translation().norm(), 10.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace bodyslam::slam
