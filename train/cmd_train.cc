@@ -26,12 +26,21 @@ struct TrainArgs {
   std::filesystem::path out;
   bool resume = false;
   bool print_config = false;
+  std::filesystem::path validate;
 };
 
 void RunTrain(const TrainArgs& args) {
   const auto config = LoadOptions<training::CycleVoTrainConfig>(BuildConfigSource(args.config));
   if (args.print_config) {
     std::cout << ToYaml(config);
+    return;
+  }
+  if (!args.validate.empty()) {
+    if (config.data.val.empty())
+      throw ConfigError("data.val", "--validate needs validation sequences (data.val)");
+    for (const auto& line : training::ValidationReport(args.validate, config.data.val,
+                                                       config.runtime.device))
+      std::cout << line << "\n";
     return;
   }
   if (args.out.empty()) throw UsageError("bodyslam train: --out RUN is required");
@@ -72,6 +81,8 @@ void RegisterTrain(CLI::App& app) {
   cmd->add_flag("--resume", args->resume,
                 "Continue from RUN/checkpoints/last.pt (starts fresh, saying so, when absent)");
   cmd->add_flag("--print-config", args->print_config, "Print the resolved config and exit");
+  cmd->add_option("--validate", args->validate,
+                  "Score a pose file or checkpoint on data.val next to trivial baselines, and exit");
   AddConfigOptions(cmd, &args->config);
   cmd->callback([args] { RunTrain(*args); });
 }

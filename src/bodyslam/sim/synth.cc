@@ -278,7 +278,7 @@ class Shader {
   }
 
  private:
-  static constexpr double kNear = 1e-4;              // rays start 0.1 mm in front of the lens
+  static constexpr double kNear = 1e-4;               // rays start 0.1 mm in front of the lens
   static constexpr double kReferenceDistance = 0.01;  // light_intensity is the brightness at 10 mm
   static constexpr double kBumpDelta = 1e-4;          // finite-difference step of the relief, m
   inline static const Eigen::Vector3d kSpecularColour{1.0, 0.96, 0.90};

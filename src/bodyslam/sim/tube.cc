@@ -327,6 +327,14 @@ Eigen::Vector3d TubeScene::Normal(double s, double theta, double time) const {
   return n;
 }
 
+double TubeScene::NextGuess(const Local& l, const Eigen::Vector3d& x) {
+  const Eigen::Vector3d d = x - l.c;
+  const double dc2 = l.dc.squaredNorm();
+  double dg = -dc2 + d.dot(l.ddc);
+  if (dg > -0.25 * dc2) dg = -dc2;  // as in Locate
+  return l.s + std::clamp(-d.dot(l.dc) / dg, -0.01, 0.01);
+}
+
 TubeScene::Local TubeScene::Locate(const Eigen::Vector3d& x, double s_guess, double time) const {
   // Newton on g(s) = (x - c(s)) . c'(s) (zero at the closest centreline point), with the Hermite
   // segment evaluated inline: this is the renderer's innermost loop.
@@ -366,6 +374,9 @@ TubeScene::Local TubeScene::Locate(const Eigen::Vector3d& x, double s_guess, dou
   // First-order update of c, c' to the final s (the error is O(step^2) < 1e-13 m).
   c += step * dc;
   dc += step * ddc;
+  l.c = c;
+  l.dc = dc;
+  l.ddc = ddc;
   const double w = std::clamp((s - s0_) / ds_ - i, 0.0, 1.0);
   const Node& a = nodes_[i];
   const Node& b = nodes_[i + 1];
@@ -452,7 +463,8 @@ bool TubeScene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& 
     }
     step = std::max(step, kMinStep);
     const double z1 = std::min(z_far, z0 + step / dir_len);
-    const Local l1 = Locate(origin + z1 * dir, l0.s, time);
+    const Eigen::Vector3d x1 = origin + z1 * dir;
+    const Local l1 = Locate(x1, l0.s, time);
     if (!l1.valid) return false;
     const double r1 = ImplicitStep(l1);
     const double span = (z1 - z0) * dir_len;

@@ -45,7 +45,13 @@ class TubeScene {
     bool valid = false;
     double s = 0, rho = 0, cos_th = 1, sin_th = 0;
     double f = 0;  // implicit value r - rho (> 0 inside)
+    // The centreline at s (c, c', c''), for predicting s* of a nearby point (NextGuess).
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), dc = Eigen::Vector3d::Zero(),
+                    ddc = Eigen::Vector3d::Zero();
   };
+  // One Newton step of the closest-point search for a point x near l's point, from l's
+  // centreline data (no table lookup): a better start for Locate(x, ...) than l.s itself.
+  static double NextGuess(const Local& l, const Eigen::Vector3d& x);
   // `s_guess` should be near x's closest centreline point (within ~the radius).
   Local Locate(const Eigen::Vector3d& x, double s_guess, double time) const;
 

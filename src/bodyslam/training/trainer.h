@@ -51,6 +51,11 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
 // Scores a pose network file (exported or a training checkpoint) on sequences with ground truth:
 // chains prev_from_cur poses of consecutive frames, Sim(3)-aligns, and returns the mean of the
 // per-sequence ATE / RTE / RRE rmse. `per_sequence` receives one line per sequence when given.
+// The same plus the trivial baselines of ValidationSet::ScoreBaseline, as printable lines.
+std::vector<std::string> ValidationReport(const std::filesystem::path& pose_file,
+                                          const std::vector<std::filesystem::path>& sequences,
+                                          const std::string& device = "cpu");
+
 ValidationScore ValidatePoseFile(const std::filesystem::path& pose_file,
                                  const std::vector<std::filesystem::path>& sequences,
                                  const std::string& device = "cpu",

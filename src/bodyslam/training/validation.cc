@@ -8,6 +8,34 @@
 namespace bodyslam::training {
 namespace fs = std::filesystem;
 
+namespace {
+// Scores one chained estimate against its ground truth and adds it to `score`.
+void Accumulate(const fs::path& path, const io::Trajectory& gt, const io::Trajectory& est,
+                const std::string& label, ValidationScore& score,
+                std::vector<std::string>* per_sequence) {
+  eval::TrajectoryEvalOptions options;
+  options.align = "sim3";
+  const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(gt, est, options);
+  score.ate += r.ate_stats.rmse;
+  score.rte += r.rte_stats.rmse;
+  score.rre_deg += r.rre_stats.rmse;
+  ++score.sequences;
+  if (per_sequence)
+    per_sequence->push_back(Str(path.string(), ": ", label, "ATE ", r.ate_stats.rmse, " RTE ",
+                                r.rte_stats.rmse, " RRE ", r.rre_stats.rmse, " deg (scale ",
+                                r.scale, ")"));
+}
+
+ValidationScore Averaged(ValidationScore score) {
+  if (score.sequences > 0) {
+    score.ate /= score.sequences;
+    score.rte /= score.sequences;
+    score.rre_deg /= score.sequences;
+  }
+  return score;
+}
+}  // namespace
+
 ValidationSet::ValidationSet(const std::vector<fs::path>& sequences,
                              const models::PoseInputSpec& spec)
     : spec_(spec) {
@@ -51,24 +79,34 @@ ValidationScore ValidationSet::Score(const CroppedPoseFn& estimate,
         est[i].world_from_cam = geometry::Orthonormalize(est[i - 1].world_from_cam * poses[k]);
       }
     }
-    eval::TrajectoryEvalOptions options;
-    options.align = "sim3";
-    const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(item.groundtruth, est, options);
-    score.ate += r.ate_stats.rmse;
-    score.rte += r.rte_stats.rmse;
-    score.rre_deg += r.rre_stats.rmse;
-    ++score.sequences;
-    if (per_sequence)
-      per_sequence->push_back(Str(item.path.string(), ": ATE ", r.ate_stats.rmse, " RTE ",
-                                  r.rte_stats.rmse, " RRE ", r.rre_stats.rmse, " deg (scale ",
-                                  r.scale, ")"));
+    Accumulate(item.path, item.groundtruth, est, "", score, per_sequence);
   }
-  if (score.sequences > 0) {
-    score.ate /= score.sequences;
-    score.rte /= score.sequences;
-    score.rre_deg /= score.sequences;
+  return Averaged(score);
+}
+
+ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
+                                             std::vector<std::string>* per_sequence) const {
+  ValidationScore score;
+  for (const Item& item : sequences_) {
+    const io::Trajectory& gt = item.groundtruth;
+    geometry::Pose3 step = geometry::Pose3::Identity();
+    if (name == "first_step") {
+      step = geometry::RelativePose(gt[0].world_from_cam, gt[1].world_from_cam);
+    } else if (name == "straight_line") {
+      double length = 0;
+      for (size_t i = 1; i < gt.size(); ++i)
+        length += (gt[i].world_from_cam.translation() - gt[i - 1].world_from_cam.translation()).norm();
+      step.translation() = Eigen::Vector3d(0, 0, length / (gt.size() - 1));
+    } else {
+      throw Error(Str("unknown baseline '", name, "'"));
+    }
+    io::Trajectory est(gt.size());
+    est[0] = {gt[0].timestamp, geometry::Pose3::Identity()};
+    for (size_t i = 1; i < gt.size(); ++i)
+      est[i] = {gt[i].timestamp, geometry::Orthonormalize(est[i - 1].world_from_cam * step)};
+    Accumulate(item.path, gt, est, name + " ", score, per_sequence);
   }
-  return score;
+  return Averaged(score);
 }
 
 ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs::path>& sequences,
@@ -80,6 +118,30 @@ ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs
         return estimator.EstimateCropped(prev, cur, n);
       },
       per_sequence);
+}
+
+}  // namespace bodyslam::training
+
+namespace bodyslam::training {
+
+std::vector<std::string> ValidationReport(const fs::path& pose_file,
+                                          const std::vector<fs::path>& sequences,
+                                          const std::string& device) {
+  models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
+  ValidationSet set(sequences, estimator.input());
+  std::vector<std::string> lines;
+  auto summary = [&](const std::string& label, const ValidationScore& s) {
+    lines.push_back(Str(label, ": mean Sim3 ATE ", s.ate, "  RTE ", s.rte, "  RRE ", s.rre_deg,
+                        " deg over ", s.sequences, " sequence(s)"));
+  };
+  const ValidationScore net = set.Score(
+      [&](const uint8_t* prev, const uint8_t* cur, int n) {
+        return estimator.EstimateCropped(prev, cur, n);
+      },
+      &lines);
+  summary(pose_file.filename().string(), net);
+  for (const char* baseline : {"first_step", "straight_line"}) summary(baseline, set.ScoreBaseline(baseline, &lines));
+  return lines;
 }
 
 }  // namespace bodyslam::training

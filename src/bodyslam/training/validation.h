@@ -27,6 +27,12 @@ class ValidationSet {
   // (evo's definitions) and returns the mean over sequences of ATE, RTE and RRE rmse.
   ValidationScore Score(const CroppedPoseFn& estimate, std::vector<std::string>* per_sequence = nullptr,
                         int batch = 16) const;
+  // Trivial baselines scored the same way (checkpoints/README.md reports them next to a network):
+  // `first_step`: the first ground-truth relative pose repeated for every frame;
+  // `straight_line`: constant forward motion along the camera's z axis at the mean ground-truth
+  // speed, no rotation. (Zero motion is no baseline under Sim(3) alignment: it degenerates.)
+  ValidationScore ScoreBaseline(const std::string& name,
+                                std::vector<std::string>* per_sequence = nullptr) const;
 
  private:
   struct Item {

@@ -86,8 +86,10 @@ TEST(CycleVOOptions, LoadsFromYaml) {
   EXPECT_THROW(LoadOptions<LossOptions>(ConfigSource::FromString("rotation_loss: euler\n")),
                ConfigError);
   const NetworkOptions net = LoadOptions<NetworkOptions>(
-      ConfigSource::FromString("crop: 64\ndiscriminator:\n  variant: authors\n"));
-  EXPECT_EQ(net.crop, 64);
+      ConfigSource::FromString("residual_blocks: 3\ndiscriminator:\n  variant: authors\n"));
+  EXPECT_EQ(net.residual_blocks, 3);
+  // The crop is data.crop (one key for one value), not a model key.
+  EXPECT_THROW(LoadOptions<NetworkOptions>(ConfigSource::FromString("crop: 64\n")), ConfigError);
   EXPECT_EQ(net.discriminator.variant, "authors");
 }
 

@@ -305,7 +305,7 @@ TEST(UkfOptions, LoadsFromYamlAndChecksValues) {
     EXPECT_EQ(e.key(), "measurement_sigma");
   }
   UkfOptions bad;
-  bad.max_noise_factor = 0.1;
+  bad.max_noise_factor = 0.5 * bad.min_noise_factor;
   EXPECT_THROW(ScaleFilter{bad}, ConfigError);
 }
 

@@ -58,7 +58,9 @@ TEST(ScaleEstimatorSynth, RecoversTheRenderedMotion) {
     }
     const int pairs = static_cast<int>(seq.size()) - 1;
     EXPECT_GE(static_cast<int>(t_rel.size()), pairs - 1) << method << ": too many failures";
-    EXPECT_LT(Median(t_rel), 0.05) << method;
+    // Measured medians 2-4% (orb, sift, rgbd); single rgbd pairs reach 33% (the light moves with
+    // the camera, breaking brightness constancy). 6% leaves room for renderer changes.
+    EXPECT_LT(Median(t_rel), 0.06) << method;
     EXPECT_LT(Median(r_deg), 0.5) << method;
   }
 }

@@ -20,7 +20,6 @@ void DiscriminatorOptions::Check() const {
 }
 
 void NetworkOptions::Visit(OptionVisitor& v) {
-  v.Field("crop", crop, "Side of the square centre crop fed to the networks (pixels).");
   v.Field("encoder_widths", encoder_widths,
           "Encoder channels: after the 7x7 conv, then after each stride-2 conv.");
   v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");

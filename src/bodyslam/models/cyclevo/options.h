@@ -28,7 +28,8 @@ struct DiscriminatorOptions {
 };
 
 struct NetworkOptions {
-  // Side of the square centre crop the networks see (pixels). Must be divisible by
+  // Side of the square centre crop the networks see (pixels). Not a config key: the trainer sets
+  // it from data.crop, a pose file stores it, so one value has one key. Must be divisible by
   // 2^(len(encoder_widths) - 1) so the decoder restores the input size exactly.
   int crop = 128;
   // Encoder channels: the first after the 7x7 conv, then one stride-2 3x3 conv per further entry.

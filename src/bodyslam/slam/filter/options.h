@@ -28,21 +28,27 @@ struct UkfOptions {
 
   // Process noise Q on the predicted translation (F6), per axis:
   // sigma_t = translation_sigma_rel * |t_pred| + translation_sigma_abs (metres). The relative
-  // part models CycleVO's direction and length errors, the absolute part keeps Q > 0 at rest.
+  // part models CycleVO's direction and length errors (0.15 ~ 8.6 degrees of direction error: a
+  // cautious default; measure CycleVO's error on synthetic sequences and set it from that), the
+  // absolute part keeps Q > 0 at rest.
   double translation_sigma_rel = 0.15;
   double translation_sigma_abs = 1e-4;
   // Random-walk standard deviation of log s per frame (`scale` model, F5).
   double log_scale_sigma = 0.02;
 
   // Measurement noise R (F7): per-axis standard deviation (metres) of a measurement of nominal
-  // quality (reference_inliers inliers at reference_rmse_px reprojection RMSE).
-  double measurement_sigma = 5e-4;
+  // quality (reference_inliers inliers at reference_rmse_px reprojection RMSE). Measured on a
+  // 40-frame `bodyslam synth` sequence (seed 11, 2.5 mm per frame, exact depth): ORB PnP per-axis
+  // error 0.083 mm at 212 inliers / 1.0 px (F8 gives 0.14 mm), SIFT 0.019 mm at 343 / 0.6 px
+  // (F8: 0.09 mm), rgbd 0.33 mm (F8: 0.14 mm, an underestimate: the ORB-based score does not see
+  // the dense method's photometric errors under the moving light).
+  double measurement_sigma = 2e-4;
   // Scale R with the measurement's quality (F8); false = R fixed at measurement_sigma^2 I.
   bool quality_scaling = true;
   double reference_inliers = 100;
   double reference_rmse_px = 1.0;
   // Clamp of the quality factor of R (F8).
-  double min_noise_factor = 0.25;
+  double min_noise_factor = 0.01;
   double max_noise_factor = 100.0;
 
   // Innovation gate: a measurement whose normalised innovation squared (chi-square, 3 dof)

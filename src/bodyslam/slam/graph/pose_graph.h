@@ -38,8 +38,12 @@ struct PoseGraphOptions {
   int max_iterations = 100;          // Levenberg-Marquardt iterations
   std::string loop_loss = "cauchy";  // robust loss on loop edges: none | huber | cauchy
   // Scale of the loop loss in standard deviations of the loop-vs-chain discrepancy (see above).
+  // Large by default: odometry covariances rarely account for systematic drift (monocular scale
+  // drift), and a verified loop that closes such drift must keep its pull.
   double loop_loss_scale = 20.0;
-  // Chi-square (6 dof) gate of a loop against the odometry chain; 22.46 = 99.9%. 0 = no gate.
+  // Chi-square (6 dof) gate of a loop against the odometry chain (22.46 would be 99.9% for
+  // calibrated covariances). Lenient for the same reason: in the tests a genuine loop closing a
+  // 3%-per-step drift has chi2 133, a loop to a place 10 cm away 30000. 0 = no gate.
   double loop_gate_chi2 = 200;
   int optimize_every = 10;  // the frame loop optimises every this many keyframes
   // Per-frame rotation standard deviation (degrees) of the odometry (CycleVO's rotation), for the

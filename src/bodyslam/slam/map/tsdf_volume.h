@@ -28,7 +28,10 @@
 // integrated with. Exact up to float rounding while no voxel's weight has been capped by
 // max_weight (0 = no cap, the default, for that reason). Voxels whose weight returns to 0 are
 // reset, and blocks left with no observed voxel are freed, so Deintegrate(Integrate(x)) restores
-// the previous volume, block count included.
+// the previous volume, block count included. When x is not the last frame, the result equals
+// fusing the other frames alone except where a later frame also updated voxels of blocks that
+// only x had allocated: those keep that frame's own observations (as they would in any sparse
+// volume fused in a different order; almost all are free-space values of 1).
 //
 // Camera model: pinhole (fx, fy, cx, cy); Intrinsics::distortion is ignored, so pass undistorted
 // frames. Pixel centres at integer coordinates; each voxel reads its nearest pixel.
