@@ -117,8 +117,8 @@ TEST(DepthOptions, NetworkBackendsNeedWeights) {
   EXPECT_THROW(Options("depth: {backend: sequence, torchscript: {mean: [0, 0]}}"), ConfigError);
 }
 
-// A scripted "depth network": depth = a + b * green (per pixel), at the input's resolution or
-// average-pooled by 2 (then resized back by the backend).
+// A scripted "depth network": depth = a + b * green (per pixel), at the input resolution or
+// subsampled by 2 (then resized back by the backend).
 fs::path SaveScriptedModule(const std::string& name, const std::string& body) {
   torch::jit::Module m(name);
   m.define(body);
@@ -151,7 +151,7 @@ TEST(TorchScriptBackend, ResizesInputAndOutputAndScalesUnits) {
   const fs::path file = SaveScriptedModule("HalfNet", R"(
 def forward(self, x):
     assert x.size(2) == 16 and x.size(3) == 24
-    y = torch.nn.functional.avg_pool2d(x, 2)
+    y = x[:, :, ::2, ::2]
     return (100.0 + 10.0 * y[:, 1])
 )");
   auto backend = MakeDepthBackend(

@@ -1,4 +1,5 @@
 #include "bodyslam/training/trainer.h"
+#include "bodyslam/training/ablation.h"
 
 #include <torch/torch.h>
 
@@ -211,6 +212,41 @@ TEST(Export, CheckpointOfAnotherArchitectureListsMismatches) {
     EXPECT_NE(what.find("last.pt"), std::string::npos) << what;
     EXPECT_NE(what.find("mismatch G_AB.pose_tail.hidden.weight"), std::string::npos) << what;
   }
+}
+
+TEST(Ablate, ParsesSweeps) {
+  const auto [key, values] = ParseSweep("data.train=[a,b],[c],d");
+  EXPECT_EQ(key, "data.train");
+  EXPECT_EQ(values, (std::vector<std::string>{"[a,b]", "[c]", "d"}));
+  EXPECT_THROW(ParseSweep("loss.lambda2"), UsageError);
+  EXPECT_THROW(ParseSweep("loss.lambda2=0,,1"), UsageError);
+}
+
+TEST(Ablate, TinySweepWritesAReportWithBothSettingsAndTests) {
+  const fs::path dir = testing::TempDir();
+  CycleVoTrainConfig c = TinyConfig();
+  c.train.steps = 2;
+  c.train.sample_every = 0;
+  WriteFileAtomic(dir / "tiny.yaml", ToYaml(c));
+  AblationRequest request;
+  request.config = dir / "tiny.yaml";
+  request.sweeps = {"loss.lambda2=0,1"};
+  request.seeds = 2;
+  request.out = dir / "abl";
+  const AblationSummary s = RunAblation(request);
+  ASSERT_EQ(s.settings.size(), 2u);
+  EXPECT_EQ(s.runs.size(), 4u);
+  EXPECT_TRUE(fs::exists(dir / "abl" / "loss.lambda2=0" / "seed_1" / "best.pt"));
+  const std::string html = ReadFileToString(s.report);
+  EXPECT_NE(html.find("loss.lambda2=0"), std::string::npos);
+  EXPECT_NE(html.find("loss.lambda2=1"), std::string::npos);
+  const std::string json = ReadFileToString(dir / "abl" / "summary.json");
+  EXPECT_NE(json.find("p"), std::string::npos);
+  EXPECT_NE(json.find("welch"), std::string::npos) << json.substr(0, 2000);
+  // A second call reuses the finished runs.
+  const auto before = fs::last_write_time(dir / "abl" / "loss.lambda2=1" / "seed_0" / "best.pt");
+  RunAblation(request);
+  EXPECT_EQ(before, fs::last_write_time(dir / "abl" / "loss.lambda2=1" / "seed_0" / "best.pt"));
 }
 
 }  // namespace

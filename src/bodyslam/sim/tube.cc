@@ -464,7 +464,7 @@ bool TubeScene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& 
     step = std::max(step, kMinStep);
     const double z1 = std::min(z_far, z0 + step / dir_len);
     const Eigen::Vector3d x1 = origin + z1 * dir;
-    const Local l1 = Locate(x1, l0.s, time);
+    const Local l1 = Locate(x1, NextGuess(l0, x1), time);
     if (!l1.valid) return false;
     const double r1 = ImplicitStep(l1);
     const double span = (z1 - z0) * dir_len;

@@ -10,12 +10,9 @@ namespace fs = std::filesystem;
 
 namespace {
 // Scores one chained estimate against its ground truth and adds it to `score`.
-void Accumulate(const fs::path& path, const io::Trajectory& gt, const io::Trajectory& est,
+void Accumulate(const fs::path& path, const eval::TrajectoryEvalResult& r,
                 const std::string& label, ValidationScore& score,
                 std::vector<std::string>* per_sequence) {
-  eval::TrajectoryEvalOptions options;
-  options.align = "sim3";
-  const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(gt, est, options);
   score.ate += r.ate_stats.rmse;
   score.rte += r.rte_stats.rmse;
   score.rre_deg += r.rre_stats.rmse;
@@ -62,25 +59,43 @@ ValidationSet::ValidationSet(const std::vector<fs::path>& sequences,
   }
 }
 
-ValidationScore ValidationSet::Score(const CroppedPoseFn& estimate,
-                                     std::vector<std::string>* per_sequence, int batch) const {
-  ValidationScore score;
+namespace {
+io::Trajectory Chain(const io::Trajectory& gt, const std::vector<geometry::Pose3>& steps) {
+  io::Trajectory est(gt.size());
+  est[0] = {gt[0].timestamp, geometry::Pose3::Identity()};
+  for (size_t i = 1; i < gt.size(); ++i)
+    est[i] = {gt[i].timestamp, geometry::Orthonormalize(est[i - 1].world_from_cam * steps[i - 1])};
+  return est;
+}
+}  // namespace
+
+std::vector<eval::TrajectoryEvalResult> ValidationSet::Evaluate(const CroppedPoseFn& estimate,
+                                                                std::vector<fs::path>* paths,
+                                                                int batch) const {
   const size_t bytes = static_cast<size_t>(spec_.crop) * spec_.crop * 3;
+  std::vector<eval::TrajectoryEvalResult> results;
   for (const Item& item : sequences_) {
-    io::Trajectory est(item.frames);
-    est[0] = {item.groundtruth[0].timestamp, geometry::Pose3::Identity()};
+    std::vector<geometry::Pose3> steps;
     for (size_t start = 0; start + 1 < item.frames; start += batch) {
       const int n = static_cast<int>(std::min<size_t>(batch, item.frames - 1 - start));
       const auto poses = estimate(item.crops.data() + start * bytes,
                                   item.crops.data() + (start + 1) * bytes, n);
-      for (int k = 0; k < n; ++k) {
-        const size_t i = start + k + 1;
-        est[i].timestamp = item.groundtruth[i].timestamp;
-        est[i].world_from_cam = geometry::Orthonormalize(est[i - 1].world_from_cam * poses[k]);
-      }
+      steps.insert(steps.end(), poses.begin(), poses.end());
     }
-    Accumulate(item.path, item.groundtruth, est, "", score, per_sequence);
+    eval::TrajectoryEvalOptions options;
+    options.align = "sim3";
+    results.push_back(eval::EvaluateTrajectory(item.groundtruth, Chain(item.groundtruth, steps), options));
+    if (paths) paths->push_back(item.path);
   }
+  return results;
+}
+
+ValidationScore ValidationSet::Score(const CroppedPoseFn& estimate,
+                                     std::vector<std::string>* per_sequence, int batch) const {
+  ValidationScore score;
+  std::vector<fs::path> paths;
+  const auto results = Evaluate(estimate, &paths, batch);
+  for (size_t i = 0; i < results.size(); ++i) Accumulate(paths[i], results[i], "", score, per_sequence);
   return Averaged(score);
 }
 
@@ -100,11 +115,11 @@ ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
     } else {
       throw Error(Str("unknown baseline '", name, "'"));
     }
-    io::Trajectory est(gt.size());
-    est[0] = {gt[0].timestamp, geometry::Pose3::Identity()};
-    for (size_t i = 1; i < gt.size(); ++i)
-      est[i] = {gt[i].timestamp, geometry::Orthonormalize(est[i - 1].world_from_cam * step)};
-    Accumulate(item.path, gt, est, name + " ", score, per_sequence);
+    eval::TrajectoryEvalOptions options;
+    options.align = "sim3";
+    const std::vector<geometry::Pose3> steps(gt.size() - 1, step);
+    Accumulate(item.path, eval::EvaluateTrajectory(gt, Chain(gt, steps), options), name + " ",
+               score, per_sequence);
   }
   return Averaged(score);
 }

@@ -86,6 +86,10 @@ class FrameLoop {
 
  private:
   void ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_from_cur_net);
+  // Keyframes, graph and map for frame k whose pose world_from_cam_[k] is set.
+  void PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
+                const Eigen::Matrix3d& t_cov);
+  void FlushPending(double ratio);
   void Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
   void Optimize(const char* why);
   void Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
@@ -122,6 +126,15 @@ class FrameLoop {
   PreparedFrame prev_prepared_;
   cv::Mat prev_depth_;
   double last_measured_scale_ = 1.0;
+  bool have_measured_scale_ = false;
+  // Frames composed before the scale was initialised (see ProcessFrame).
+  struct PendingFrame {
+    size_t frame;
+    cv::Mat bgr, depth;
+    Pose3 M;
+    Eigen::Matrix3d t_cov;
+  };
+  std::vector<PendingFrame> pending_;
   size_t processed_ = 0;  // the frame being processed (poses 0..processed_ exist)
 };
 
@@ -147,6 +160,7 @@ InferSummary FrameLoop::Run() {
                                                   : fusion_,
               "; scale measurements: ", o_.scale.method);
     estimator_.emplace(o_.scale, seq_.intrinsics());
+    last_measured_scale_ = o_.ukf.initial_scale;
     if (fusion_ == "ukf") filter_.emplace(o_.ukf);
     use_graph_ = o_.graph.enabled;
     if (use_graph_ && o_.graph.loops.enabled) loops_.emplace(o_.graph.loops, seq_.intrinsics());
@@ -217,6 +231,11 @@ InferSummary FrameLoop::Run() {
     prev_bgr = cur.back();
   }
   bar.Finish();
+  if (!pending_.empty()) {
+    log::Warn("no frame gave a scale measurement: the trajectory's translations are the pose "
+              "source's times ukf.initial_scale (", o_.ukf.initial_scale, ")");
+    FlushPending(1.0);
+  }
 
   // Final optimisation of what the periodic ones left over.
   if (use_graph_ && (keyframes_since_opt_ > 0 || loop_since_opt_)) Optimize("end of sequence");
@@ -287,7 +306,6 @@ InferSummary FrameLoop::Run() {
 }
 
 void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_from_cur_net) {
-  processed_ = k;
   // Depth.
   cv::Mat depth;
   if (!pose_only_) {
@@ -305,6 +323,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
 
   // Scale measurement and translation.
   Eigen::Matrix3d t_cov = Eigen::Matrix3d::Zero();
+  Pose3 M = Pose3::Identity();
   if (k > 0) {
     const Eigen::Vector3d u = prev_from_cur_net.translation();
     std::optional<Measurement> z;
@@ -336,7 +355,10 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
       } else if (fusion_ == "measurement") {
         if (z) {
           t_k = z->t_metric_prev_from_cur;
-          if (u.norm() > o_.ukf.min_translation_norm) last_measured_scale_ = t_k.norm() / u.norm();
+          if (u.norm() > o_.ukf.min_translation_norm) {
+            last_measured_scale_ = t_k.norm() / u.norm();
+            have_measured_scale_ = true;
+          }
           t_cov = IsotropicCovariance(o_.ukf.measurement_sigma);
         } else {
           t_k = last_measured_scale_ * u;
@@ -346,15 +368,54 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
         t_cov = IsotropicCovariance(sig_rel * t_k.norm() + sig_abs);
       }
     }
-    const Pose3 M = geometry::MakePose(prev_from_cur_net.linear(), t_k);
-    world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
-    if (use_keyframes_) {
-      edge_acc_.Add(M, StepCovariance(t_cov, o_.graph.pose_graph.odometry_rotation_sigma_deg *
-                                                 kDegToRad));
-    }
+    log::Debug(seq_.FrameName(k), ": u ", u.transpose(), " | z ",
+               z ? Str(z->t_metric_prev_from_cur.transpose(), " (", z->inliers, " inliers)")
+                 : std::string("none"),
+               " | t ", t_k.transpose());
+    M = geometry::MakePose(prev_from_cur_net.linear(), t_k);
   } else if (estimator_) {
     StageTimer::Scoped t(timer_, "scale");
     prev_prepared_ = estimator_->Prepare(bgr, depth);
+  }
+
+  // Scale initialisation: until the first measurement has set the scale, frames are composed
+  // with ukf.initial_scale and held back; then their translations are rescaled (exact: every
+  // position scales with them) and they go through keyframes, graph and map in order.
+  const bool ready = fusion_ == "network" || (fusion_ == "ukf" && filter_->state().scale_initialized) ||
+                     (fusion_ == "measurement" && have_measured_scale_);
+  if (!ready) {
+    if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
+    pending_.push_back({k, bgr, depth, M, t_cov});
+    return;
+  }
+  if (!pending_.empty()) {
+    const double scale = fusion_ == "ukf" ? filter_->state().scale : last_measured_scale_;
+    FlushPending(scale / o_.ukf.initial_scale);
+  }
+  if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
+  PostPose(k, bgr, depth, M, t_cov);
+}
+
+void FrameLoop::FlushPending(double ratio) {
+  if (pending_.empty()) return;
+  log::Info("scale: the first ", pending_.size(),
+            " frame(s), composed before the first scale measurement, rescaled by ", ratio);
+  for (PendingFrame& p : pending_) {
+    p.M.translation() *= ratio;
+    p.t_cov *= ratio * ratio;
+    if (p.frame > 0)
+      world_from_cam_[p.frame] = geometry::Orthonormalize(world_from_cam_[p.frame - 1] * p.M);
+    PostPose(p.frame, p.bgr, p.depth, p.M, p.t_cov);
+  }
+  pending_.clear();
+}
+
+void FrameLoop::PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
+                         const Eigen::Matrix3d& t_cov) {
+  processed_ = k;
+  if (k > 0 && use_keyframes_) {
+    edge_acc_.Add(M, StepCovariance(t_cov, o_.graph.pose_graph.odometry_rotation_sigma_deg *
+                                               kDegToRad));
   }
 
   // Keyframes, pose graph, anchors.
