@@ -118,8 +118,16 @@ ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
     eval::TrajectoryEvalOptions options;
     options.align = "sim3";
     const std::vector<geometry::Pose3> steps(gt.size() - 1, step);
-    Accumulate(item.path, eval::EvaluateTrajectory(gt, Chain(gt, steps), options), name + " ",
-               score, per_sequence);
+    io::Trajectory est = Chain(gt, steps);
+    if (name == "straight_line") {
+      // A straight line is collinear: Sim(3)/SE(3) alignment is degenerate (the rotation about the
+      // line is undetermined; evo refuses it too). It moves at the true mean speed, so it is
+      // scored unaligned, starting from the first ground-truth pose.
+      options.align = "none";
+      for (auto& pose : est) pose.world_from_cam = gt[0].world_from_cam * pose.world_from_cam;
+    }
+    Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options), name + " ", score,
+               per_sequence);
   }
   return Averaged(score);
 }
@@ -146,7 +154,7 @@ std::vector<std::string> ValidationReport(const fs::path& pose_file,
   ValidationSet set(sequences, estimator.input());
   std::vector<std::string> lines;
   auto summary = [&](const std::string& label, const ValidationScore& s) {
-    lines.push_back(Str(label, ": mean Sim3 ATE ", s.ate, "  RTE ", s.rte, "  RRE ", s.rre_deg,
+    lines.push_back(Str(label, ": mean ATE ", s.ate, "  RTE ", s.rte, "  RRE ", s.rre_deg,
                         " deg over ", s.sequences, " sequence(s)"));
   };
   const ValidationScore net = set.Score(

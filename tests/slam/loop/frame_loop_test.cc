@@ -1,6 +1,8 @@
 // The frame loop of `bodyslam infer` on small synthetic sequences with exact ground truth.
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -37,11 +39,11 @@ class FrameLoopTest : public ::testing::Test {
     o.seed = 3;
     sequence_ = new fs::path(fs::path(BODYSLAM_BINARY_DIR) / "test_data" / "loop_seq_160x128_s3");
     if (!fs::exists(*sequence_ / "intrinsics.yaml")) {
-      const fs::path tmp = bodyslam::testing::TempDir("loop_seq");
+      const fs::path tmp = sequence_->string() + ".tmp." + std::to_string(::getpid());
       sim::RenderSynthetic(o, tmp);
-      fs::create_directories(sequence_->parent_path());
       std::error_code ec;
       fs::rename(tmp, *sequence_, ec);  // fails harmlessly when another process won the race
+      if (ec) fs::remove_all(tmp);
       if (ec && !fs::exists(*sequence_ / "intrinsics.yaml")) FAIL() << ec.message();
     }
     const io::Sequence seq = io::Sequence::Open(*sequence_);
