@@ -31,6 +31,10 @@ bodyslam_install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# ccache: hit across clones in other folders, and cache the precompiled-header builds too.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$BODYSLAM_ROOT}"
+export CCACHE_SLOPPINESS="${CCACHE_SLOPPINESS:-pch_defines,time_macros,include_file_mtime,include_file_ctime}"
+
 bodyslam_build() {
   local build_dir="$1"; shift
   local jobs
