@@ -28,6 +28,9 @@ graph:
   optimize_every: 10     # keyframes between pose-graph optimisations
   loops:
     enabled: true
+    # Search revisits only among keyframes within this distance (by the current estimates):
+    # appearance-only search over all keyframes costs ~130 ms per frame at 150 frames (320x256).
+    max_search_distance: 0.05
 map:
   enabled: true          # false = trajectory only (--no-map)
   voxel_size: 0.001      # 1 mm

@@ -143,8 +143,8 @@ InferSummary FrameLoop::Run() {
   const size_t n = seq_.size();
   if (n == 0) throw Error(Str(seq_.path().string(), ": the sequence has no frames"));
   const std::string device = o_.runtime.device;
+  depth_ = depth::MakeDepthBackend(o_.depth, seq_, device);  // config errors before loading nets
   pose_source_ = MakePoseSource(o_.pose, seq_, device);
-  depth_ = depth::MakeDepthBackend(o_.depth, seq_, device);
   pose_only_ = !depth_->gives_depth();
   fusion_ = pose_only_ ? "network" : o_.fusion;
   log::Info("infer: ", seq_.path().string(), " (", n, " frames, ", seq_.intrinsics().width, "x",
