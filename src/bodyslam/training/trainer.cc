@@ -23,7 +23,7 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/training/pair_dataset.h"
-#include "bodyslam/training/torch_runtime.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/validation.h"
 
 namespace bodyslam::training {
@@ -288,8 +288,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   const fs::path samples_dir = run / "samples";
   EnsureDirectory(ckpt_dir);
   EnsureDirectory(samples_dir);
-  ApplyTorchRuntime(config.runtime);
-  const torch::Device device = ResolveDevice(config.runtime.device);
+  models::ApplyTorchRuntime(config.runtime);
+  const torch::Device device = models::ResolveDevice(config.runtime.device);
   const TrainOptions& t = config.train;
 
   TrainSummary summary;

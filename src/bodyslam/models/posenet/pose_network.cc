@@ -7,6 +7,7 @@
 #include "bodyslam/core/log.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::models {
 namespace fs = std::filesystem;
@@ -30,15 +31,6 @@ struct NetworkDoc {
   void Visit(OptionVisitor& v) { v.Section("model", model); }
   void Check() const { CheckSection("model", model); }
 };
-
-torch::Device ParseDevice(const std::string& device) {
-  if (device == "cuda") {
-    if (!torch::cuda::is_available())
-      throw UsageError("runtime.device: cuda requested, but this LibTorch build has no CUDA device");
-    return torch::Device(torch::kCUDA);
-  }
-  return torch::Device(torch::kCPU);
-}
 
 geometry::Pose3 ToPose(const torch::Tensor& M) {  // M [4, 4] double on CPU
   geometry::Pose3 pose = geometry::Pose3::Identity();
@@ -100,7 +92,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
   doc.model.crop = impl.spec.crop;
   impl.net = PoseNet(doc.model);
   LoadModuleState(archive, prefix, *impl.net, file, ignore);
-  impl.device = ParseDevice(device);
+  impl.device = ResolveDevice(device);
   impl.net->to(impl.device);
   impl.net->eval();
   return estimator;

@@ -1,9 +1,9 @@
 # slam/loop: the frame loop of `bodyslam infer` (bodyslam_slam, the target infer/cmd_infer.cc
 # needs). Torch only through the pose network and the depth backends (and ApplyTorchRuntime of
-# training/torch_runtime.h, linked from bodyslam_training until it moves down).
+# models/posenet/torch_runtime.h).
 bodyslam_add_library(slam
   SOURCES infer_options.cc pose_source.cc frame_loop.cc
   DEPS bodyslam::slam_map bodyslam::slam_filter bodyslam::slam_odometry bodyslam::slam_graph
-       bodyslam::depth bodyslam::posenet bodyslam::training bodyslam::io bodyslam::core
+       bodyslam::depth bodyslam::posenet bodyslam::io bodyslam::core
        nlohmann_json::nlohmann_json ${OpenCV_LIBS}
   TORCH)

@@ -28,7 +28,7 @@
 #include "bodyslam/slam/map/preview.h"
 #include "bodyslam/slam/map/tsdf_volume.h"
 #include "bodyslam/slam/odometry/scale_estimator.h"
-#include "bodyslam/training/torch_runtime.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::slam {
 namespace fs = std::filesystem;
@@ -540,7 +540,7 @@ InferSummary RunInfer(const InferOptions& options, const fs::path& sequence, con
   options.Check();
   EnsureDirectory(out);
   LogFileGuard log_file(out / "log.txt");
-  training::ApplyTorchRuntime(options.runtime);
+  models::ApplyTorchRuntime(options.runtime);
   WriteResolvedConfig(out, options);
   FrameLoop loop(options, sequence, out, intrinsics);
   return loop.Run();

@@ -5,11 +5,11 @@
 
 #include "bodyslam/core/runtime_options.h"
 
-namespace bodyslam::training {
+namespace bodyslam::models {
 
 // Log level, OpenCV threads and torch::set_num_threads (Debian's LibTorch starts with 1 thread).
 void ApplyTorchRuntime(const RuntimeOptions& options);
 // "cpu" or "cuda"; UsageError naming runtime.device when CUDA is requested but absent.
 torch::Device ResolveDevice(const std::string& device);
 
-}  // namespace bodyslam::training
+}  // namespace bodyslam::models

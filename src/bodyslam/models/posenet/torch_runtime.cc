@@ -1,9 +1,9 @@
-#include "bodyslam/training/torch_runtime.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
 
-namespace bodyslam::training {
+namespace bodyslam::models {
 
 void ApplyTorchRuntime(const RuntimeOptions& options) {
   ApplyRuntimeBasics(options);
@@ -24,4 +24,4 @@ torch::Device ResolveDevice(const std::string& device) {
   return torch::Device(torch::kCPU);
 }
 
-}  // namespace bodyslam::training
+}  // namespace bodyslam::models
