@@ -14,27 +14,12 @@
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
+#include "bodyslam/core/seed.h"
 #include "bodyslam/io/sequence.h"
 #include "bodyslam/models/posenet/frame_input.h"
 
 namespace bodyslam::training {
 namespace fs = std::filesystem;
-
-namespace {
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-uint64_t MixSeed(uint64_t seed, int64_t a, int64_t b) {
-  return SplitMix64(SplitMix64(SplitMix64(seed) ^ static_cast<uint64_t>(a)) ^
-                    static_cast<uint64_t>(b));
-}
-
-}  // namespace
 
 // Frame readers are stateful (videos decode forward), so each thread borrows its own set.
 struct PairDataset::Impl {

@@ -16,12 +16,14 @@
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/file_util.h"
 #include "bodyslam/core/log.h"
+#include "bodyslam/core/seed.h"
 #include "bodyslam/core/timer.h"
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/models/cyclevo/losses.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
+#include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/training/pair_dataset.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/validation.h"
@@ -33,12 +35,6 @@ using cyclevo::Generator;
 
 namespace {
 
-uint64_t Mix(uint64_t a, uint64_t b) {
-  uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull);
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // CycleGAN's ImagePool: with probability 1/2 a generated image is swapped for a stored older one.
 // Its random draws are seeded by (seed, step), so it has no RNG state to checkpoint; its contents
@@ -184,15 +180,6 @@ struct TrainState {
   }
 };
 
-torch::Tensor ToImageTensor(const uint8_t* rgb, int n, int h, int w, const torch::Device& device) {
-  return torch::from_blob(const_cast<uint8_t*>(rgb), {n, h, w, 3}, torch::kUInt8)
-      .to(device)
-      .permute({0, 3, 1, 2})
-      .to(torch::kFloat32)
-      .div(127.5)
-      .sub(1.0)
-      .contiguous();
-}
 
 // [3, H, W] in [-1, 1] -> BGR CV_8UC3.
 cv::Mat ToBgr(const torch::Tensor& image) {
@@ -357,18 +344,9 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     } else {
       torch::NoGradGuard no_grad;
       const ValidationScore score = validation.Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
-        const torch::Tensor a = ToImageTensor(prev, n, spec.crop, spec.crop, device);
-        const torch::Tensor b = ToImageTensor(cur, n, spec.crop, spec.crop, device);
-        const torch::Tensor M = state.g_ab->Pose(a, b).M.to(torch::kCPU, torch::kFloat64).contiguous();
-        const auto m = M.accessor<double, 3>();
-        std::vector<geometry::Pose3> poses;
-        for (int i = 0; i < n; ++i) {
-          Eigen::Matrix4d matrix;
-          for (int r = 0; r < 4; ++r)
-            for (int c = 0; c < 4; ++c) matrix(r, c) = m[i][r][c];
-          poses.push_back(geometry::Orthonormalize(geometry::Pose3(matrix)));
-        }
-        return poses;
+        const torch::Tensor a = models::CropsToTensor(prev, n, spec.crop, spec.crop, device);
+        const torch::Tensor b = models::CropsToTensor(cur, n, spec.crop, spec.crop, device);
+        return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
       });
       summary.has_validation = true;
       summary.last_validation = score;
@@ -404,8 +382,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       break;
     }
     const PairBatch batch = loader.Next();
-    f1 = ToImageTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width, device);
-    f2 = ToImageTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width, device);
+    f1 = models::CropsToTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width, device);
+    f2 = models::CropsToTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width, device);
     const double lr =
         t.decay_start >= 0 && state.step >= t.decay_start
             ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) / (t.steps - t.decay_start))
@@ -428,7 +406,7 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     if (finite) {
       state.opt_d_a->zero_grad();
       state.opt_d_b->zero_grad();
-      const uint64_t pool_seed = Mix(static_cast<uint64_t>(t.seed), static_cast<uint64_t>(state.step));
+      const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001);
       const torch::Tensor fake2 = state.pool_b.Query(g.fake2.detach(), pool_seed);
       const torch::Tensor fake1 = state.pool_a.Query(g.fake1.detach(), pool_seed ^ 1);
       loss_d_b = cyclevo::DiscriminatorLoss(state.d_b->forward(f2), state.d_b->forward(fake2));

@@ -7,6 +7,7 @@
 #include "bodyslam/core/log.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::models {
@@ -32,19 +33,6 @@ struct NetworkDoc {
   void Check() const { CheckSection("model", model); }
 };
 
-geometry::Pose3 ToPose(const torch::Tensor& M) {  // M [4, 4] double on CPU
-  geometry::Pose3 pose = geometry::Pose3::Identity();
-  auto a = M.accessor<double, 2>();
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) R(r, c) = a[r][c];
-    t(r) = a[r][3];
-  }
-  pose.linear() = R;
-  pose.translation() = t;
-  return pose;
-}
 
 }  // namespace
 
@@ -102,21 +90,11 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
                                                             const uint8_t* cur_rgb, int count) {
   const int crop = impl_->spec.crop;
   c10::InferenceMode guard;
-  auto to_tensor = [&](const uint8_t* data) {
-    return torch::from_blob(const_cast<uint8_t*>(data), {count, crop, crop, 3}, torch::kUInt8)
-        .to(impl_->device)
-        .permute({0, 3, 1, 2})
-        .to(torch::kFloat32)
-        .div_(127.5)
-        .sub_(1.0);
-  };
-  const torch::Tensor pair = torch::cat({to_tensor(prev_rgb), to_tensor(cur_rgb)}, 1);
-  const cyclevo::RelativePose pose = impl_->net->pose_tail(impl_->net->encoder(pair));
-  const torch::Tensor M = pose.M.to(torch::kCPU, torch::kFloat64).contiguous();
-  std::vector<geometry::Pose3> out;
-  out.reserve(count);
-  for (int i = 0; i < count; ++i) out.push_back(geometry::Orthonormalize(ToPose(M[i])));
-  return out;
+  const torch::Tensor pair =
+      torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
+                  CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},
+                 1);
+  return PosesFromMatrices(impl_->net->pose_tail(impl_->net->encoder(pair)).M);
 }
 
 std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>& prev_bgr,
@@ -138,6 +116,31 @@ std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>&
 
 geometry::Pose3 PoseEstimator::Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr) {
   return Estimate(std::vector<cv::Mat>{prev_bgr}, std::vector<cv::Mat>{cur_bgr}).front();
+}
+
+torch::Tensor CropsToTensor(const uint8_t* rgb, int n, int height, int width,
+                            const torch::Device& device) {
+  return torch::from_blob(const_cast<uint8_t*>(rgb), {n, height, width, 3}, torch::kUInt8)
+      .to(device)
+      .permute({0, 3, 1, 2})
+      .to(torch::kFloat32)
+      .div(127.5)
+      .sub(1.0)
+      .contiguous();
+}
+
+std::vector<geometry::Pose3> PosesFromMatrices(const torch::Tensor& M) {
+  const torch::Tensor m64 = M.detach().to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto a = m64.accessor<double, 3>();
+  std::vector<geometry::Pose3> poses;
+  poses.reserve(m64.size(0));
+  for (int64_t i = 0; i < m64.size(0); ++i) {
+    Eigen::Matrix4d matrix;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) matrix(r, c) = a[i][r][c];
+    poses.push_back(geometry::Orthonormalize(geometry::Pose3(matrix)));
+  }
+  return poses;
 }
 
 void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool torchscript) {
