@@ -49,7 +49,7 @@ set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS}")
 # Modules: one library each, dependencies pointing downwards only
 # (core <- geometry <- io <- sim / models <- training / slam <- eval <- drivers).
 # ---------------------------------------------------------------------------
-set(BODYSLAM_MODULES core geometry io sim eval models depth training slam bench CACHE STRING
+set(BODYSLAM_MODULES core geometry io sim eval models depth training slam datasets bench CACHE STRING
     "Modules to build (all by default; a subset speeds up work on one module)")
 foreach(module ${BODYSLAM_MODULES})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/bodyslam/${module}/CMakeLists.txt")

@@ -6,7 +6,7 @@ target_compile_definitions(bodyslam_test_support PRIVATE
   BODYSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # One folder per module, mirroring src/bodyslam/.
-foreach(module ${BODYSLAM_MODULES} cli)
+foreach(module ${BODYSLAM_MODULES} cli reliability)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
     add_subdirectory(${module})
   endif()
