@@ -51,6 +51,8 @@ set(CMAKE_CXX_FLAGS "${CMAKE_CXX_FLAGS}")
 # ---------------------------------------------------------------------------
 set(BODYSLAM_MODULES core geometry io sim eval models depth training slam datasets bench CACHE STRING
     "Modules to build (all by default; a subset speeds up work on one module)")
+# Accept "a b c" as well as "a;b;c" from -DBODYSLAM_MODULES=...
+string(REPLACE " " ";" BODYSLAM_MODULES "${BODYSLAM_MODULES}")
 foreach(module ${BODYSLAM_MODULES})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/bodyslam/${module}/CMakeLists.txt")
     add_subdirectory(src/bodyslam/${module})
