@@ -6,7 +6,10 @@ target_compile_definitions(bodyslam_test_support PRIVATE
   BODYSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # One folder per module, mirroring src/bodyslam/.
-foreach(module ${BODYSLAM_MODULES} cli reliability)
+set(BODYSLAM_TEST_EXTRAS cli reliability CACHE STRING
+    "Test folders that are not modules (end-to-end CLI and reliability tests)")
+string(REPLACE " " ";" BODYSLAM_TEST_EXTRAS "${BODYSLAM_TEST_EXTRAS}")
+foreach(module ${BODYSLAM_MODULES} ${BODYSLAM_TEST_EXTRAS})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
     add_subdirectory(${module})
   endif()

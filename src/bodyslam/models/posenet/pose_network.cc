@@ -8,6 +8,8 @@
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
+#include "bodyslam/models/posenet/torchscript_builder.h"
+#include "bodyslam/models/posenet/torchscript_export.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::models {
@@ -162,9 +164,12 @@ void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool tor
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
   SaveArchiveAtomic(output, out);
   log::Info("exported the pose network of '", checkpoint.string(), "' to '", out.string(), "'");
-  if (torchscript)
-    throw Error("--torchscript: the TorchScript export is not built yet (issue #4); the pose file "
-                "was written");
+  if (torchscript) {
+    const fs::path script = TorchScriptPathFor(out);
+    WritePoseTorchScript(*estimator.impl_->net->encoder, *estimator.impl_->net->pose_tail,
+                         estimator.input(), script);
+    log::Info("wrote the TorchScript pose module '", script.string(), "'");
+  }
 }
 
 }  // namespace bodyslam::models

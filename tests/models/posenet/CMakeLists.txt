@@ -1,0 +1,1 @@
+bodyslam_add_test(posenet SOURCES torchscript_export_test.cc DEPS bodyslam::posenet TORCH)
