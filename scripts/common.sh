@@ -11,6 +11,7 @@ BODYSLAM_PACKAGES=(
   libeigen3-dev libceres-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libboost-math-dev
+  libarchive-dev libtinyxml2-dev
 )
 
 bodyslam_install_missing() {

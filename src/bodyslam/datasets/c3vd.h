@@ -1,0 +1,57 @@
+// C3VD (Colonoscopy 3D Video Dataset, Bobrow et al. 2023) sequence folders: NNNN_color.png,
+// NNNN_depth.tiff, pose.txt (and meshes, normals, occlusion masks, which are not read); the
+// Olympus CF-HQ190L fisheye calibration from camera_intrinsics.txt. Conventions in c3vd.cc.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+#include "bodyslam/core/options.h"
+#include "bodyslam/datasets/convert_util.h"
+
+namespace bodyslam::datasets {
+
+struct C3vdOptions {
+  // The calibration file (C3VDv2 ships camera_intrinsics.txt); empty = searched in the sequence
+  // folder and up to two levels above it.
+  std::filesystem::path intrinsics_file;
+  std::vector<double> pinhole;  // [fx, fy, cx, cy]: use these instead of the calibration file
+  // Resample colour and depth to an exact pinhole camera (fx = fy = a0 * undistort_focal_scale,
+  // principal point at the image centre, same size) through the fisheye model. Off: the
+  // original images with PinholeApproximation (exact only near the centre).
+  bool undistort = true;
+  double undistort_focal_scale = 1.0;
+  double fps = 30;  // timestamps (pose.txt carries none)
+  // Written PNG unit: 0.1 / 65535 m makes each written value equal the stored uint16 value, so
+  // the depth is kept exactly (C3VD stores 0-100 mm as 0-65535).
+  double depth_unit_m = 0.1 / 65535.0;
+  void Visit(OptionVisitor& v);
+  void Check() const;
+};
+
+// Scaramuzza omnidirectional intrinsics as stored in camera_intrinsics.txt.
+struct OmniIntrinsics {
+  int width = 0, height = 0;
+  double cx = 0, cy = 0;
+  double a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0;
+  double c = 1, d = 0, e = 0;
+};
+// Reads `key = value` lines (`;` and `#` comments). Error naming `path:line`.
+OmniIntrinsics ReadOmniIntrinsics(const std::filesystem::path& path);
+// The pinhole camera that matches the fisheye model at the image centre: fx = c * a0, fy = a0,
+// cx, cy (see c3vd.cc). Away from the centre the fisheye bends rays more than this pinhole does.
+io::Intrinsics PinholeApproximation(const OmniIntrinsics& omni);
+// The pixel of camera point `X` (+z forward) under the fisheye model (C3VD's renderer,
+// render/Render.cu forwardProjectVertex: the smallest positive root rho of a0 + a2 rho^2 +
+// a3 rho^3 + a4 rho^4 = rho Z / |X, Y|, then [[c, e], [d, 1]] and the centre); nullopt when the
+// ray has no image.
+std::optional<Eigen::Vector2d> OmniProject(const OmniIntrinsics& omni, const Eigen::Vector3d& X);
+
+bool LooksLikeC3vd(const std::filesystem::path& dir);
+
+ConvertSummary ConvertC3vd(const std::filesystem::path& dir, const std::filesystem::path& out,
+                           const C3vdOptions& options, const FrameSelection& selection);
+
+}  // namespace bodyslam::datasets

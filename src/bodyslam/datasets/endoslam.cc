@@ -1,0 +1,468 @@
+// EndoSLAM. Sources:
+//  [E1] K. B. Ozyoruk et al., "EndoSLAM dataset and an unsupervised monocular visual odometry and
+//       depth estimation approach for endoscopic videos", Medical Image Analysis 71 (2021), and
+//       github.com/CapsuleEndoscope/EndoSLAM README: cameras and frame rates (HighCam 20 fps
+//       1280x720, LowCam 20 fps 640x480, UnityCam 30 fps 320x320), the Cameras/ tree.
+//  [E2] Peer loaders of the released files: pose workbooks Poses/*.xlsx read with pandas /
+//       openpyxl, columns ImageFrame, Pose_Index, trans_x, trans_y, trans_z, quot_x, quot_y,
+//       quot_z, quot_w (scipy Rotation.from_quat: x, y, z, w), frames Frames/frame_%06d.jpg
+//       named by ImageFrame; UnityCam: Frames/image_%04d.png, `Pixelwise
+//       Depths/aov_image_%04d.png`, Poses/*.csv with header tX,tY,tZ,rX,rY,rZ,rW,time.
+//  [E3] Unity's coordinate system: left-handed, +x right, +y up, +z forward; a Camera looks
+//       along its local +z (docs.unity3d.com, "Camera" and "Transform").
+// Neither the unit of the translations nor whether a pose is camera-to-world is stated upstream:
+// both are options (EndoslamOptions), and each written sequence records them in source.yaml.
+#include "bodyslam/datasets/endoslam.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
+
+#include "bodyslam/core/error.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/datasets/xlsx.h"
+#include "bodyslam/geometry/rotation.h"
+#include "bodyslam/io/image_io.h"
+
+namespace bodyslam::datasets {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kUnityFps = 30;  // UnityCam frame rate [E1]
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n\"");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n\"");
+  return s.substr(b, e - b + 1);
+}
+
+std::string CellName(size_t row, size_t col) {
+  std::string letters;
+  for (size_t c = col + 1; c > 0; c = (c - 1) / 26)
+    letters.insert(letters.begin(), char('A' + (c - 1) % 26));
+  return Str(letters, row + 1);
+}
+
+// Camera intrinsics: `endoslam.pinhole`, else a calibration text file with fx/fy/cx/cy
+// (`fx: 957.4` or `fx = 957.4` lines) or 9 numbers of a 3x3 K.
+struct Pinhole {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::string source;
+};
+
+Pinhole ReadPinholeFile(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(Str(path.string(), ": cannot open"));
+  std::map<std::string, double> kv;
+  std::string line;
+  const std::regex key_value("\\s*([A-Za-z_]+)\\s*[:=]\\s*([-+0-9.eE]+)\\s*[,;]?\\s*");
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (std::regex_match(line, m, key_value)) kv[Lower(m[1].str())] = std::stod(m[2].str());
+  }
+  Pinhole p;
+  p.source = path.string();
+  if (kv.count("fx") && kv.count("fy") && kv.count("cx") && kv.count("cy")) {
+    p.fx = kv["fx"];
+    p.fy = kv["fy"];
+    p.cx = kv["cx"];
+    p.cy = kv["cy"];
+    return p;
+  }
+  const Eigen::Matrix3d K = ReadCameraMatrixText(path);
+  p.fx = K(0, 0);
+  p.fy = K(1, 1);
+  p.cx = K(0, 2);
+  p.cy = K(1, 2);
+  return p;
+}
+
+Pinhole FindPinhole(const fs::path& dir, const EndoslamOptions& options) {
+  if (!options.pinhole.empty()) {
+    return {options.pinhole[0], options.pinhole[1], options.pinhole[2], options.pinhole[3],
+            "endoslam.pinhole"};
+  }
+  if (!options.calibration.empty()) return ReadPinholeFile(options.calibration);
+  // Cameras/<Cam>/Calibration/ sits two levels above a trajectory folder [E1].
+  std::vector<fs::path> tried;
+  fs::path up = dir;
+  for (int level = 0; level < 4 && !up.empty(); ++level, up = up.parent_path()) {
+    for (const char* name : {"cam.txt", "cam.txt.txt", "intrinsics.txt", "K.txt"}) {
+      tried.push_back(up / "Calibration" / name);
+      if (fs::is_regular_file(tried.back())) return ReadPinholeFile(tried.back());
+    }
+    if (!up.has_parent_path() || up.parent_path() == up) break;
+  }
+  std::string list;
+  for (const auto& t : tried) list += "\n  " + t.string();
+  throw Error(Str(dir.string(),
+                  ": no camera calibration text file found (EndoSLAM ships MATLAB "
+                  ".mat calibrations, which are not read); set endoslam.pinhole=[fx,fy,cx,cy] or "
+                  "endoslam.calibration=FILE. Tried:",
+                  list));
+}
+
+struct PoseRow {
+  long frame = -1;  // ImageFrame, or -1 (pair by order)
+  Eigen::Vector3d t;
+  Eigen::Quaterniond q;  // as stored
+  double time = -1;      // seconds, or -1
+  std::string where;     // file:cell or file:line
+};
+
+Eigen::Quaterniond CheckedQuaternion(double x, double y, double z, double w,
+                                     const std::string& where) {
+  const Eigen::Quaterniond q = geometry::QuaternionFromXyzw(x, y, z, w);
+  const double n = q.norm();
+  if (!std::isfinite(n) || n < 1e-6) throw Error(Str(where, ": quaternion has zero norm"));
+  if (std::abs(n - 1.0) > 1e-2) log::Warn(where, ": quaternion norm ", n, "; normalised");
+  return q.normalized();
+}
+
+// The pose workbook [E2]: the header row is the first row naming trans_x; columns are found by
+// name (quot_* as in the release, quat_* also accepted), so a leading unnamed index column or a
+// different column order does not matter.
+std::vector<PoseRow> ReadPoseWorkbook(const fs::path& path) {
+  const XlsxSheet sheet = ReadXlsxFirstSheet(path);
+  std::map<std::string, size_t> col;
+  size_t header = sheet.rows.size();
+  for (size_t r = 0; r < sheet.rows.size() && header == sheet.rows.size(); ++r) {
+    for (size_t c = 0; c < sheet.rows[r].size(); ++c) {
+      const XlsxCell& cell = sheet.rows[r][c];
+      if (cell.type != XlsxCell::Type::kString) continue;
+      std::string name = Lower(Trim(cell.text));
+      if (name.rfind("quat_", 0) == 0) name = "quot_" + name.substr(5);
+      col[name] = c;
+      if (name == "trans_x") header = r;
+    }
+    if (header == sheet.rows.size()) col.clear();
+  }
+  if (header == sheet.rows.size()) {
+    throw Error(Str(path.string(), ": no header row with trans_x (sheet '", sheet.name, "')"));
+  }
+  for (const char* need :
+       {"trans_x", "trans_y", "trans_z", "quot_x", "quot_y", "quot_z", "quot_w"}) {
+    if (!col.count(need)) {
+      throw Error(Str(path.string(), ": header row ", header + 1, " has no column ", need));
+    }
+  }
+  const bool has_frame = col.count("imageframe") > 0;
+  std::vector<PoseRow> rows;
+  for (size_t r = header + 1; r < sheet.rows.size(); ++r) {
+    auto number = [&](const char* key, bool* present) {
+      const size_t c = col.at(key);
+      const XlsxCell& cell = sheet.At(r, c);
+      if (cell.empty()) {
+        *present = false;
+        return 0.0;
+      }
+      if (cell.type != XlsxCell::Type::kNumber || !std::isfinite(cell.number)) {
+        throw Error(Str(path.string(), ": cell ", CellName(r, c), " (", key, ") is not a number"));
+      }
+      return cell.number;
+    };
+    bool present = true;
+    PoseRow row;
+    row.where = Str(path.string(), ": row ", r + 1);
+    const double tx = number("trans_x", &present);
+    if (!present) {
+      // A row without trans_x ends the table when the rest of it is empty too.
+      bool any = false;
+      for (const auto& cell : r < sheet.rows.size() ? sheet.rows[r] : std::vector<XlsxCell>{})
+        any |= !cell.empty();
+      if (!any) continue;
+      throw Error(
+          Str(path.string(), ": cell ", CellName(r, col.at("trans_x")), " (trans_x) is empty"));
+    }
+    bool ok = true;
+    row.t = Eigen::Vector3d(tx, number("trans_y", &ok), number("trans_z", &ok));
+    const double qx = number("quot_x", &ok), qy = number("quot_y", &ok);
+    const double qz = number("quot_z", &ok), qw = number("quot_w", &ok);
+    if (!ok) throw Error(Str(row.where, ": a pose cell is empty"));
+    row.q = CheckedQuaternion(qx, qy, qz, qw, row.where);
+    if (has_frame) {
+      bool f = true;
+      const double frame = number("imageframe", &f);
+      if (!f || frame < 0 || frame != std::floor(frame)) {
+        throw Error(Str(path.string(), ": cell ", CellName(r, col.at("imageframe")),
+                        " (ImageFrame) is not a frame number"));
+      }
+      row.frame = static_cast<long>(frame);
+    }
+    rows.push_back(row);
+  }
+  if (rows.empty()) throw Error(Str(path.string(), ": no pose rows below the header"));
+  return rows;
+}
+
+// UnityCam poses CSV [E2]: header tX,tY,tZ,rX,rY,rZ,rW,time; columns found by name.
+std::vector<PoseRow> ReadUnityCsv(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(Str(path.string(), ": cannot open"));
+  std::string line;
+  int line_no = 0;
+  std::map<std::string, size_t> col;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> f;
+    std::stringstream ss(s);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(Trim(x));
+    return f;
+  };
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (Trim(line).empty()) continue;
+    const auto f = split(line);
+    for (size_t i = 0; i < f.size(); ++i) col[Lower(f[i])] = i;
+    break;
+  }
+  for (const char* need : {"tx", "ty", "tz", "rx", "ry", "rz", "rw"}) {
+    if (!col.count(need)) {
+      throw Error(Str(path.string(), ":", line_no, ": header has no column ", need,
+                      " (expected tX,tY,tZ,rX,rY,rZ,rW,time)"));
+    }
+  }
+  std::vector<PoseRow> rows;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (Trim(line).empty()) continue;
+    const auto f = split(line);
+    auto value = [&](const char* key) {
+      const size_t i = col.at(key);
+      const std::string where = Str(path.string(), ":", line_no);
+      if (i >= f.size()) throw Error(Str(where, ": no value for ", key));
+      char* end = nullptr;
+      const double v = std::strtod(f[i].c_str(), &end);
+      if (f[i].empty() || *end != '\0' || !std::isfinite(v)) {
+        throw Error(Str(where, ": ", key, " = '", f[i], "' is not a number"));
+      }
+      return v;
+    };
+    PoseRow row;
+    row.where = Str(path.string(), ":", line_no);
+    row.t = Eigen::Vector3d(value("tx"), value("ty"), value("tz"));
+    row.q = CheckedQuaternion(value("rx"), value("ry"), value("rz"), value("rw"), row.where);
+    if (col.count("time")) row.time = value("time");
+    rows.push_back(row);
+  }
+  if (rows.empty()) throw Error(Str(path.string(), ": no pose rows"));
+  return rows;
+}
+
+fs::path SinglePoseFile(const fs::path& poses_dir, const std::string& ext) {
+  std::vector<fs::path> found;
+  for (const auto& e : fs::directory_iterator(poses_dir)) {
+    if (e.is_regular_file() && Lower(e.path().extension().string()) == ext &&
+        e.path().filename().string().rfind("~$", 0) != 0) {  // skip Excel lock files
+      found.push_back(e.path());
+    }
+  }
+  std::sort(found.begin(), found.end());
+  if (found.size() > 1) {
+    std::string list;
+    for (const auto& f : found) list += " " + f.filename().string();
+    throw Error(Str(poses_dir.string(), ": several ", ext, " pose files:", list));
+  }
+  return found.empty() ? fs::path() : found[0];
+}
+
+}  // namespace
+
+geometry::Pose3 UnityToOpenCv(const Eigen::Vector3d& t, const Eigen::Quaterniond& q) {
+  const Eigen::Matrix3d S = Eigen::Vector3d(1, 1, -1).asDiagonal();  // Unity world -> right-handed
+  const Eigen::Matrix3d F = Eigen::Vector3d(1, -1, 1).asDiagonal();  // OpenCV cam -> Unity cam
+  return geometry::MakePose(S * q.normalized().toRotationMatrix() * F, S * t);
+}
+
+void EndoslamOptions::Visit(OptionVisitor& v) {
+  v.Field("position_unit_m", position_unit_m,
+          "Metres per unit of the pose translations (not stated upstream; 1 = metres).");
+  v.Choice("pose_direction", pose_direction, {"cam_to_world", "world_to_cam"},
+           "What a pose row is (not stated upstream): the camera's pose in the world "
+           "(cam_to_world) or its inverse.");
+  v.Field("fps", fps, "Frame rate of the real cameras for timestamps (HighCam/LowCam: 20).");
+  v.Field("pinhole", pinhole, "[fx, fy, cx, cy] in pixels; overrides the calibration file.");
+  v.Field("calibration", calibration,
+          "Calibration text file (fx/fy/cx/cy lines or a 3x3 K); empty = Calibration/cam.txt "
+          "(or cam.txt.txt, intrinsics.txt) up to three levels above the trajectory.");
+  v.Field("unity_depth_scale", unity_depth_scale,
+          "UnityCam depth = grey / grey_max * this (the unit is unknown: relative depth).");
+  v.Field("depth_unit_m", depth_unit_m, "Metres per unit of the written depth PNGs.");
+}
+
+void EndoslamOptions::Check() const {
+  CheckOption(position_unit_m > 0, "position_unit_m", "must be > 0");
+  CheckOption(fps > 0, "fps", "must be > 0");
+  CheckOption(pinhole.empty() || (pinhole.size() == 4 && pinhole[0] > 0 && pinhole[1] > 0),
+              "pinhole", "must be empty or [fx, fy, cx, cy] with fx, fy > 0");
+  CheckOption(unity_depth_scale > 0, "unity_depth_scale", "must be > 0");
+  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+}
+
+bool LooksLikeEndoslam(const fs::path& dir) {
+  return fs::is_directory(dir / "Frames") && fs::is_directory(dir / "Poses");
+}
+
+ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
+                               const EndoslamOptions& options, const FrameSelection& selection) {
+  if (!LooksLikeEndoslam(dir)) {
+    throw Error(
+        Str(dir.string(), ": not an EndoSLAM trajectory folder (needs Frames/ and Poses/)"));
+  }
+  ConvertSummary summary;
+  summary.kind = "endoslam";
+  summary.input = dir;
+  summary.output = out;
+
+  const fs::path xlsx = SinglePoseFile(dir / "Poses", ".xlsx");
+  const fs::path csv = SinglePoseFile(dir / "Poses", ".csv");
+  if (xlsx.empty() && csv.empty())
+    throw Error(Str((dir / "Poses").string(), ": no .xlsx or .csv pose file"));
+  const bool unity = xlsx.empty();
+  const std::vector<PoseRow> rows = unity ? ReadUnityCsv(csv) : ReadPoseWorkbook(xlsx);
+  const fs::path pose_file = unity ? csv : xlsx;
+
+  const auto frames = ListIndexedFiles(
+      dir / "Frames", std::regex("\\D*(\\d+)\\.(jpg|jpeg|png)", std::regex::icase));
+  if (frames.empty()) throw Error(Str((dir / "Frames").string(), ": no numbered frames"));
+  std::map<long, fs::path> frame_by_index;
+  for (const auto& f : frames) frame_by_index[f.index] = f.path;
+
+  std::map<long, fs::path> depth_by_index;
+  const fs::path depth_dir = dir / "Pixelwise Depths";
+  if (unity && fs::is_directory(depth_dir)) {
+    for (const auto& f :
+         ListIndexedFiles(depth_dir, std::regex("\\D*(\\d+)\\.png", std::regex::icase))) {
+      depth_by_index[f.index] = f.path;
+    }
+  }
+
+  // Pair rows with frames: by ImageFrame when the workbook has it [E2], else by order.
+  struct Item {
+    fs::path frame;
+    const PoseRow* row;
+    long index;
+  };
+  std::vector<Item> items;
+  const bool by_frame = !rows.empty() && rows[0].frame >= 0;
+  if (by_frame) {
+    for (const auto& row : rows) {
+      const auto it = frame_by_index.find(row.frame);
+      if (it == frame_by_index.end()) {
+        throw Error(Str(row.where, ": ImageFrame ", row.frame, " has no image in Frames/"));
+      }
+      items.push_back({it->second, &row, row.frame});
+    }
+  } else {
+    if (rows.size() != frames.size()) {
+      log::Warn(pose_file.string(), ": ", rows.size(), " poses for ", frames.size(),
+                " frames in Frames/; pairing the first ", std::min(rows.size(), frames.size()),
+                " in order");
+    }
+    for (size_t i = 0; i < std::min(rows.size(), frames.size()); ++i) {
+      items.push_back({frames[i].path, &rows[i], frames[i].index});
+    }
+  }
+
+  const Pinhole pin = FindPinhole(dir, options);
+  const cv::Mat first =
+      io::ReadColorImage(items.front().frame, fs::relative(items.front().frame, dir).string());
+  io::Intrinsics intr;
+  intr.width = first.cols;
+  intr.height = first.rows;
+  intr.fx = pin.fx;
+  intr.fy = pin.fy;
+  intr.cx = pin.cx;
+  intr.cy = pin.cy;
+  intr.fps = unity ? kUnityFps : options.fps;
+  intr.depth_unit_m = options.depth_unit_m;
+  const bool with_depth = unity && !depth_by_index.empty();
+
+  io::SequenceWriter writer(out, intr);
+  for (size_t i = 0; i < items.size() && !selection.Done(writer.size()); ++i) {
+    if (!selection.Take(i, writer.size())) continue;
+    const Item& item = items[i];
+    const std::string name = fs::relative(item.frame, dir).string();
+    const cv::Mat bgr = i == 0 ? first : io::ReadColorImage(item.frame, name);
+    geometry::Pose3 pose;
+    const Eigen::Vector3d t = item.row->t * options.position_unit_m;
+    if (unity) {
+      pose = UnityToOpenCv(t, item.row->q);
+    } else {
+      pose = geometry::MakePose(item.row->q.toRotationMatrix(), t);
+    }
+    if (options.pose_direction == "world_to_cam") pose = geometry::InversePose(pose);
+    cv::Mat depth;
+    if (with_depth) {
+      const auto it = depth_by_index.find(item.index);
+      if (it == depth_by_index.end()) {
+        throw Error(Str((depth_dir / Str("aov_", item.frame.filename().string())).string(),
+                        ": no depth for ", name));
+      }
+      const std::string dname = fs::relative(it->second, dir).string();
+      cv::Mat stored = cv::imread(it->second.string(), cv::IMREAD_UNCHANGED);
+      if (stored.empty()) throw Error(Str(dname, ": cannot read the depth image"));
+      if (stored.channels() > 1) cv::extractChannel(stored, stored, 0);  // grey stored as colour
+      if (stored.size() != bgr.size()) throw Error(Str(dname, ": depth size differs from ", name));
+      const double grey_max = stored.depth() == CV_16U  ? 65535.0
+                              : stored.depth() == CV_8U ? 255.0
+                                                        : 1.0;
+      depth = ScaleDepth(stored, options.unity_depth_scale / grey_max, 0, grey_max);
+    }
+    const double timestamp =
+        item.row->time >= 0 ? item.row->time : static_cast<double>(item.index) / intr.fps;
+    writer.Add(bgr, depth, timestamp, pose);
+    summary.has_depth = !depth.empty();
+    summary.has_poses = true;
+  }
+  writer.Finish();
+  summary.frames = writer.size();
+  summary.intrinsics = intr;
+  summary.conventions = {
+      Str("poses: ", pose_file.filename().string(),
+          unity ? " columns tX,tY,tZ (translation) and rX,rY,rZ,rW (quaternion x, y, z, w)"
+                : " columns trans_x..z (translation) and quot_x, quot_y, quot_z, quot_w "
+                  "(quaternion x, y, z, w), found by header name",
+          "; translation x ", options.position_unit_m, " m per unit; rows read as ",
+          options.pose_direction),
+      by_frame ? "frames: the row's ImageFrame names Frames/<prefix><ImageFrame>.jpg"
+               : "frames: row k <-> k-th frame of Frames/ in number order",
+      Str("intrinsics: fx, fy, cx, cy from ", pin.source, "; no distortion applied"),
+      unity ? "timestamps: the CSV's time column (seconds)"
+            : Str("timestamps: ImageFrame / ", intr.fps, " fps"),
+  };
+  if (unity) {
+    summary.conventions.push_back(
+        "UnityCam: left-handed Unity world (x right, y up, z forward) -> right-handed by flipping "
+        "z; camera axes (Unity y up) -> OpenCV (y down): world_from_cam = [S R(q) F | S t], "
+        "S = diag(1,1,-1), F = diag(1,-1,1)");
+    if (with_depth) {
+      summary.conventions.push_back(Str("depth: `Pixelwise Depths/` grey / grey_max x ",
+                                        options.unity_depth_scale, " (relative), 0 = invalid"));
+    }
+  }
+  summary.uncertain = {
+      "the translation unit (metres assumed, endoslam.position_unit_m) and the pose direction "
+      "(camera-to-world assumed, endoslam.pose_direction) are not stated by EndoSLAM",
+      unity ? "UnityCam depth PNGs have no documented unit: the depth is relative (use median "
+              "scaling when evaluating)"
+            : "the camera axes of the recorded (robot/hand-eye) poses are not documented; they "
+              "are used as stored",
+  };
+  return summary;
+}
+
+}  // namespace bodyslam::datasets
