@@ -22,7 +22,8 @@ endif()
 option(BODYSLAM_BUILD_TESTS "Build the unit tests" ON)
 option(BODYSLAM_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
 if(BODYSLAM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -61,6 +62,11 @@ endforeach()
 
 # Command drivers (train/, infer/) and the one executable.
 add_subdirectory(src/bodyslam/exe)
+
+option(BODYSLAM_FUZZ "libFuzzer targets in fuzz/ (clang; see scripts/fuzz.sh)" OFF)
+if(BODYSLAM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(BODYSLAM_BUILD_TESTS)
   enable_testing()

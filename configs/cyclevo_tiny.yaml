@@ -1,10 +1,18 @@
-# A tiny CycleVO for smoke tests and ablation dry runs: trains in about a minute on 2 cores.
-#   scripts/make_data.sh            # renders ../data/synth/ once
+# A tiny CycleVO for smoke tests and ablation dry runs: trains in a few minutes on 2 cores.
+#   scripts/make_data.sh            # renders ../data/synth/ once (160x128, fx 90)
 #   bodyslam train --config configs/cyclevo_tiny.yaml --out runs/tiny
+# The objective is the paper's (eq. 1: adversarial + image cycle + pose cycle), so lambda2
+# sweeps (`bodyslam ablate --sweep loss.lambda2=0,10`) ablate what the paper ablates. On our
+# synthetic data that objective does not make M carry the motion (checkpoints/README.md, "Why");
+# the recipe that does, used for checkpoints/cyclevo_synth.pt and tests/training/learning_test.cc:
+#   --set model.translate=warp --set model.warp_focal=22.5 --set loss.pair_weight=10
+#   --set loss.lambda1=0 --set loss.lambda2=0 --set loss.adversarial_weight=0
 data:
-  train: [../data/synth/train_0]
+  train: [../data/synth/train_0, ../data/synth/train_1, ../data/synth/train_2]
   val: [../data/synth/val_0]
   crop: 32
+  # 160x128 frames become 40x32 first: the 32 crop then sees most of the field of view.
+  resize_shorter: 32
   step: 1
   workers: 1
 model:

@@ -19,6 +19,23 @@ scale:
 fusion: ukf
 ukf:
   model: scale           # scale (state [t, log s]) | paper (state t)
+  # fused: CycleVO's rotation combined with the feature odometry's (filter/rotation_fusion.h);
+  # network: CycleVO's rotation as it is (DESIGN.md's translation-only formulation).
+  rotation: fused
+  # Noise of each input, measured with scripts/slam_eval.sh (OUT/noise.json) on a calibration
+  # sequence never evaluated (bodyslam synth seed 41, 150 frames, 160x128, fx 90) with the
+  # shipped checkpoint (md5 0b2df683...): CycleVO's per-axis error per frame 0.73 deg in rotation
+  # and 0.28 mm in translation (scaled by median |t|/|u|; median direction error 6.7 deg); the
+  # ORB + PnP measurement's at nominal quality (100 inliers, 1 px; F8) 0.35 mm and 0.37 deg.
+  # The process noise is absolute (translation_sigma_rel 0): a relative one shrinks with the
+  # scale estimate, and a network translation that contradicts the measurements then drags the
+  # scale and its own noise towards 0 (seen with the previous checkpoint: fused 6x too short).
+  # Re-measure when the network changes.
+  rotation_sigma_deg: 0.73
+  translation_sigma_rel: 0.0
+  translation_sigma_abs: 0.00028
+  measurement_sigma: 0.00035
+  measurement_rotation_sigma_deg: 0.37
 keyframes:
   min_translation: 0.004
   min_rotation_deg: 5.0

@@ -67,20 +67,8 @@ void RunDepth(const DepthArgs& args) {
   WriteResolvedConfig(args.out, options);
   Stopwatch watch;
   ProgressBar bar("depth", static_cast<int64_t>(seq.size()));
-  for (size_t i = 0; i < seq.size(); ++i) {
-    try {
-      const cv::Mat depth = backend->Depth(i, seq.Rgb(i));
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06zu.png", i);
-      io::WriteDepthPng(args.out / "depth" / name, depth, options.output.depth_unit_m);
-    } catch (const UsageError&) {
-      throw;
-    } catch (const std::exception& e) {
-      const std::string what = e.what(), frame = seq.FrameName(i);
-      throw Error(what.find(frame) != std::string::npos ? what : Str(frame, ": ", what));
-    }
-    bar.Update(static_cast<int64_t>(i + 1));
-  }
+  depth::WriteSequenceDepth(*backend, seq, args.out / "depth", options.output.depth_unit_m,
+                            [&](size_t done) { bar.Update(static_cast<int64_t>(done)); });
   bar.Finish();
   io::Intrinsics intr = seq.intrinsics();
   intr.depth_unit_m = options.output.depth_unit_m;

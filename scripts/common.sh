@@ -11,7 +11,8 @@ BODYSLAM_PACKAGES=(
   libeigen3-dev libceres-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libboost-math-dev
-  libarchive-dev libtinyxml2-dev
+  libarchive-dev libtinyxml2-dev libgloo-dev
+  python3-torch python3-open3d
 )
 
 bodyslam_install_missing() {

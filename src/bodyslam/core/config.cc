@@ -314,7 +314,14 @@ class Reader : public OptionVisitor {
   void CheckUnknown(const YAML::Node& node, const std::string& prefix) const {
     if (!node.IsMap()) return;
     for (const auto& entry : node) {
-      const std::string key = entry.first.as<std::string>();
+      // A complex key (`? [a, b]` or `{[x]: 1}`) is no option name; as<std::string>() would throw
+      // yaml-cpp's BadConversion, which is no bodyslam::Error.
+      if (!entry.first.IsScalar()) {
+        throw ConfigError(prefix.empty() ? "<top level>" : prefix,
+                          Str("keys must be plain names, got ", Describe(entry.first), " as a key"),
+                          source_.Where(prefix, &entry.first));
+      }
+      const std::string key = entry.first.Scalar();
       const std::string full = Join(prefix, key);
       if (!known_.count(full)) {
         std::string suggestion;

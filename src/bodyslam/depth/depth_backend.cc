@@ -1,10 +1,14 @@
 #include "bodyslam/depth/depth_backend.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "bodyslam/core/error.h"
+#include "bodyslam/core/file_util.h"
 #include "bodyslam/depth/torchscript_backend.h"
+#include "bodyslam/io/image_io.h"
 #include "bodyslam/io/sequence.h"
 #ifdef BODYSLAM_HAVE_ZOE_BACKEND
 #include "bodyslam/depth/zoe_backend.h"
@@ -65,6 +69,73 @@ void TorchScriptOptions::Check() const {
   CheckOption(output_scale > 0, "output_scale", "must be > 0");
 }
 
+void ZoeOptions::Visit(OptionVisitor& v) {
+  v.Choice("variant", variant, {"auto", "N", "K", "NK"},
+           "ZoeDepth variant of depth.weights; auto = from the checkpoint's keys.");
+  v.Field("config", config,
+          "Optional config.json (reference-fixture schema) for a ZoeDepth of non-official "
+          "sizes; empty = the official model of the variant.");
+  v.Choice("mode", mode, {"infer", "eval"},
+           "infer: keep the aspect ratio, sides multiples of 32 (hub `infer`); eval: the fixed "
+           "network size (384x512 N/NK, 384x768 K).");
+  v.Field("flip_aug", flip_aug, "Average with the horizontally flipped frame (2 network passes).");
+  v.Field("pad_input", pad_input, "Reflect-pad the frame before the network (official infer).");
+  v.Field("batch_size", batch_size,
+          "Frames per network call in `bodyslam depth` (ZoeD_NK routes a batch as one).");
+}
+
+void ZoeOptions::Check() const {
+  CheckOption(variant == "auto" || variant == "N" || variant == "K" || variant == "NK", "variant",
+              "must be auto, N, K or NK");
+  CheckOption(mode == "infer" || mode == "eval", "mode", "must be infer or eval");
+  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
+}
+
+std::vector<cv::Mat> DepthBackend::DepthBatch(const std::vector<size_t>& frame_indices,
+                                              const std::vector<cv::Mat>& bgrs) {
+  CV_Assert(frame_indices.size() == bgrs.size());
+  std::vector<cv::Mat> out;
+  out.reserve(bgrs.size());
+  for (size_t k = 0; k < bgrs.size(); ++k) out.push_back(Depth(frame_indices[k], bgrs[k]));
+  return out;
+}
+
+void WriteSequenceDepth(DepthBackend& backend, const io::Sequence& sequence,
+                        const std::filesystem::path& out_dir, double depth_unit_m,
+                        const std::function<void(size_t)>& progress) {
+  EnsureDirectory(out_dir);
+  const size_t batch = std::max<size_t>(1, backend.batch_size());
+  for (size_t start = 0; start < sequence.size(); start += batch) {
+    const size_t end = std::min(sequence.size(), start + batch);
+    std::vector<size_t> indices;
+    std::vector<cv::Mat> frames;
+    for (size_t i = start; i < end; ++i) {
+      indices.push_back(i);
+      frames.push_back(sequence.Rgb(i));
+    }
+    std::vector<cv::Mat> depths;
+    try {
+      depths = backend.DepthBatch(indices, frames);
+    } catch (const UsageError&) {
+      throw;
+    } catch (const std::exception& e) {
+      const std::string what = e.what(), frame = sequence.FrameName(start);
+      if (what.find(frame) != std::string::npos || end - start > 1) throw;
+      throw Error(Str(frame, ": ", what));
+    }
+    if (depths.size() != indices.size()) {
+      throw Error(Str("depth backend ", backend.name(), " returned ", depths.size(),
+                      " maps for ", indices.size(), " frames"));
+    }
+    for (size_t k = 0; k < indices.size(); ++k) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06zu.png", indices[k]);
+      io::WriteDepthPng(out_dir / name, depths[k], depth_unit_m);
+    }
+    if (progress) progress(end);
+  }
+}
+
 void DepthOptions::Visit(OptionVisitor& v) {
   v.Choice("backend", backend, {"zoe", "torchscript", "sequence", "none"},
            "Depth source: zoe (native ZoeDepth, official weights), torchscript (a scripted "
@@ -76,6 +147,7 @@ void DepthOptions::Visit(OptionVisitor& v) {
   v.Field("max_depth", max_depth, "Depths above this (metres) are invalid; 0 = no limit.");
   v.Section("torchscript", torchscript,
             "Input/output contract of the torchscript backend (see depth_backend.h).");
+  v.Section("zoe", zoe, "Native ZoeDepth backend (official infer()).");
 }
 
 void DepthOptions::Check() const {
@@ -92,6 +164,7 @@ void DepthOptions::Check() const {
   CheckOption(max_depth >= 0, "max_depth", "must be >= 0 (0 = no limit)");
   CheckOption(max_depth == 0 || max_depth > min_depth, "max_depth", "must be > min_depth");
   CheckSection("torchscript", torchscript);
+  CheckSection("zoe", zoe);
 }
 
 void ApplyDepthRange(const DepthOptions& options, cv::Mat& depth_m) {

@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,6 +47,25 @@ struct TorchScriptOptions {
   void Check() const;
 };
 
+// `depth.backend: zoe`: the native ZoeDepth port (models/zoe) run as the official `infer()` does
+// (resize rule, normalisation, reflect padding, flip averaging, bicubic back to the frame size).
+struct ZoeOptions {
+  // auto: from the checkpoint's keys (router -> NK, two values per attractor -> K, else N).
+  std::string variant = "auto";  // auto | N | K | NK
+  // Optional: a ZoeDepth config.json in the reference-fixture schema (fixtures/zoe/*/config.json)
+  // for a model of non-official sizes; empty = the official hub model of the variant.
+  std::filesystem::path config;
+  // infer: aspect ratio kept, sides multiples of 32 (the hub's `infer` config); eval: the fixed
+  // network size (384x512 for N/NK, 384x768 for K), as config_mode='eval'.
+  std::string mode = "infer";
+  bool flip_aug = true;   // average with the horizontally flipped frame (two network passes)
+  bool pad_input = true;  // reflect padding before the network, cropped after
+  int batch_size = 1;     // frames per network call in `bodyslam depth` (one route per batch: NK)
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
+
 struct DepthOptions {
   // zoe | torchscript | sequence | none (DESIGN.md).
   std::string backend = "sequence";
@@ -55,6 +75,7 @@ struct DepthOptions {
   double min_depth = 0.0;
   double max_depth = 0.0;
   TorchScriptOptions torchscript;
+  ZoeOptions zoe;
 
   void Visit(bodyslam::OptionVisitor& v);
   // Throws ConfigError naming the key (e.g. `weights` missing for torchscript/zoe).
@@ -71,6 +92,12 @@ class DepthBackend {
   virtual std::string name() const = 0;
   // False for `none`.
   virtual bool gives_depth() const { return true; }
+  // Depth of several frames of one size at once (what `bodyslam depth` calls with
+  // batch_size() frames). The default calls Depth() per frame.
+  virtual std::vector<cv::Mat> DepthBatch(const std::vector<size_t>& frame_indices,
+                                          const std::vector<cv::Mat>& bgrs);
+  // How many frames DepthBatch() is best given (1 = no batching).
+  virtual size_t batch_size() const { return 1; }
 };
 
 // The backend of options.backend for `sequence` (whose depth/ maps the `sequence` backend reads
@@ -81,6 +108,13 @@ class DepthBackend {
 std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
                                                const io::Sequence& sequence,
                                                const std::string& device = "cpu");
+
+// Writes the depth of every frame of `sequence` as out_dir/NNNNNN.png (16-bit, metres = value *
+// depth_unit_m), in batches of backend.batch_size() frames; `progress(done)` after each batch when
+// given. Errors name the frame.
+void WriteSequenceDepth(DepthBackend& backend, const io::Sequence& sequence,
+                        const std::filesystem::path& out_dir, double depth_unit_m,
+                        const std::function<void(size_t)>& progress = {});
 
 // Applies options.min_depth / max_depth (in place) and zeroes non-finite values.
 void ApplyDepthRange(const DepthOptions& options, cv::Mat& depth_m);

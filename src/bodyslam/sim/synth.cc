@@ -40,6 +40,10 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("wobble_period", wobble_period, "Typical period of the rotation wobble, frames.");
   v.Field("camera_offset", camera_offset,
           "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
+  v.Choice("path", path, {"forward", "back_and_forth"},
+           "forward: the camera advances all the time; back_and_forth: it advances for the "
+           "first half of the frames and withdraws along the same path for the second "
+           "(revisits for loop closure).");
   v.Field(
       "curvature", curvature,
       "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
@@ -94,6 +98,8 @@ void SynthOptions::Check() const {
   CheckOption(wobble_deg >= 0 && wobble_deg <= 30, "wobble_deg", "must be in [0, 30] degrees");
   CheckOption(wobble_period > 0, "wobble_period", "must be > 0 frames");
   CheckOption(camera_offset >= 0 && camera_offset < 0.5, "camera_offset", "must be in [0, 0.5)");
+  CheckOption(path == "forward" || path == "back_and_forth", "path",
+              "must be forward or back_and_forth");
   CheckOption(curvature >= 0, "curvature", "must be >= 0");
   CheckOption(bend_wavelength > 0, "bend_wavelength", "must be > 0");
   CheckOption(radius_min > 0, "radius_min", "must be > 0");
@@ -168,6 +174,12 @@ void RemoveStaleFrames(const std::filesystem::path& out) {
 // s of the first camera: leaves room behind it so nothing visible lies outside the tables.
 double FirstCameraS(const SynthOptions& o) { return 2.0 * o.radius_max + 0.005; }
 
+// Distance travelled along the centreline at frame k, in frames of `speed` (SynthOptions::path).
+double PathSteps(const SynthOptions& o, int k) {
+  if (o.path == "back_and_forth") return std::min(k, o.frames - 1 - k);
+  return k;
+}
+
 }  // namespace
 
 std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptions& o) {
@@ -202,7 +214,7 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
   const double s0 = FirstCameraS(o);
   for (int k = 0; k < o.frames; ++k) {
     CameraState& cam = cams[k];
-    cam.s = s0 + k * o.speed;
+    cam.s = s0 + PathSteps(o, k) * o.speed;
     cam.time = k / o.fps;
     const TubeScene::CentreFrame f = scene.Frame(cam.s);
     const double psi = kPi * eval(off_angle, cam.s) + 0.7;

@@ -26,6 +26,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 
 #include "bodyslam/core/options.h"
 
@@ -44,6 +45,12 @@ struct SynthOptions {
   double wobble_deg = 8.0;    // amplitude of the camera's slow rotation wobble, degrees
   double wobble_period = 40.0;  // typical period of the wobble, frames
   double camera_offset = 0.2;   // camera's distance from the centreline, fraction of the radius
+  // forward: the camera advances speed metres per frame for the whole sequence.
+  // back_and_forth: it advances for the first half and withdraws along the same path for the
+  // second (looking forward all the time, like an endoscope pulled back), so frame k and frame
+  // frames - 1 - k are taken at the same place (up to the wobble, which follows the frame
+  // index): revisits for loop closure. Frame frames - 1 is back at frame 0's position.
+  std::string path = "forward";
 
   // --- Tube geometry (metres) ---
   double curvature = 12.0;          // largest centreline curvature, 1/m (bend radius 1/curvature)

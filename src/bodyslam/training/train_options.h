@@ -12,6 +12,30 @@
 
 namespace bodyslam::training {
 
+// Data-parallel training (`bodyslam train --distributed`, see training/distributed.h). Only read
+// when the run is distributed.
+struct DistributedOptions {
+  // Collective backend: gloo (CPU tensors). nccl needs a CUDA build of LibTorch with NCCL; this
+  // build has none, so choosing it is a ConfigError when a distributed run starts.
+  std::string backend = "gloo";
+  // Seconds the rendezvous or one collective may wait for the other ranks before every rank stops
+  // with an error (a dead peer is noticed at once; a hung one after this). Must exceed the longest
+  // pause rank 0 takes alone (validation on data.val, writing a checkpoint).
+  double timeout_s = 1800;
+  // Gradients are all-reduced in flattened buckets of at most this many MiB.
+  int bucket_mb = 25;
+
+  void Visit(OptionVisitor& v) {
+    v.Choice("backend", backend, {"gloo", "nccl"}, "Collective backend (gloo on CPU).");
+    v.Field("timeout_s", timeout_s, "Seconds a collective waits for the other ranks.");
+    v.Field("bucket_mb", bucket_mb, "Gradient all-reduce bucket size in MiB.");
+  }
+  void Check() const {
+    CheckOption(timeout_s > 0, "timeout_s", "must be > 0");
+    CheckOption(bucket_mb >= 1, "bucket_mb", "must be >= 1");
+  }
+};
+
 struct TrainOptions {
   // Pairs per optimisation step (per rank when distributed). The paper trains at 4.
   int batch_size = 4;
@@ -43,6 +67,8 @@ struct TrainOptions {
   std::string best_metric = "ate";
   // Steps in a row with a non-finite loss or gradient (skipped, logged) before the run stops.
   int max_nonfinite_steps = 20;
+  // Data-parallel settings (used by `train --distributed` only).
+  DistributedOptions distributed;
 
   void Visit(OptionVisitor& v) {
     v.Field("batch_size", batch_size, "Pairs per optimisation step (per rank).");
@@ -62,6 +88,7 @@ struct TrainOptions {
              "Criterion for best.pt (lower is better).");
     v.Field("max_nonfinite_steps", max_nonfinite_steps,
             "Non-finite steps in a row (skipped) before stopping.");
+    v.Section("distributed", distributed, "Data-parallel training (train --distributed).");
   }
   void Check() const {
     CheckOption(batch_size >= 1, "batch_size", Str("must be >= 1, got ", batch_size));
@@ -78,6 +105,7 @@ struct TrainOptions {
     CheckOption(keep_checkpoints >= 0, "keep_checkpoints", "must be >= 0");
     CheckOption(val_every >= 0, "val_every", "must be >= 0");
     CheckOption(max_nonfinite_steps >= 1, "max_nonfinite_steps", "must be >= 1");
+    CheckSection("distributed", distributed);
   }
 };
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -24,6 +25,7 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
+#include "bodyslam/training/distributed.h"
 #include "bodyslam/training/pair_dataset.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/validation.h"
@@ -112,6 +114,35 @@ struct TrainState {
   int64_t step = 0;
   double best_value = std::numeric_limits<double>::infinity();
   int64_t best_step = -1;
+  int world_size = 1;  // ranks of the run that wrote the checkpoint (resume needs the same)
+
+  std::vector<torch::Tensor> Buffers() const {
+    std::vector<torch::Tensor> all;
+    for (const torch::nn::Module* m :
+         std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
+      for (const auto& b : m->buffers()) all.push_back(b);
+    return all;
+  }
+
+  std::vector<torch::Tensor> Tensors() const {
+    std::vector<torch::Tensor> all;
+    for (const torch::nn::Module* m :
+         std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()}) {
+      for (const auto& p : m->parameters()) all.push_back(p);
+      for (const auto& b : m->buffers()) all.push_back(b);
+    }
+    return all;
+  }
+
+  // This rank's image pools as a serialized archive (ranks > 0 send them to rank 0).
+  std::string PoolBytes() const {
+    torch::serialize::OutputArchive archive;
+    pool_a.Save(archive, "pool_A");
+    pool_b.Save(archive, "pool_B");
+    std::ostringstream out;
+    archive.save_to(out);
+    return out.str();
+  }
 
   std::string NetworkYaml() const {
     struct Doc {
@@ -121,7 +152,8 @@ struct TrainState {
     return ToYaml(doc, /*with_docs=*/false);
   }
 
-  void Save(const fs::path& file) const {
+  // `rank_pools[r - 1]` holds rank r's PoolBytes() in a distributed run.
+  void Save(const fs::path& file, const std::vector<std::string>& rank_pools = {}) const {
     torch::serialize::OutputArchive archive;
     archive.write("format", c10::IValue(std::string(models::kTrainCheckpointFormat)));
     archive.write("version", c10::IValue(models::kPoseFileVersion));
@@ -144,6 +176,14 @@ struct TrainState {
     }
     pool_a.Save(archive, "pool_A");
     pool_b.Save(archive, "pool_B");
+    archive.write("world_size", c10::IValue(static_cast<int64_t>(world_size)));
+    for (size_t r = 0; r < rank_pools.size(); ++r) {
+      const std::string& bytes = rank_pools[r];
+      archive.write(Str("pools.rank", r + 1),
+                    torch::from_blob(const_cast<char*>(bytes.data()),
+                                     {static_cast<int64_t>(bytes.size())}, torch::kUInt8)
+                        .clone());
+    }
     {
       at::Generator generator = at::detail::getDefaultCPUGenerator();
       archive.write("rng.torch_cpu", generator.get_state());
@@ -153,6 +193,11 @@ struct TrainState {
 
   void Load(const fs::path& file) {
     auto archive = models::OpenArchive(file);
+    Load(archive, file, /*rank=*/0);
+  }
+
+  // Rank r > 0 takes its own image pools ("pools.rankR"); `file` only names the source.
+  void Load(torch::serialize::InputArchive& archive, const fs::path& file, int rank) {
     const std::string format = models::ReadString(archive, "format", file);
     if (format != models::kTrainCheckpointFormat)
       throw Error(Str("'", file.string(), "' is not a CycleVO training checkpoint (", format, ")"));
@@ -167,8 +212,22 @@ struct TrainState {
         throw Error(Str("'", file.string(), "' has no optimiser state '", key, "'"));
       opt->load(sub);
     }
-    pool_a.Load(archive, "pool_A", file, device);
-    pool_b.Load(archive, "pool_B", file, device);
+    if (rank == 0) {
+      pool_a.Load(archive, "pool_A", file, device);
+      pool_b.Load(archive, "pool_B", file, device);
+    } else {
+      torch::Tensor bytes;
+      if (!archive.try_read(Str("pools.rank", rank), bytes))
+        throw Error(Str("'", file.string(), "' has no image pools of rank ", rank));
+      torch::serialize::InputArchive pools;
+      pools.load_from(static_cast<const char*>(bytes.contiguous().data_ptr()),
+                      static_cast<size_t>(bytes.numel()));
+      pool_a.Load(pools, "pool_A", file, device);
+      pool_b.Load(pools, "pool_B", file, device);
+    }
+    world_size = models::HasKey(archive, "world_size")
+                     ? static_cast<int>(models::ReadInt(archive, "world_size", file))
+                     : 1;
     step = models::ReadInt(archive, "step", file);
     best_value = models::ReadDouble(archive, "best_value", file);
     best_step = models::ReadInt(archive, "best_step", file);
@@ -266,6 +325,37 @@ void PrunePeriodic(const fs::path& dir, int keep) {
   for (size_t i = 0; i + keep < files.size(); ++i) fs::remove(files[i]);
 }
 
+uint64_t HashTensors(const std::vector<torch::Tensor>& tensors) {
+  uint64_t hash = 1469598103934665603ull;  // FNV-1a 64
+  for (const auto& t : tensors) {
+    const torch::Tensor c = t.detach().cpu().contiguous();
+    const auto* bytes = static_cast<const uint8_t*>(c.data_ptr());
+    for (size_t i = 0; i < static_cast<size_t>(c.numel()) * c.element_size(); ++i) {
+      hash ^= bytes[i];
+      hash *= 1099511628211ull;
+    }
+  }
+  return hash;
+}
+
+std::vector<torch::Tensor> DefinedGrads(const std::vector<torch::Tensor>& params) {
+  std::vector<torch::Tensor> grads;
+  for (const auto& p : params)
+    if (p.grad().defined()) grads.push_back(p.grad());
+  return grads;
+}
+
+// What a step logs: this rank's losses, or in a distributed run their mean over the ranks (which is
+// the loss of the global batch, every term being a mean over equal per-rank batches).
+struct StepLosses {
+  double total = 0, adv_ab = 0, adv_ba = 0, image_cycle = 0, pose_cycle = 0, pose_rotation = 0,
+         pose_translation = 0, identity = 0, d_a = 0, d_b = 0;
+  std::vector<double> Values() const {
+    return {total, adv_ab, adv_ba, image_cycle, pose_cycle, pose_rotation, pose_translation,
+            identity, d_a, d_b};
+  }
+};
+
 }  // namespace
 
 TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& request) {
@@ -273,64 +363,142 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   const fs::path run = request.run_dir;
   const fs::path ckpt_dir = run / "checkpoints";
   const fs::path samples_dir = run / "samples";
-  EnsureDirectory(ckpt_dir);
-  EnsureDirectory(samples_dir);
   models::ApplyTorchRuntime(config.runtime);
   const torch::Device device = models::ResolveDevice(config.runtime.device);
   const TrainOptions& t = config.train;
 
+  // Data-parallel: `group` is null in a single-process run, whose path below is unchanged.
+  std::unique_ptr<ProcessGroup> group;
+  if (request.distributed) group = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t.distributed);
+  const int rank = group ? group->rank() : 0;
+  const int world = group ? group->world_size() : 1;
+  const bool is_main = rank == 0;
+  if (!is_main && log::GetLevel() < log::Level::kWarning) log::SetLevel(log::Level::kWarning);
+  if (is_main) {
+    EnsureDirectory(ckpt_dir);
+    EnsureDirectory(samples_dir);
+    // Temporary files of checkpoint writes a kill -9 interrupted (WriteFileAtomic's
+    // ".NAME.tmpPID_N"): never complete, each the size of a checkpoint.
+    for (const auto& entry : fs::directory_iterator(ckpt_dir)) {
+      const std::string name = entry.path().filename().string();
+      if (name.size() > 1 && name[0] == '.' && name.find(".pt.tmp") != std::string::npos) {
+        std::error_code ec;
+        fs::remove(entry.path(), ec);
+        if (!ec) log::Info("removed '", entry.path().string(), "', left by an interrupted write");
+      }
+    }
+  }
+
   TrainSummary summary;
+  summary.rank = rank;
+  summary.world_size = world;
   torch::manual_seed(static_cast<uint64_t>(t.seed));
   TrainState state(config, device);
   const fs::path last = ckpt_dir / "last.pt";
-  if (request.resume) {
-    if (fs::exists(last)) {
-      state.Load(last);
-      log::Info("resuming from '", last.string(), "' at step ", state.step);
-    } else {
-      log::Info("--resume: no checkpoint in '", ckpt_dir.string(),
-                "' yet (killed before its first checkpoint?); starting fresh");
+  bool resumed = false;
+  // Rank 0 decides (resume or fresh) and reads the checkpoint; in a distributed run it then sends
+  // the outcome and the checkpoint's bytes to the other ranks, which load the same state.
+  std::string checkpoint_bytes;
+  std::exception_ptr setup_error;
+  if (is_main) {
+    try {
+      if (request.resume) {
+        if (fs::exists(last)) {
+          state.Load(last);
+          resumed = true;
+          if (state.world_size != world)
+            throw Error(Str("'", last.string(), "' was written by a run of ", state.world_size,
+                            " rank(s); resume it with the same number of ranks (WORLD_SIZE=",
+                            state.world_size, "), not ", world,
+                            ": the pair shards and image pools depend on it"));
+          log::Info("resuming from '", last.string(), "' at step ", state.step);
+          if (group) checkpoint_bytes = ReadFileToString(last);
+        } else {
+          log::Info("--resume: no checkpoint in '", ckpt_dir.string(),
+                    "' yet (killed before its first checkpoint?); starting fresh");
+        }
+      } else if (fs::exists(last)) {
+        throw UsageError(Str("'", run.string(), "' already holds a run (", last.string(),
+                             "); pass --resume to continue it, or choose another --out"));
+      }
+      WriteResolvedConfig(run, config);
+    } catch (...) {
+      if (!group) throw;
+      setup_error = std::current_exception();
     }
-  } else if (fs::exists(last)) {
-    throw UsageError(Str("'", run.string(), "' already holds a run (", last.string(),
-                         "); pass --resume to continue it, or choose another --out"));
   }
+  if (group) {
+    const std::string status = group->BroadcastBytes(setup_error ? "failed" : "ok");
+    if (setup_error) std::rethrow_exception(setup_error);
+    if (status != "ok")
+      throw Error(Str("distributed: rank ", rank, ": rank 0 failed while setting up the run (its "
+                      "error names the cause); stopping"));
+    checkpoint_bytes = group->BroadcastBytes(checkpoint_bytes);
+    if (!is_main && !checkpoint_bytes.empty()) {
+      torch::serialize::InputArchive archive;
+      archive.load_from(checkpoint_bytes.data(), checkpoint_bytes.size());
+      state.Load(archive, "rank 0's " + last.string(), rank);
+      resumed = true;
+    }
+    checkpoint_bytes.clear();
+    // Every rank starts from rank 0's parameters (and, resumed, equal optimiser states).
+    group->Broadcast(state.Tensors());
+  }
+  state.world_size = world;
   summary.start_step = state.step;
-  WriteResolvedConfig(run, config);
 
   const PairDataset dataset(config.data.train, config.data);
   const models::PoseInputSpec spec{config.data.crop, config.data.resize_shorter};
-  const ValidationSet validation(config.data.val, spec);
-  if (validation.empty() && t.best_metric != "loss")
+  const ValidationSet validation(is_main ? config.data.val : std::vector<fs::path>{}, spec);
+  if (is_main && validation.empty() && t.best_metric != "loss")
     log::Info("no data.val: best.pt follows the training loss (train.best_metric: ",
               t.best_metric, " needs validation sequences)");
   const std::string criterion = validation.empty() ? "loss" : t.best_metric;
   log::Info("training CycleVO on ", dataset.size(), " pairs from ", dataset.num_sources(),
             " source(s); batch ", t.batch_size, ", crop ", config.data.crop, ", ", t.steps,
             " steps, device ", device.str());
+  if (group)
+    log::Info("distributed: ", world, " ranks x batch ", t.batch_size, " = ", world * t.batch_size,
+              " pairs per step; rank 0 writes '", run.string(), "'");
 
   const fs::path csv = run / "metrics.csv";
   const fs::path val_csv = run / "validation.csv";
-  TruncateCsv(csv, state.step);
-  TruncateCsv(val_csv, state.step);
-  const bool new_csv = !fs::exists(csv);
-  std::ofstream metrics(csv, std::ios::app);
-  if (!metrics) throw Error(Str("cannot write '", csv.string(), "'"));
-  if (new_csv) metrics << kCsvHeader << "\n";
-  const bool new_val_csv = !fs::exists(val_csv);
-  std::ofstream val_metrics(val_csv, std::ios::app);
-  if (new_val_csv) val_metrics << "step,ate,rte,rre_deg,sequences\n";
+  std::ofstream metrics, val_metrics;
+  if (is_main) {
+    TruncateCsv(csv, state.step);
+    TruncateCsv(val_csv, state.step);
+    const bool new_csv = !fs::exists(csv);
+    metrics.open(csv, std::ios::app);
+    if (!metrics) throw Error(Str("cannot write '", csv.string(), "'"));
+    if (new_csv) metrics << kCsvHeader << "\n";
+    const bool new_val_csv = !fs::exists(val_csv);
+    val_metrics.open(val_csv, std::ios::app);
+    if (new_val_csv) val_metrics << "step,ate,rte,rre_deg,sequences\n";
+  }
 
-  PairLoader loader(dataset, t.batch_size, static_cast<uint64_t>(t.seed), state.step);
+  PairLoader loader(dataset, t.batch_size, static_cast<uint64_t>(t.seed), state.step, rank, world);
   std::vector<torch::Tensor> g_params = state.opt_g->param_groups()[0].params();
   std::vector<torch::Tensor> d_params = state.d_a->parameters();
   for (const auto& p : state.d_b->parameters()) d_params.push_back(p);
 
+  int64_t saves = 0;  // names each save's transfers (every rank saves at the same points)
   auto save = [&](bool periodic) {
-    state.Save(last);
+    if (group) {
+      // Ranks > 0 send their image pools to rank 0, which writes them into the checkpoint.
+      const std::string key = Str("pools/", saves++, "/");
+      if (!is_main) {
+        group->Put(key + std::to_string(rank), state.PoolBytes());
+        return;
+      }
+      std::vector<std::string> rank_pools;
+      for (int r = 1; r < world; ++r) rank_pools.push_back(group->Take(key + std::to_string(r)));
+      state.Save(last, rank_pools);
+    } else {
+      state.Save(last);
+    }
     if (periodic) {
-      fs::copy_file(last, ckpt_dir / (StepName(state.step) + ".pt"),
-                    fs::copy_options::overwrite_existing);
+      // Through a temporary + rename like last.pt: a kill mid-copy leaves no partial step file.
+      WriteFileAtomic(ckpt_dir / (StepName(state.step) + ".pt"), ReadFileToString(last));
       PrunePeriodic(ckpt_dir, t.keep_checkpoints);
     }
   };
@@ -368,16 +536,22 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     }
   };
 
-  ProgressBar progress("train", t.steps);
+  std::optional<ProgressBar> progress;
+  if (is_main) progress.emplace("train", t.steps);
   Stopwatch watch;
+  bool stop_all = false;  // distributed: some rank was asked to stop (all stop at the same step)
   int64_t nonfinite_in_a_row = 0;
   const int64_t end_step =
       request.max_steps_this_run >= 0 ? std::min(t.steps, state.step + request.max_steps_this_run)
                                       : t.steps;
   cyclevo::GeneratorLosses g;
   torch::Tensor f1, f2;
+  // Norm layers with running statistics (model.norm: batch) follow rank 0's, as PyTorch's DDP
+  // does (broadcast_buffers); each rank still normalises over its own batch (no SyncBatchNorm).
+  const std::vector<torch::Tensor> buffers = state.Buffers();
   while (state.step < end_step) {
-    if (request.stop_flag && request.stop_flag->load()) {
+    if (group && !buffers.empty()) group->Broadcast(buffers);
+    if (group ? stop_all : request.stop_flag && request.stop_flag->load()) {
       summary.interrupted = true;
       break;
     }
@@ -406,7 +580,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     if (finite) {
       state.opt_d_a->zero_grad();
       state.opt_d_b->zero_grad();
-      const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001);
+      // Each rank has its own pools; rank 0's draws are those of a single-process run.
+      const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
       const torch::Tensor fake2 = state.pool_b.Query(g.fake2.detach(), pool_seed);
       const torch::Tensor fake1 = state.pool_a.Query(g.fake1.detach(), pool_seed ^ 1);
       loss_d_b = cyclevo::DiscriminatorLoss(state.d_b->forward(f2), state.d_b->forward(fake2));
@@ -416,6 +591,31 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       if (finite) {
         loss_d.backward();
         finite = AllFinite(d_params);
+      }
+    }
+    StepLosses losses;
+    if (finite)
+      losses = {Value(g.total), Value(g.adversarial_ab), Value(g.adversarial_ba),
+                Value(g.image_cycle), Value(g.pose_cycle), Value(g.pose_rotation),
+                Value(g.pose_translation), Value(g.identity), Value(loss_d_a), Value(loss_d_b)};
+    if (group) {
+      // One small all-reduce agrees on the step's outcome (skip it if any rank saw a non-finite
+      // value; stop if any rank was signalled) and averages the logged losses; then the gradients
+      // of generators and discriminators are averaged (bucketed) before the optimiser steps.
+      std::vector<double> stats = {finite ? 0.0 : 1.0,
+                                   request.stop_flag && request.stop_flag->load() ? 1.0 : 0.0};
+      for (double v : losses.Values()) stats.push_back(v);
+      torch::Tensor reduced = torch::tensor(stats, torch::kFloat64);
+      group->AllReduceSum({reduced});
+      const auto r = reduced.accessor<double, 1>();
+      finite = r[0] == 0;
+      stop_all = r[1] > 0;
+      losses = {r[2] / world, r[3] / world, r[4] / world,  r[5] / world,  r[6] / world,
+                r[7] / world, r[8] / world, r[9] / world, r[10] / world, r[11] / world};
+      if (finite) {
+        std::vector<torch::Tensor> grads = DefinedGrads(g_params);
+        for (const auto& grad : DefinedGrads(d_params)) grads.push_back(grad);
+        group->AllReduceMean(grads);
       }
     }
     if (!finite) {
@@ -440,46 +640,60 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     state.opt_d_b->step();
     ++state.step;
 
-    const double loss_g = Value(g.total);
+    const double loss_g = losses.total;
     summary.last_generator_loss = loss_g;
     loss_sum_since_val += loss_g;
     ++loss_count_since_val;
     const double seconds = watch.Seconds();
+    const int64_t pairs_per_step = static_cast<int64_t>(t.batch_size) * world;
     const double pairs_per_s =
-        seconds > 0 ? static_cast<double>(state.step - summary.start_step) * t.batch_size / seconds : 0;
-    if (state.step % t.log_every == 0 || state.step == end_step) {
+        seconds > 0 ? static_cast<double>(state.step - summary.start_step) * pairs_per_step / seconds : 0;
+    if (is_main && (state.step % t.log_every == 0 || state.step == end_step)) {
       metrics << state.step << "," << batch.epoch << "," << lr << "," << loss_g << ","
-              << Value(g.adversarial_ab) << "," << Value(g.adversarial_ba) << ","
-              << Value(g.image_cycle) << "," << Value(g.pose_cycle) << ","
-              << Value(g.pose_rotation) << "," << Value(g.pose_translation) << ","
-              << Value(g.identity) << "," << Value(loss_d_a) << "," << Value(loss_d_b) << ","
-              << pairs_per_s << "," << seconds << "\n";
+              << losses.adv_ab << "," << losses.adv_ba << "," << losses.image_cycle << ","
+              << losses.pose_cycle << "," << losses.pose_rotation << ","
+              << losses.pose_translation << "," << losses.identity << "," << losses.d_a << ","
+              << losses.d_b << "," << pairs_per_s << "," << seconds << "\n";
       metrics.flush();
     }
-    progress.Update(state.step,
-                    Str("G ", loss_g, " D ", Value(loss_d_a) + Value(loss_d_b), " cyc ",
-                        Value(g.image_cycle), " pose ", Value(g.pose_cycle), " | ", pairs_per_s,
-                        " pairs/s"));
-    if (t.sample_every > 0 && state.step % t.sample_every == 0)
+    if (progress)
+      progress->Update(state.step,
+                       Str("G ", loss_g, " D ", losses.d_a + losses.d_b, " cyc ",
+                           losses.image_cycle, " pose ", losses.pose_cycle, " | ", pairs_per_s,
+                           " pairs/s"));
+    if (is_main && t.sample_every > 0 && state.step % t.sample_every == 0)
       WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
     if (state.step % t.checkpoint_every == 0) save(/*periodic=*/true);
-    if (t.val_every > 0 && state.step % t.val_every == 0) validate_and_keep_best();
+    if (is_main && t.val_every > 0 && state.step % t.val_every == 0) validate_and_keep_best();
   }
-  progress.Finish();
+  if (progress) progress->Finish();
   summary.seconds = watch.Seconds();
   summary.final_step = state.step;
   summary.pairs_per_second =
-      summary.seconds > 0 ? (state.step - summary.start_step) * t.batch_size / summary.seconds : 0;
+      summary.seconds > 0
+          ? (state.step - summary.start_step) * static_cast<double>(t.batch_size) * world / summary.seconds
+          : 0;
   const bool finished = state.step >= t.steps;
-  if (state.step > summary.start_step || !fs::exists(last)) {
+  // (resumed implies last.pt exists; a fresh run that has not written it yet writes it now)
+  if (state.step > summary.start_step || (group ? !resumed : !fs::exists(last))) {
     save(/*periodic=*/finished);
-    if (f1.defined() && t.sample_every > 0)
+    if (is_main && f1.defined() && t.sample_every > 0)
       WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
   }
-  if (finished && (t.val_every == 0 || state.step % t.val_every != 0)) validate_and_keep_best();
-  if (finished && !fs::exists(run / "best.pt")) state.Save(run / "best.pt");
-  const auto skipped = dataset.skipped();
-  if (!skipped.empty()) {
+  if (is_main && finished && (t.val_every == 0 || state.step % t.val_every != 0))
+    validate_and_keep_best();
+  if (is_main && finished && !fs::exists(run / "best.pt")) state.Save(run / "best.pt");
+  if (group && !buffers.empty()) group->Broadcast(buffers);
+  summary.parameter_hash = HashTensors(state.Tensors());
+  if (group) {
+    const std::vector<uint64_t> hashes = group->AllGather(summary.parameter_hash);
+    for (int r = 0; r < world; ++r)
+      if (hashes[r] != hashes[0])
+        throw Error(Str("distributed: the ranks ended with different parameters (rank ", r,
+                        " differs from rank 0): a bug, please report it"));
+  }
+  const auto skipped = dataset.skipped();  // (ranks > 0 warned of theirs as they met them)
+  if (is_main && !skipped.empty()) {
     std::ostringstream text;
     for (const auto& s : skipped) text << s << "\n";
     WriteFileAtomic(run / "skipped_frames.txt", text.str());

@@ -34,6 +34,13 @@ struct TrainSummary {
   int64_t best_step = -1;
   std::filesystem::path best_checkpoint;
   int64_t skipped_nonfinite_steps = 0;
+  // Data-parallel runs: this process's rank and the number of ranks (1 and 0 otherwise);
+  // pairs_per_second then counts the pairs of all ranks.
+  int rank = 0;
+  int world_size = 1;
+  // FNV-1a over the bytes of every parameter and buffer of the four networks at the end: the
+  // ranks of a distributed run agree on it (the trainer checks), and equal runs give equal hashes.
+  uint64_t parameter_hash = 0;
 };
 
 struct TrainRequest {
@@ -44,6 +51,11 @@ struct TrainRequest {
   int64_t max_steps_this_run = -1;
   // Set from signal handlers; the trainer checkpoints and returns with interrupted = true.
   const std::atomic<bool>* stop_flag = nullptr;
+  // Join the data-parallel group described by torchrun's environment (RANK, WORLD_SIZE,
+  // MASTER_ADDR, MASTER_PORT; training/distributed.h): each rank trains on its shard of every
+  // global batch of WORLD_SIZE x train.batch_size pairs, gradients are averaged over the ranks,
+  // and rank 0 alone writes the run folder.
+  bool distributed = false;
 };
 
 TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& request);

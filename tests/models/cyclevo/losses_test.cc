@@ -143,6 +143,7 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   options.lambda2 = 0.7;
   options.adversarial_weight = 1.3;
   options.identity_weight = 0.4;
+  options.pair_weight = 2.5;
   const GeneratorLosses l = ComputeGeneratorLosses(m.g_ab, m.g_ba, m.d_a, m.d_b, f1, f2, options);
 
   // Recompute DESIGN's step by hand with the same modules (everything is deterministic).
@@ -165,6 +166,7 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   const RelativePose id = IdentityPose(2, f1.options());
   const double idt = 0.5 * Value((m.g_ba->Translate(f1, id) - f1).abs().mean() +
                                  (m.g_ab->Translate(f2, id) - f2).abs().mean());
+  const double pair = Value((fake2 - f2).abs().mean() + (fake1 - f1).abs().mean());
 
   const double tol = 1e-5;
   EXPECT_NEAR(Value(l.adversarial_ab), adv_ab, tol);
@@ -174,7 +176,9 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   EXPECT_NEAR(Value(l.pose_translation), trans, tol);
   EXPECT_NEAR(Value(l.pose_cycle), rot + trans, tol);
   EXPECT_NEAR(Value(l.identity), idt, tol);
-  EXPECT_NEAR(Value(l.total), 1.3 * (adv_ab + adv_ba) + 3.0 * img + 0.7 * (rot + trans) + 0.4 * idt,
+  EXPECT_NEAR(Value(l.pair), pair, tol);
+  EXPECT_NEAR(Value(l.total),
+              1.3 * (adv_ab + adv_ba) + 3.0 * img + 0.7 * (rot + trans) + 0.4 * idt + 2.5 * pair,
               tol * 10);
   EXPECT_TRUE(torch::allclose(l.fake2, fake2, 1e-5, 1e-6));
   EXPECT_TRUE(torch::allclose(l.rec1, rec1, 1e-5, 1e-6));

@@ -37,12 +37,14 @@ TEST(CycleVOOptions, DefaultsAreThePapers) {
   EXPECT_EQ(net.discriminator.variant, "patchgan");
   EXPECT_EQ(net.discriminator.n_layers, 3);
   EXPECT_EQ(net.LatentSize(), 32);
+  EXPECT_EQ(net.translate, "decoder");
   EXPECT_NO_THROW(net.Check());
   const LossOptions loss;
   EXPECT_EQ(loss.rotation_loss, "chordal");
   EXPECT_EQ(loss.translation_loss, "l1");
   EXPECT_EQ(loss.identity_weight, 0.0);
   EXPECT_FALSE(loss.detach_targets);
+  EXPECT_EQ(loss.pair_weight, 0.0);
   EXPECT_GT(loss.lambda2, 0.0);
   EXPECT_NO_THROW(loss.Check());
 }
@@ -277,6 +279,87 @@ TEST(CycleVONetworks, FrozenParametersRestoresRequiresGrad) {
     for (const auto& p : d->parameters()) EXPECT_FALSE(p.requires_grad());
   }
   for (const auto& p : d->parameters()) EXPECT_TRUE(p.requires_grad());
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// Translate mode `warp`
+
+// [1, 1, H, W] images whose value is the pixel's column u (or row v): bilinear sampling of a
+// linear ramp is exact, so a warped ramp reads out where each pixel was sampled.
+torch::Tensor ColumnRamp(int64_t h, int64_t w) {
+  return torch::arange(w, torch::kDouble).view({1, 1, 1, w}).expand({1, 1, h, w}).contiguous();
+}
+torch::Tensor RowRamp(int64_t h, int64_t w) {
+  return torch::arange(h, torch::kDouble).view({1, 1, h, 1}).expand({1, 1, h, w}).contiguous();
+}
+
+TEST(CycleVOWarp, IdentityMotionReturnsTheSource) {
+  torch::manual_seed(11);
+  const torch::Tensor source = torch::rand({2, 3, 16, 20}, torch::kDouble);
+  const torch::Tensor depth = 0.5 + torch::rand({2, 1, 16, 20}, torch::kDouble);
+  const torch::Tensor pose7 = torch::tensor({{0., 0., 0., 1., 0., 0., 0.}, {0., 0., 0., 1., 0., 0., 0.}},
+                                            torch::kDouble);
+  const torch::Tensor out = WarpFrame(source, depth, pose7, 12.0);
+  EXPECT_LT((out - source).abs().max().item<double>(), 1e-9);
+}
+
+TEST(CycleVOWarp, RotationAndTranslationMoveKnownPixels) {
+  const int64_t h = 17, w = 21;  // principal point (10, 8)
+  const double f = 15.0, cx = 10.0, cy = 8.0;
+  const torch::Tensor source = torch::cat({ColumnRamp(h, w), RowRamp(h, w)}, 1);
+  const torch::Tensor depth = torch::full({1, 1, h, w}, 2.0, torch::kDouble);
+  // A rotation of 5 degrees about the camera's y axis: the centre ray (0, 0, 1) becomes
+  // (sin a, 0, cos a), seen at u = cx + f tan a.
+  const double a = 5.0 * M_PI / 180.0;
+  const torch::Tensor rot = torch::tensor({{0., 0., 0., std::cos(a / 2), 0., std::sin(a / 2), 0.}},
+                                          torch::kDouble);
+  const torch::Tensor r = WarpFrame(source, depth, rot, f);
+  EXPECT_NEAR(r[0][0][8][10].item<double>(), cx + f * std::tan(a), 1e-9);
+  EXPECT_NEAR(r[0][1][8][10].item<double>(), cy, 1e-9);
+  // Moving 0.5 along +z (source_from_target: the source camera is behind the target): the
+  // point of target pixel (14, 8) at depth 2 is at depth 2.5 in the source, so it is seen
+  // closer to the centre, at u = cx + (14 - cx) * 2 / 2.5.
+  const torch::Tensor fwd = torch::tensor({{0., 0., 0.5, 1., 0., 0., 0.}}, torch::kDouble);
+  const torch::Tensor z = WarpFrame(source, depth, fwd, f);
+  EXPECT_NEAR(z[0][0][8][14].item<double>(), cx + (14 - cx) * 2.0 / 2.5, 1e-9);
+  EXPECT_NEAR(z[0][1][12][10].item<double>(), cy + (12 - cy) * 2.0 / 2.5, 1e-9);
+  // A sideways move x = 0.2 shifts a point at depth 2 by f * 0.2 / 2 pixels.
+  const torch::Tensor side = torch::tensor({{0.2, 0., 0., 1., 0., 0., 0.}}, torch::kDouble);
+  EXPECT_NEAR(WarpFrame(source, depth, side, f)[0][0][8][10].item<double>(), cx + f * 0.1, 1e-9);
+}
+
+TEST(CycleVOWarp, GeneratorWarpsWithItsDepthAndPassesGradientToThePose) {
+  torch::manual_seed(12);
+  NetworkOptions o = TinyNetworkOptions();
+  o.translate = "warp";
+  o.warp_focal = 20;
+  Generator g(o);
+  const torch::Tensor f = PatternFrames(2, 32, 0.0);
+  const torch::Tensor pose7 =
+      torch::tensor({{0.01f, 0.f, 0.02f, 1.f, 0.f, 0.01f, 0.f}, {0.f, 0.01f, 0.f, 1.f, 0.01f, 0.f, 0.f}})
+          .requires_grad_(true);
+  const torch::Tensor out = g->Translate(f, pose7);
+  ASSERT_EQ(out.sizes(), f.sizes());
+  const torch::Tensor depth = g->TargetDepth(f, pose7);
+  ASSERT_EQ(depth.sizes(), (std::vector<int64_t>{2, 1, 32, 32}));
+  EXPECT_GE(depth.min().item<double>(), kWarpMinDepth - 1e-6);
+  EXPECT_LE(depth.max().item<double>(), kWarpMaxDepth + 1e-3);
+  EXPECT_LT((out - WarpFrame(f, depth, pose7, 20.0)).abs().max().item<double>(), 1e-5);
+  out.sum().backward();
+  ASSERT_TRUE(pose7.grad().defined());
+  EXPECT_GT(pose7.grad().slice(1, 0, 3).abs().sum().item<double>(), 0.0);  // t
+  EXPECT_GT(pose7.grad().slice(1, 3, 7).abs().sum().item<double>(), 0.0);  // q
+  for (const auto& p : g->decoder->parameters()) {
+    ASSERT_TRUE(p.grad().defined());
+  }
+  // The identity motion leaves the frame as it is, whatever the depth.
+  torch::NoGradGuard no_grad;
+  const torch::Tensor identity = torch::tensor({{0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f}}).expand({2, 7});
+  EXPECT_LT((g->Translate(f, identity) - f).abs().max().item<double>(), 1e-5);
+  // The decoder variant refuses TargetDepth.
+  Generator paper(TinyNetworkOptions());
+  EXPECT_THROW(paper->TargetDepth(f, identity), c10::Error);
 }
 
 }  // namespace

@@ -228,6 +228,14 @@ TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
     ZoeDepth model(ZoeConfig::Official(v));
     std::map<std::string, std::vector<int64_t>> expected;
     for (const auto& [key, shape] : model->ExpectedKeys()) expected[key] = shape;
+    std::map<std::string, std::string> dtypes;  // manifest spelling: float32 / int64
+    auto dtype_name = [](const torch::Tensor& t) {
+      return t.scalar_type() == torch::kFloat  ? std::string("float32")
+             : t.scalar_type() == torch::kLong ? std::string("int64")
+                                               : std::string(c10::toString(t.scalar_type()));
+    };
+    for (const auto& item : model->named_parameters(true)) dtypes[item.key()] = dtype_name(item.value());
+    for (const auto& item : model->named_buffers(true)) dtypes[item.key()] = dtype_name(item.value());
     std::ifstream in(*root / ("manifest_" + name + ".txt"));
     std::string line;
     size_t ignored = 0, matched = 0;
@@ -246,6 +254,7 @@ TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
         continue;
       }
       EXPECT_EQ(it->second, shape) << key;
+      EXPECT_EQ(dtypes.at(key), line.substr(tab2 + 1)) << key;
       expected.erase(it);
       ++matched;
     }
@@ -295,6 +304,110 @@ TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
   }
   // The correct one loads.
   EXPECT_NO_THROW(model->LoadStateDict(state, "test.pt"));
+}
+
+// The oneDNN token GEMMs (BeitConfig::onednn_gemm, the default) compute what torch::linear /
+// torch::matmul compute: every recorded stage of a fixture input agrees between the two kernel
+// choices far inside the fixture tolerance (both are also checked against the references above).
+TEST(ZoeKernels, OneDnnGemmsMatchThePlainOps) {
+  const auto root = FixtureRoot();
+  if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json"))
+    GTEST_SKIP() << "no tiny_ZoeD_N fixture";
+  const fs::path set = *root / "tiny_ZoeD_N";
+  torch::NoGradGuard no_grad;
+  ZoeConfig config = ZoeConfigFromFixtureJson(set / "config.json");
+  ASSERT_TRUE(config.beit.onednn_gemm);
+  ZoeDepth fast = BuildFromFixture(set);
+  config.beit.onednn_gemm = false;
+  ZoeDepth plain(config);
+  plain->LoadCheckpoint(set / "tiny_ZoeD_N.pt");
+  plain->eval();
+  const json index = ReadJson(set / "index.json");
+  const auto x = ReadBin(set / "inputs/rand.bin", index.at("inputs").at("rand"));
+  Trace a, b;
+  fast->Forward(torch::cat({x, x.flip({3})}), &a);  // a batch of two
+  plain->Forward(torch::cat({x, x.flip({3})}), &b);
+  for (const auto& [name, t] : b) {
+    const double scale = t.abs().max().item<double>();
+    EXPECT_LE((a.at(name) - t).abs().max().item<double>(), 1e-5 * scale + 1e-7) << name;
+  }
+  // And a linear at BEiT-L's size (the tiny model's GEMMs are small).
+  torch::manual_seed(11);
+  const auto tokens = torch::randn({2, 97, 1024});
+  const auto w = torch::randn({1536, 1024}) / 32;
+  const auto bias = torch::randn({1536});
+  const auto ref = torch::linear(tokens, w, bias);
+  const auto got = OneDnnLinear(tokens, w, bias);
+  ASSERT_EQ(got.sizes(), ref.sizes());
+  EXPECT_LE((got - ref).abs().max().item<double>(), 1e-5 * ref.abs().max().item<double>());
+}
+
+// The variant follows from the keys of every fixture checkpoint, and a state dict of another
+// network is refused by name.
+TEST(ZoeLoading, VariantIsDetectedFromTheCheckpointKeys) {
+  const auto root = FixtureRoot();
+  if (!root) GTEST_SKIP() << "../shared is absent and BODYSLAM_ZOE_FIXTURES is unset";
+  const auto sets = FixtureSets(*root);
+  ASSERT_FALSE(sets.empty());
+  for (const auto& set : sets) {
+    SCOPED_TRACE(set.filename().string());
+    const json config = ReadJson(set / "config.json");
+    const auto state =
+        checkpoint::ReadStateDict(set / config.at("checkpoint").at("file").get<std::string>());
+    EXPECT_EQ(VariantName(DetectVariant(state, "x.pt")), config.at("variant").get<std::string>());
+  }
+  checkpoint::NamedTensors other = {{"encoder.conv1.weight", torch::zeros({4, 3, 3, 3})}};
+  try {
+    DetectVariant(other, "other.pt");
+    ADD_FAILURE() << "accepted a foreign state dict";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("other.pt: not a ZoeDepth state dict"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// kB of a /proc/self/status field (VmRSS, VmHWM).
+int64_t ProcStatusKb(const std::string& field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(field + ":", 0) == 0) return std::stoll(line.substr(field.size() + 1));
+  }
+  return -1;
+}
+
+// Loading must not hold two copies of the weights: the tensors read from the file become the
+// parameters. Needs a full-size checkpoint, named by BODYSLAM_ZOE_FULL_CHECKPOINT (ZoeD_M12_N.pt,
+// or a random one: `/usr/bin/python3 bench/zoe_peer.py --save-random-checkpoint /tmp/n.pt
+// --manifest ../shared/fixtures/zoe/manifest_ZoeD_N.txt`); skipped without one.
+TEST(ZoeLoading, FullSizeCheckpointLoadsWithOneCopyOfTheWeights) {
+  const char* env = std::getenv("BODYSLAM_ZOE_FULL_CHECKPOINT");
+  if (!env || !*env) GTEST_SKIP() << "BODYSLAM_ZOE_FULL_CHECKPOINT is unset";
+  const fs::path pt(env);
+  ASSERT_TRUE(fs::exists(pt)) << pt;
+  const double file_mb = static_cast<double>(fs::file_size(pt)) / (1 << 20);
+  const int64_t rss_before = ProcStatusKb("VmRSS");
+  ZoeDepth model(ZoeConfig::Official(Variant::kN));
+  model->LoadCheckpoint(pt);
+  const double peak_mb = static_cast<double>(ProcStatusKb("VmHWM") - rss_before) / 1024;
+  const double rss_mb = static_cast<double>(ProcStatusKb("VmRSS") - rss_before) / 1024;
+  std::printf("[zoe load] %s: file %.0f MB, peak RSS growth while loading %.0f MB (%.2fx), "
+              "resident after %.0f MB\n",
+              pt.string().c_str(), file_mb, peak_mb, peak_mb / file_mb, rss_mb);
+  // One copy of the weights plus the unused relative_position_index buffers (64 MB) and slack.
+  EXPECT_LT(peak_mb, 1.25 * file_mb);
+  torch::NoGradGuard no_grad;
+  const auto state = checkpoint::ReadStateDict(pt);  // the values arrived
+  std::map<std::string, torch::Tensor> params;
+  for (const auto& item : model->named_parameters(true)) params[item.key()] = item.value();
+  size_t compared = 0;
+  for (const auto& [key, t] : state) {
+    if (!params.count(key)) continue;
+    EXPECT_TRUE(torch::equal(params.at(key), t)) << key;
+    ++compared;
+  }
+  EXPECT_EQ(compared, params.size());
 }
 
 }  // namespace

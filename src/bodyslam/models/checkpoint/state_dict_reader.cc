@@ -18,8 +18,12 @@ namespace {
 // ---------------------------------------------------------------------------------------------
 // Pickle values: just enough of Python's object model for torch checkpoints.
 // ---------------------------------------------------------------------------------------------
+// Values live in an arena owned by the unpickler's result and point at each other with raw
+// pointers: a hostile pickle can build cycles (a list appended to itself through the memo) or
+// nest a million tuples, which shared ownership would leak or tear down recursively (stack
+// overflow); the arena frees them all iteratively.
 struct Value;
-using ValuePtr = std::shared_ptr<Value>;
+using ValuePtr = Value*;
 
 struct Value {
   enum class Kind {
@@ -50,11 +54,6 @@ struct Value {
   ValuePtr callee;                                     // kObject: the global that was called
   at::Tensor tensor;                                   // kStorage (1-D, whole storage) or kTensor
 
-  static ValuePtr Make(Kind k) {
-    auto v = std::make_shared<Value>();
-    v->kind = k;
-    return v;
-  }
   std::string GlobalName() const { return s + "." + name; }
 };
 
@@ -124,6 +123,9 @@ class Unpickler {
             caffe2::serialize::PyTorchStreamReader* reader)
       : file_(file), pickle_name_(pickle_name), data_(data), size_(size), reader_(reader) {}
 
+  // Every value Run() created (the result points into it); the caller keeps it alive.
+  std::vector<std::unique_ptr<Value>> TakeArena() { return std::move(arena_); }
+
   ValuePtr Run() {
     while (true) {
       if (pos_ >= size_) Fail("ends before its STOP opcode (truncated pickle)");
@@ -141,19 +143,19 @@ class Unpickler {
           return Pop();
         }
         case '(':
-          Push(Value::Make(Value::Kind::kMark));
+          Push(Make(Value::Kind::kMark));
           break;
         case '}':
-          Push(Value::Make(Value::Kind::kDict));
+          Push(Make(Value::Kind::kDict));
           break;
         case ']':
-          Push(Value::Make(Value::Kind::kList));
+          Push(Make(Value::Kind::kList));
           break;
         case ')':
-          Push(Value::Make(Value::Kind::kTuple));
+          Push(Make(Value::Kind::kTuple));
           break;
         case 0x8f:
-          Push(Value::Make(Value::Kind::kSet));
+          Push(Make(Value::Kind::kSet));
           break;  // EMPTY_SET
         case 'X':
           PushString(ReadU32(), Value::Kind::kString);
@@ -198,23 +200,23 @@ class Unpickler {
           const char* p = ReadBytes(8);
           uint64_t bits = 0;
           for (int k = 0; k < 8; ++k) bits = (bits << 8) | static_cast<uint8_t>(p[k]);
-          auto v = Value::Make(Value::Kind::kFloat);
+          auto v = Make(Value::Kind::kFloat);
           std::memcpy(&v->f, &bits, sizeof(double));
           Push(v);
           break;
         }
         case 'N':
-          Push(Value::Make(Value::Kind::kNone));
+          Push(Make(Value::Kind::kNone));
           break;
         case 0x88:
         case 0x89: {  // NEWTRUE/NEWFALSE
-          auto v = Value::Make(Value::Kind::kBool);
+          auto v = Make(Value::Kind::kBool);
           v->b = op == 0x88;
           Push(v);
           break;
         }
         case 't': {  // TUPLE
-          auto v = Value::Make(Value::Kind::kTuple);
+          auto v = Make(Value::Kind::kTuple);
           v->items = PopToMark();
           Push(v);
           break;
@@ -223,20 +225,20 @@ class Unpickler {
         case 0x86:
         case 0x87: {  // TUPLE1/2/3
           const size_t n = op - 0x84;
-          auto v = Value::Make(Value::Kind::kTuple);
+          auto v = Make(Value::Kind::kTuple);
           v->items.resize(n);
           for (size_t k = n; k-- > 0;) v->items[k] = Pop();
           Push(v);
           break;
         }
         case 'l': {  // LIST
-          auto v = Value::Make(Value::Kind::kList);
+          auto v = Make(Value::Kind::kList);
           v->items = PopToMark();
           Push(v);
           break;
         }
         case 'd': {  // DICT
-          auto v = Value::Make(Value::Kind::kDict);
+          auto v = Make(Value::Kind::kDict);
           const auto items = PopToMark();
           if (items.size() % 2 != 0) Fail("DICT with an odd number of items");
           for (size_t k = 0; k < items.size(); k += 2)
@@ -245,7 +247,7 @@ class Unpickler {
           break;
         }
         case 'c': {  // GLOBAL
-          auto v = Value::Make(Value::Kind::kGlobal);
+          auto v = Make(Value::Kind::kGlobal);
           v->s = ReadLine();
           v->name = ReadLine();
           Push(v);
@@ -257,7 +259,7 @@ class Unpickler {
           if (name->kind != Value::Kind::kString || module->kind != Value::Kind::kString) {
             Fail("STACK_GLOBAL without two strings");
           }
-          auto v = Value::Make(Value::Kind::kGlobal);
+          auto v = Make(Value::Kind::kGlobal);
           v->s = module->s;
           v->name = name->s;
           Push(v);
@@ -340,6 +342,12 @@ class Unpickler {
   }
 
  private:
+  ValuePtr Make(Value::Kind k) {
+    arena_.push_back(std::make_unique<Value>());
+    arena_.back()->kind = k;
+    return arena_.back().get();
+  }
+
   template <typename... Args>
   [[noreturn]] void Fail(const Args&... args) const {
     throw Error(Str(file_, ": ", pickle_name_, ": ", args...));
@@ -411,13 +419,13 @@ class Unpickler {
     return v;
   }
   void PushString(uint64_t n, Value::Kind kind) {
-    auto v = Value::Make(kind);
+    auto v = Make(kind);
     const char* p = ReadBytes(n);
     v->s.assign(p, n);
     Push(v);
   }
   void PushInt(int64_t i) {
-    auto v = Value::Make(Value::Kind::kInt);
+    auto v = Make(Value::Kind::kInt);
     v->i = i;
     Push(v);
   }
@@ -453,7 +461,7 @@ class Unpickler {
     const std::string g = callee->GlobalName();
     if (g == "collections.OrderedDict" || g == "builtins.dict" || g == "__builtin__.dict") {
       if (!args->items.empty()) Fail(g, " called with arguments (unsupported)");
-      return Value::Make(Value::Kind::kDict);
+      return Make(Value::Kind::kDict);
     }
     // LibTorch's pickler (torch::pickle_save) tags containers with their TorchScript type.
     if (g == "torch.jit._pickle.restore_type_tag" || g.rfind("torch.jit._pickle.build_", 0) == 0) {
@@ -473,21 +481,26 @@ class Unpickler {
         Fail(g, " with malformed sizes/strides");
       const int64_t offset = args->items[1]->i;
       // Bounds check: the furthest element must lie inside the storage.
-      int64_t last = offset;
-      bool empty = false;
+      // (int64 overflow checked: huge sizes or strides must not wrap around into range.)
+      int64_t last = offset, count = 1;
+      bool empty = false, overflow = false;
       for (size_t k = 0; k < sizes.size(); ++k) {
         if (sizes[k] < 0 || strides[k] < 0) Fail(g, " with negative sizes/strides");
+        int64_t span = 0;
+        overflow = overflow || __builtin_mul_overflow(count, sizes[k], &count);
         if (sizes[k] == 0)
           empty = true;
-        else
-          last += (sizes[k] - 1) * strides[k];
+        else if (__builtin_mul_overflow(sizes[k] - 1, strides[k], &span) ||
+                 __builtin_add_overflow(last, span, &last))
+          overflow = true;
       }
       const int64_t numel = storage->tensor.numel();
+      if (overflow) Fail(g, ": tensor sizes/strides overflow 64-bit indexing");
       if (offset < 0 || (!empty && last >= numel)) {
         Fail(g, ": tensor view (offset ", offset, ", last element ", last,
              ") lies outside its storage of ", numel, " elements");
       }
-      auto v = Value::Make(Value::Kind::kTensor);
+      auto v = Make(Value::Kind::kTensor);
       v->tensor = storage->tensor.as_strided(sizes, strides, offset);
       return v;
     }
@@ -497,7 +510,7 @@ class Unpickler {
         Fail(g, " without a tensor");
       return args->items[0];
     }
-    auto v = Value::Make(Value::Kind::kObject);
+    auto v = Make(Value::Kind::kObject);
     v->callee = callee;
     v->items = args->items;
     return v;
@@ -533,13 +546,13 @@ class Unpickler {
     }
     const int64_t numel = numel_v->i;
     const size_t elem = c10::elementSize(*dtype);
-    if (numel < 0 || static_cast<uint64_t>(numel) * elem > nbytes) {
+    if (numel < 0 || static_cast<uint64_t>(numel) > nbytes / elem) {  // no overflow
       Fail("record ", record, " holds ", nbytes, " bytes, but the storage needs ", numel, " x ",
            elem);
     }
     auto holder = std::make_shared<at::DataPtr>(std::move(data));
     void* ptr = holder->get();
-    auto v = Value::Make(Value::Kind::kStorage);
+    auto v = Make(Value::Kind::kStorage);
     v->tensor = torch::from_blob(
         ptr, {numel}, [holder](void*) mutable { holder.reset(); },
         torch::TensorOptions().dtype(*dtype));
@@ -552,13 +565,20 @@ class Unpickler {
   size_t size_;
   size_t pos_ = 0;
   caffe2::serialize::PyTorchStreamReader* reader_;
+  std::vector<std::unique_ptr<Value>> arena_;
   std::vector<ValuePtr> stack_;
   std::map<uint64_t, ValuePtr> memo_;
   std::map<std::string, ValuePtr> storages_;
 };
 
+// The unpickled top-level object and the arena that owns it and everything it points at.
+struct Pickle {
+  std::vector<std::unique_ptr<Value>> arena;
+  ValuePtr root = nullptr;
+};
+
 // Opens the archive and unpickles data.pkl.
-ValuePtr LoadTopLevel(const std::filesystem::path& pt_file) {
+Pickle LoadTopLevel(const std::filesystem::path& pt_file) {
   const std::string file = pt_file.string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(pt_file, ec)) {
@@ -587,7 +607,10 @@ ValuePtr LoadTopLevel(const std::filesystem::path& pt_file) {
   try {
     Unpickler unpickler(file, "data.pkl", static_cast<const char*>(pickle.get()), nbytes,
                         reader.get());
-    return unpickler.Run();
+    Pickle out;
+    out.root = unpickler.Run();  // on a throw, ~Unpickler frees the arena
+    out.arena = unpickler.TakeArena();
+    return out;
   } catch (const c10::Error& e) {
     throw Error(Str(file, ": ", e.what_without_backtrace()));
   }
@@ -601,7 +624,8 @@ std::string KeyText(const ValuePtr& key) {
 
 NamedTensors ReadStateDict(const std::filesystem::path& pt_file, const std::string& entry) {
   const std::string file = pt_file.string();
-  ValuePtr top = LoadTopLevel(pt_file);
+  const Pickle pickle = LoadTopLevel(pt_file);
+  ValuePtr top = pickle.root;
   ValuePtr dict = top;
   if (!entry.empty()) {
     if (top->kind != Value::Kind::kDict) {
@@ -637,7 +661,8 @@ NamedTensors ReadStateDict(const std::filesystem::path& pt_file, const std::stri
 }
 
 std::vector<std::string> ReadTopLevelKeys(const std::filesystem::path& pt_file) {
-  ValuePtr top = LoadTopLevel(pt_file);
+  const Pickle pickle = LoadTopLevel(pt_file);
+  ValuePtr top = pickle.root;
   if (top->kind != Value::Kind::kDict) {
     throw Error(Str(pt_file.string(), ": top-level object has type '", KindName(top->kind),
                     "', not a dict"));

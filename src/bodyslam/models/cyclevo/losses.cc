@@ -94,6 +94,7 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   out.adversarial_ab = LsganLoss(d_b->forward(out.fake2), true);
   out.adversarial_ba = LsganLoss(d_a->forward(out.fake1), true);
   out.image_cycle = ImageL1(out.rec1, f1) + ImageL1(out.rec2, f2);
+  out.pair = ImageL1(out.fake2, f2) + ImageL1(out.fake1, f1);
 
   {
     // With lambda2 = 0 the pose cycle is only logged: no graph for it.
@@ -120,6 +121,7 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
               options.lambda1 * out.image_cycle;
   if (options.lambda2 > 0) out.total = out.total + options.lambda2 * out.pose_cycle;
   if (options.identity_weight > 0) out.total = out.total + options.identity_weight * out.identity;
+  if (options.pair_weight > 0) out.total = out.total + options.pair_weight * out.pair;
   return out;
 }
 

@@ -56,7 +56,8 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
 //   total = w_adv * (LSGAN(D_B(fake2), 1) + LSGAN(D_A(fake1), 1))
 //         + lambda1 * (L1(rec1, f1) + L1(rec2, f2))
 //         + lambda2 * (rot(R12, R12_hat) + trans(t12, t12_hat) + rot(R21, R21_hat) + trans(...))
-//         + w_idt * (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2.
+//         + w_idt * (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2
+//         + w_pair * (L1(fake2, f2) + L1(fake1, f1))   (not in the paper; 0 by default).
 // The discriminators' parameters are frozen while their graph is built, so total.backward()
 // leaves their gradients untouched. Terms with weight 0 are still evaluated for logging where
 // cheap: the pose cycle without autograd (pose tails only), the identity loss not at all (zero).
@@ -69,6 +70,7 @@ struct GeneratorLosses {
   torch::Tensor pose_rotation;   // both directions
   torch::Tensor pose_translation;
   torch::Tensor identity;  // 0 when identity_weight == 0
+  torch::Tensor pair;      // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;
   RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev

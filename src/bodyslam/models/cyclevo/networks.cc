@@ -73,6 +73,48 @@ RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options) {
   return PoseFromVector7(raw);
 }
 
+torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target_depth,
+                        const torch::Tensor& pose7, double focal) {
+  TORCH_CHECK(source.dim() == 4, "cyclevo: WarpFrame expects a source [B, C, H, W], got ",
+              source.sizes());
+  const int64_t batch = source.size(0), height = source.size(2), width = source.size(3);
+  TORCH_CHECK(target_depth.dim() == 4 && target_depth.size(0) == batch &&
+                  target_depth.size(1) == 1 && target_depth.size(2) == height &&
+                  target_depth.size(3) == width,
+              "cyclevo: WarpFrame expects a depth [", batch, ", 1, ", height, ", ", width,
+              "], got ", target_depth.sizes());
+  TORCH_CHECK(pose7.dim() == 2 && pose7.size(0) == batch && pose7.size(1) == kPoseDims,
+              "cyclevo: WarpFrame expects a pose [", batch, ", 7], got ", pose7.sizes());
+  TORCH_CHECK(focal > 0, "cyclevo: WarpFrame needs a focal length > 0, got ", focal);
+  const auto opts = source.options();
+  const torch::Tensor p7 = pose7.to(source.dtype());
+  const torch::Tensor t = p7.slice(1, 0, 3);                                     // [B, 3]
+  const torch::Tensor R =
+      geometry::QuaternionWxyzToRotation(geometry::NormalizeQuaternion(p7.slice(1, 3, 7)));
+  const double cx = (width - 1) / 2.0, cy = (height - 1) / 2.0;
+  const torch::Tensor u = torch::arange(width, opts).view({1, width}).expand({height, width});
+  const torch::Tensor v = torch::arange(height, opts).view({height, 1}).expand({height, width});
+  // Rays with z = 1, [3, H*W].
+  const torch::Tensor rays =
+      torch::stack({(u - cx) / focal, (v - cy) / focal, torch::ones_like(u)}).view({3, -1});
+  const torch::Tensor points = rays.unsqueeze(0) * target_depth.view({batch, 1, -1});  // [B, 3, N]
+  const torch::Tensor moved = torch::bmm(R, points) + t.unsqueeze(2);
+  const torch::Tensor z = moved.select(1, 2).clamp_min(1e-3);
+  const torch::Tensor us = focal * moved.select(1, 0) / z + cx;  // [B, N]
+  const torch::Tensor vs = focal * moved.select(1, 1) / z + cy;
+  // grid_sample with align_corners: -1 and 1 are the centres of the first and last pixels.
+  const torch::Tensor grid =
+      torch::stack({2.0 * us / std::max<int64_t>(width - 1, 1) - 1.0,
+                    2.0 * vs / std::max<int64_t>(height - 1, 1) - 1.0},
+                   2)
+          .view({batch, height, width, 2});
+  return torch::nn::functional::grid_sample(source, grid,
+                                            torch::nn::functional::GridSampleFuncOptions()
+                                                .mode(torch::kBilinear)
+                                                .padding_mode(torch::kBorder)
+                                                .align_corners(true));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Modules
 
@@ -166,14 +208,18 @@ DecoderImpl::DecoderImpl(const NetworkOptions& options) {
     layers_->push_back(nn::ReLU());
   }
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
-  layers_->push_back(Conv(widths[0], kImageChannels, 7, 1, 0, true));
-  layers_->push_back(nn::Tanh());
+  if (options.translate == "warp") {
+    layers_->push_back(Conv(widths[0], 1, 7, 1, 0, true));  // disparity logit
+  } else {
+    layers_->push_back(Conv(widths[0], kImageChannels, 7, 1, 0, true));
+    layers_->push_back(nn::Tanh());
+  }
   register_module("layers", layers_);
 }
 
 torch::Tensor DecoderImpl::forward(const torch::Tensor& z) { return layers_->forward(z); }
 
-GeneratorImpl::GeneratorImpl(const NetworkOptions& options) {
+GeneratorImpl::GeneratorImpl(const NetworkOptions& options) : options_(options) {
   options.Check();
   encoder = register_module("encoder", Encoder(options));
   pose_tail = register_module("pose_tail", PoseTail(options));
@@ -191,8 +237,20 @@ RelativePose GeneratorImpl::Pose(const torch::Tensor& first, const torch::Tensor
 
 torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::Tensor& pose7) {
   CheckFrames(frame, kImageChannels, "Generator::Translate");
+  if (options_.translate == "warp")
+    return WarpFrame(frame, TargetDepth(frame, pose7), pose7, options_.WarpFocal());
   const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));
   return decoder->forward(conditioning->forward(z, pose7));
+}
+
+torch::Tensor GeneratorImpl::TargetDepth(const torch::Tensor& frame, const torch::Tensor& pose7) {
+  CheckFrames(frame, kImageChannels, "Generator::TargetDepth");
+  TORCH_CHECK(options_.translate == "warp",
+              "cyclevo: TargetDepth needs model.translate: warp (the decoder outputs frames)");
+  const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));
+  const torch::Tensor logit = decoder->forward(conditioning->forward(z, pose7));
+  constexpr double kMinDisparity = 1.0 / kWarpMaxDepth, kMaxDisparity = 1.0 / kWarpMinDepth;
+  return 1.0 / (kMinDisparity + (kMaxDisparity - kMinDisparity) * torch::sigmoid(logit));
 }
 
 DiscriminatorImpl::DiscriminatorImpl(const NetworkOptions& options) {

@@ -20,6 +20,10 @@ namespace bodyslam::cyclevo {
 
 inline constexpr int kImageChannels = 3;  // RGB
 inline constexpr int kPoseDims = 7;       // t (3) + quaternion (4, w first)
+// Depth range of translate mode `warp` (in the units of the pose tail's t; monocular, so only
+// the ratio of depth to t matters).
+inline constexpr double kWarpMinDepth = 0.1;
+inline constexpr double kWarpMaxDepth = 100.0;
 
 // A batch of relative poses from a pose tail. For G_AB on (f_prev, f_cur) it is `prev_from_cur`
 // (the current camera's pose in the previous camera's frame); for G_BA on (f_cur, f_prev) it is
@@ -43,6 +47,15 @@ RelativePose PoseFromVector7(const torch::Tensor& raw);
 RelativePose PoseFromMatrix(const torch::Tensor& M);
 // Identity motions (t = 0, q = (1, 0, 0, 0)) for a batch, as the identity loss uses.
 RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options);
+
+// Inverse warping (translate mode `warp`): the frame seen from a camera at `pose7` (t, q with w
+// first) = source_from_target, X_source = R X_target + t, given the target's z-depth [B, 1, H, W].
+// Each target pixel (u, v) (pixel centres at integers, principal point ((W-1)/2, (H-1)/2),
+// focal `focal` px) is back-projected with its depth, moved into the source camera, projected and
+// sampled bilinearly from `source` [B, C, H, W] (border padding). Differentiable in all inputs.
+// For G_AB, Translate(f_prev, prev_from_cur) warps f_prev to the current view.
+torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target_depth,
+                        const torch::Tensor& pose7, double focal);
 
 // x + block(x), block = [ReflectionPad(1), Conv3x3, Norm, ReLU, ReflectionPad(1), Conv3x3, Norm].
 class ResidualBlockImpl : public torch::nn::Module {
@@ -100,7 +113,8 @@ TORCH_MODULE(PoseConditioning);
 
 // Decoder G: residual blocks at the bottleneck width; per encoder downsampling one x2 upsampling
 // (nearest + Conv3x3 + ReLU, halving the width back along encoder_widths); ReflectionPad(3),
-// Conv7x7 ->3, Tanh. [B, w_last, h, w] -> [B, 3, H, W] in [-1, 1].
+// Conv7x7 ->3, Tanh. [B, w_last, h, w] -> [B, 3, H, W] in [-1, 1]. For translate `warp` the
+// last conv has 1 channel and no Tanh: the logit of the target view's disparity.
 class DecoderImpl : public torch::nn::Module {
  public:
   explicit DecoderImpl(const NetworkOptions& options);
@@ -119,7 +133,10 @@ class GeneratorImpl : public torch::nn::Module {
   // Pose mode: P(E([first, second])). For G_AB on (f_prev, f_cur): prev_from_cur.
   RelativePose Pose(const torch::Tensor& first, const torch::Tensor& second);
   // Translate mode: G(cond(E([frame, frame]), pose7)); pose7 is [B, 7] = (t, q with w first).
+  // With translate `warp`: WarpFrame(frame, TargetDepth(frame, pose7), pose7, focal).
   torch::Tensor Translate(const torch::Tensor& frame, const torch::Tensor& pose7);
+  // Translate `warp` only: the depth of the view `frame` moved by pose7 [B, 1, H, W].
+  torch::Tensor TargetDepth(const torch::Tensor& frame, const torch::Tensor& pose7);
   torch::Tensor Translate(const torch::Tensor& frame, const RelativePose& pose) {
     return Translate(frame, pose.Vector7());
   }
@@ -128,6 +145,9 @@ class GeneratorImpl : public torch::nn::Module {
   PoseTail pose_tail{nullptr};
   PoseConditioning conditioning{nullptr};
   Decoder decoder{nullptr};
+
+ private:
+  NetworkOptions options_;
 };
 TORCH_MODULE(Generator);
 

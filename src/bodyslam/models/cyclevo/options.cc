@@ -29,6 +29,11 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Choice("init", init, {"normal", "torch"},
            "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
   v.Field("init_gain", init_gain, "Standard deviation of the `normal` init.");
+  v.Choice("translate", translate, {"decoder", "warp"},
+           "Translate mode: G outputs the frame (decoder, the paper) or the depth with which the "
+           "input frame is warped by M (warp).");
+  v.Field("warp_focal", warp_focal,
+          "Focal length of the crop in pixels for translate: warp (0 = the crop side).");
   v.Section("discriminator", discriminator, "PatchGAN discriminators D_A, D_B.");
 }
 
@@ -50,6 +55,9 @@ void NetworkOptions::Check() const {
               "must be instance, batch or none");
   CheckOption(init == "normal" || init == "torch", "init", "must be normal or torch");
   CheckOption(init_gain > 0, "init_gain", "must be > 0");
+  CheckOption(translate == "decoder" || translate == "warp", "translate",
+              "must be decoder or warp");
+  CheckOption(warp_focal >= 0, "warp_focal", Str("must be >= 0, got ", warp_focal));
   CheckSection("discriminator", discriminator);
   // The discriminator's stride-2 convs must leave at least a 2x2 grid for its 4x4 convs.
   const int d_strides = discriminator.n_layers + (discriminator.variant == "authors" ? 1 : 0);
@@ -70,6 +78,8 @@ void LossOptions::Visit(OptionVisitor& v) {
            "Translation term of the pose cycle: summed L1 (paper) or MSE + cosine (authors).");
   v.Field("detach_targets", detach_targets,
           "Detach the real pair's poses in the pose cycle (paper: no).");
+  v.Field("pair_weight", pair_weight,
+          "Weight of the paired translation loss L1(fake2, f2) + L1(fake1, f1) (0 = paper).");
 }
 
 void LossOptions::Check() const {
@@ -78,6 +88,7 @@ void LossOptions::Check() const {
   CheckOption(adversarial_weight >= 0, "adversarial_weight",
               Str("must be >= 0, got ", adversarial_weight));
   CheckOption(identity_weight >= 0, "identity_weight", Str("must be >= 0, got ", identity_weight));
+  CheckOption(pair_weight >= 0, "pair_weight", Str("must be >= 0, got ", pair_weight));
   CheckOption(rotation_loss == "chordal" || rotation_loss == "chordal_squared" ||
                   rotation_loss == "quaternion",
               "rotation_loss", "must be chordal, chordal_squared or quaternion");

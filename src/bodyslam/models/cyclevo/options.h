@@ -47,6 +47,18 @@ struct NetworkOptions {
   // (LibTorch's default Kaiming-uniform, as the authors' code leaves it).
   std::string init = "normal";
   double init_gain = 0.02;
+  // What translate mode's decoder G produces (not the paper's architecture unless `decoder`):
+  // `decoder` (the paper): G outputs the translated frame itself (Tanh, 3 channels).
+  // `warp`: G outputs the depth of the frame to be generated (1 channel, a sigmoid disparity in
+  // [1/kWarpMaxDepth, 1/kWarpMinDepth]), and the translated frame is the input frame inversely
+  // warped by the motion M (pinhole camera, focal `warp_focal`, principal point at the crop
+  // centre). The motion then has its geometric meaning (prev_from_cur moves f_prev to f_cur)
+  // instead of being a free 7-number code the decoder may read in any basis. Pose mode, the
+  // pose tail and the exported pose network are the same in both.
+  std::string translate = "decoder";
+  // Focal length of the crop in its pixels for `translate: warp` (the frames' fx after
+  // data.resize_shorter; cropping keeps it). 0 = the crop side (a 53 degree field of view).
+  double warp_focal = 0.0;
   DiscriminatorOptions discriminator;
 
   void Visit(OptionVisitor& v);
@@ -56,6 +68,8 @@ struct NetworkOptions {
   int Downsamplings() const { return static_cast<int>(encoder_widths.size()) - 1; }
   // Side of the latent grid z for a `crop` input.
   int LatentSize() const { return crop >> Downsamplings(); }
+  // The focal length translate mode `warp` uses (warp_focal, or the crop side when 0).
+  double WarpFocal() const { return warp_focal > 0 ? warp_focal : static_cast<double>(crop); }
 };
 
 struct LossOptions {
@@ -81,6 +95,12 @@ struct LossOptions {
   // Detach the pose-cycle targets (the poses of the real pair). The paper and the authors' code
   // let the gradient flow into both sides.
   bool detach_targets = false;
+  // Weight of the paired translation loss L_pair = L1(fake2, f2) + L1(fake1, f1) (0 = off, the
+  // paper). The paper's pre-task is G(f_prev, M) ~ f_cur, but its objective (eq. 1) never
+  // compares fake2 with f2: previous and current frames come from one distribution, so the
+  // adversarial terms are met by G(f, M) = f, the image cycle then holds for every M, and the
+  // pose cycle for every pose tail. This term is what makes M carry the motion.
+  double pair_weight = 0.0;
 
   void Visit(OptionVisitor& v);
   void Check() const;

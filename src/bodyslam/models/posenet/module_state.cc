@@ -91,10 +91,12 @@ torch::serialize::InputArchive OpenArchive(const fs::path& file) {
 }
 
 void SaveArchiveAtomic(torch::serialize::OutputArchive& archive, const fs::path& file) {
-  WriteFileAtomic(file, [&](std::ostream& out) {
-    archive.save_to(out);
-    if (!out) throw Error(Str("write failed for '", file.string(), "' (disk full?)"));
-  });
+  // Serialise to memory first: LibTorch's zip writer throws from its destructor when the stream
+  // fails (a full disk), which would abort the process. WriteFileAtomic then reports a failed
+  // write naming the path and keeps the previous file.
+  std::ostringstream buffer(std::ios::binary);
+  archive.save_to(buffer);
+  WriteFileAtomic(file, buffer.str());
 }
 
 bool HasKey(torch::serialize::InputArchive& archive, const std::string& key) {

@@ -49,7 +49,41 @@ Linear::Linear(int64_t in, int64_t out, bool has_bias) {
   if (has_bias) bias = register_parameter("bias", torch::empty({out}));
 }
 torch::Tensor Linear::forward(const torch::Tensor& x) const {
+  if (onednn && OneDnnApplies(x)) return OneDnnLinear(x, weight, bias);
   return torch::linear(x, weight, bias);
+}
+
+bool OneDnnApplies(const torch::Tensor& x) {
+  return at::hasMKLDNN() && x.device().is_cpu() && x.scalar_type() == torch::kFloat &&
+         !(torch::GradMode::is_enabled() && x.requires_grad());
+}
+
+namespace {
+// (rows, C) row-major as the channels-last (1, C, rows, 1) image oneDNN convolves (a view).
+torch::Tensor RowsAsImage(const torch::Tensor& rows_by_c) {
+  return rows_by_c.view({1, rows_by_c.size(0), 1, rows_by_c.size(1)}).permute({0, 3, 1, 2});
+}
+// The inverse: a (1, C, rows, 1) convolution output as (rows, C); a view when it is
+// channels-last (oneDNN keeps the input's format), a copy otherwise.
+torch::Tensor ImageAsRows(const torch::Tensor& image) {
+  return image.permute({0, 2, 3, 1}).reshape({image.size(2), image.size(1)});
+}
+torch::Tensor OneDnnConv1x1(const torch::Tensor& image, const torch::Tensor& weight,
+                            const c10::optional<torch::Tensor>& bias, int64_t groups) {
+  return at::mkldnn_convolution(image, weight, bias, {0, 0}, {1, 1}, {1, 1}, groups);
+}
+}  // namespace
+
+torch::Tensor OneDnnLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                           const torch::Tensor& bias) {
+  const int64_t k = x.size(-1), o = weight.size(0);
+  const auto rows = x.contiguous().view({-1, k});
+  const auto y = OneDnnConv1x1(RowsAsImage(rows), weight.view({o, k, 1, 1}),
+                               bias.defined() ? c10::optional<torch::Tensor>(bias) : c10::nullopt,
+                               1);
+  auto sizes = x.sizes().vec();
+  sizes.back() = o;
+  return ImageAsRows(y).view(sizes);
 }
 
 LayerNorm::LayerNorm(int64_t dim_, double eps_) : dim(dim_), eps(eps_) {
@@ -81,7 +115,10 @@ torch::Tensor RelativePositionIndex(int64_t h, int64_t w) {
 }
 
 BeitAttention::BeitAttention(const BeitConfig& c)
-    : num_heads(c.num_heads), head_dim(c.embed_dim / c.num_heads), window(c.pretrain_window) {
+    : num_heads(c.num_heads),
+      head_dim(c.embed_dim / c.num_heads),
+      onednn(c.onednn_gemm),
+      window(c.pretrain_window) {
   scale = std::pow(static_cast<double>(head_dim), -0.5);
   const int64_t e = c.embed_dim;
   q_bias = register_parameter("q_bias", torch::empty({e}));
@@ -91,9 +128,14 @@ BeitAttention::BeitAttention(const BeitConfig& c)
       register_parameter("relative_position_bias_table", torch::empty({rows, num_heads}));
   qkv = Add(*this, "qkv", std::make_shared<Linear>(e, 3 * e, false));
   proj = Add(*this, "proj", std::make_shared<Linear>(e, e));
+  proj->onednn = onednn;
 }
 
 torch::Tensor BeitAttention::RelPosBias(int64_t grid_h, int64_t grid_w) {
+  return RelPosBiasIJH(grid_h, grid_w).permute({2, 0, 1}).contiguous().unsqueeze(0);
+}
+
+torch::Tensor BeitAttention::RelPosBiasIJH(int64_t grid_h, int64_t grid_w) {
   const int64_t old_h = 2 * window[0] - 1, old_w = 2 * window[1] - 1;
   const int64_t new_h = 2 * grid_h - 1, new_w = 2 * grid_w - 1;
   const int64_t old_sub = old_h * old_w;
@@ -109,12 +151,38 @@ torch::Tensor BeitAttention::RelPosBias(int64_t grid_h, int64_t grid_w) {
     index = RelativePositionIndex(grid_h, grid_w).to(table.device());
   }
   const int64_t n = grid_h * grid_w + 1;
-  auto bias = new_table.index_select(0, index.view(-1)).view({n, n, -1});
-  return bias.permute({2, 0, 1}).contiguous().unsqueeze(0);
+  return new_table.index_select(0, index.view(-1)).view({n, n, -1});
+}
+
+torch::Tensor BeitAttention::AttendOneDnn(const torch::Tensor& x, const torch::Tensor& bias_ijh) {
+  const int64_t n = x.size(0), e = x.size(1), h = num_heads, d = head_dim;
+  const auto qkv_bias = torch::cat({q_bias, torch::zeros_like(v_bias), v_bias});
+  const auto t = OneDnnLinear(x, qkv->weight, qkv_bias);  // (n, 3E): [q | k | v], heads inside
+  const auto q = t.slice(1, 0, e) * scale;                // (n, E) contiguous
+  // q k^T per head as a grouped 1x1 convolution: the image is q (channels = head * d, pixels =
+  // tokens i), the filters of group h are the keys of head h: weight (h * n_j, d).
+  const auto k_filters = t.slice(1, e, 2 * e).view({n, h, d}).permute({1, 0, 2}).contiguous();
+  const auto logits = OneDnnConv1x1(RowsAsImage(q), k_filters.view({h * n, d, 1, 1}),
+                                    c10::nullopt, h);  // (1, h * n_j, n_i, 1) channels-last
+  // As rows: (i, h, j); the bias table (i, j, h) -> (i, h, j).
+  const auto attn =
+      torch::softmax(ImageAsRows(logits).view({n, h, n}) + bias_ijh.permute({0, 2, 1}), -1);
+  // a v per head: the image is attn (channels = head * n_j), the filters of group h are v of
+  // head h transposed: weight (h * d, n_j).
+  const auto v_filters = t.slice(1, 2 * e, 3 * e).view({n, h, d}).permute({1, 2, 0}).contiguous();
+  const auto out = OneDnnConv1x1(RowsAsImage(attn.view({n, h * n})),
+                                 v_filters.view({h * d, n, 1, 1}), c10::nullopt, h);
+  return proj->forward(ImageAsRows(out));  // (n, E): heads concatenated as in the reference
 }
 
 torch::Tensor BeitAttention::forward(const torch::Tensor& x, int64_t grid_h, int64_t grid_w) {
   const int64_t b = x.size(0), n = x.size(1);
+  if (onednn && OneDnnApplies(x)) {
+    const auto bias = RelPosBiasIJH(grid_h, grid_w);
+    std::vector<torch::Tensor> out;
+    for (int64_t i = 0; i < b; ++i) out.push_back(AttendOneDnn(x[i], bias));
+    return torch::stack(out);
+  }
   const auto qkv_bias = torch::cat({q_bias, torch::zeros_like(v_bias), v_bias});
   auto t = torch::linear(x, qkv->weight, qkv_bias)
                .reshape({b, n, 3, num_heads, -1})
@@ -138,6 +206,7 @@ BeitBlock::BeitBlock(const BeitConfig& c) {
   mlp = AddHolder(*this, "mlp");
   fc1 = Add(*mlp, "fc1", std::make_shared<Linear>(e, c.mlp_hidden));
   fc2 = Add(*mlp, "fc2", std::make_shared<Linear>(c.mlp_hidden, e));
+  fc1->onednn = fc2->onednn = c.onednn_gemm;
 }
 
 torch::Tensor BeitBlock::forward(const torch::Tensor& x, int64_t grid_h, int64_t grid_w) {
@@ -175,10 +244,12 @@ std::array<torch::Tensor, 4> Beit::forward(const torch::Tensor& x) {
 // ---- DPT
 // ------------------------------------------------------------------------------------------
 
-Reassemble::Reassemble(int stage_, int64_t vit_features, int64_t features) : stage(stage_) {
+Reassemble::Reassemble(int stage_, int64_t vit_features, int64_t features, bool onednn_gemm)
+    : stage(stage_) {
   auto readout_holder = AddHolder(*this, "0");
   auto project_holder = AddHolder(*readout_holder, "project");
   readout = Add(*project_holder, "0", std::make_shared<Linear>(2 * vit_features, vit_features));
+  readout->onednn = onednn_gemm;
   project = Add(*this, "3", std::make_shared<Conv>(vit_features, features, 1));
   if (stage == 1) up = Add(*this, "4", std::make_shared<ConvTranspose>(features, features, 4, 4));
   if (stage == 2) up = Add(*this, "4", std::make_shared<ConvTranspose>(features, features, 2, 2));
@@ -233,7 +304,8 @@ Dpt::Dpt(const BeitConfig& bc, const DptConfig& dc)
   for (int i = 0; i < 4; ++i) {
     reassemble[i] =
         Add(*pretrained, "act_postprocess" + std::to_string(i + 1),
-            std::make_shared<Reassemble>(i + 1, bc.embed_dim, dc.reassemble_features[i]));
+            std::make_shared<Reassemble>(i + 1, bc.embed_dim, dc.reassemble_features[i],
+                                         bc.onednn_gemm));
   }
   auto scratch = AddHolder(*this, "scratch");
   for (int i = 0; i < 4; ++i) {

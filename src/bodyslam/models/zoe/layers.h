@@ -44,9 +44,19 @@ struct ConvTranspose : torch::nn::Module {
 };
 struct Linear : torch::nn::Module {
   Linear(int64_t in, int64_t out, bool bias = true);
+  // OneDnnLinear when `onednn` and OneDnnApplies(x), else torch::linear.
   torch::Tensor forward(const torch::Tensor& x) const;
   torch::Tensor weight, bias;
+  bool onednn = false;
 };
+
+// True when the oneDNN GEMM path can run for `x`: CPU float32, no autograd recording, and
+// LibTorch built with oneDNN.
+bool OneDnnApplies(const torch::Tensor& x);
+// x W^T + b for x (..., K), W (O, K): a oneDNN 1x1 convolution over a channels-last view of the
+// rows (no copies for a contiguous x; the result is a view of the convolution's output).
+torch::Tensor OneDnnLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                           const torch::Tensor& bias);
 struct LayerNorm : torch::nn::Module {
   LayerNorm(int64_t dim, double eps);
   torch::Tensor forward(const torch::Tensor& x) const;
@@ -67,8 +77,15 @@ struct BeitAttention : torch::nn::Module {
   // MiDaS _get_rel_pos_bias: the pretrain table bilinearly resized to the grid, (1, heads, N, N).
   torch::Tensor RelPosBias(int64_t grid_h, int64_t grid_w);
 
+  // The attention of one image, tokens (n, E) -> (n, E), with oneDNN (grouped 1x1 convolutions
+  // for q k^T and a v, per head).
+  torch::Tensor AttendOneDnn(const torch::Tensor& tokens, const torch::Tensor& bias_ijh);
+  // The resized table gathered for the grid: (n, n, heads), n = 1 + grid_h * grid_w.
+  torch::Tensor RelPosBiasIJH(int64_t grid_h, int64_t grid_w);
+
   int64_t num_heads, head_dim;
   double scale;
+  bool onednn;
   std::array<int, 2> window;
   torch::Tensor q_bias, v_bias, relative_position_bias_table;
   std::shared_ptr<Linear> qkv, proj;
@@ -101,7 +118,7 @@ struct Beit : torch::nn::Module {
 // act_postprocessN: ProjectReadout (index 0), 1x1 conv (3), resample (4: ConvT k4s4, ConvT k2s2,
 // none, conv k3s2p1 for N = 1..4).
 struct Reassemble : torch::nn::Module {
-  Reassemble(int stage, int64_t vit_features, int64_t features);
+  Reassemble(int stage, int64_t vit_features, int64_t features, bool onednn_gemm);
   torch::Tensor forward(const torch::Tensor& tokens, int64_t grid_h, int64_t grid_w) const;
   int stage;
   std::shared_ptr<Linear> readout;

@@ -25,6 +25,11 @@ struct BeitConfig {
   std::array<int, 2> pretrain_window = {24, 24};
   // Blocks whose outputs feed the DPT reassemble stages.
   std::array<int, 4> hooks = {5, 11, 17, 23};
+  // Kernel choice, not a size: run the token GEMMs (qkv/proj/MLP/readout linears and the two
+  // attention products) as oneDNN 1x1 convolutions on channels-last views when inference runs
+  // on the CPU in float32 (LibTorch's plain matmul goes to the system BLAS, which is much slower
+  // here). false: torch::linear / torch::matmul.
+  bool onednn_gemm = true;
 };
 
 // MiDaS DPTDepthModel decoder and head.

@@ -43,6 +43,32 @@ bool IsIgnoredKey(const std::string& key) {
          StartsWith(key, beit + "head.");
 }
 
+Variant DetectVariant(const checkpoint::NamedTensors& state, const std::string& source) {
+  const torch::Tensor* last_attractor = nullptr;
+  bool backbone = false, router = false;
+  for (const auto& [key, t] : state) {
+    backbone = backbone || key == "core.core.pretrained.model.patch_embed.proj.weight";
+    router = router || StartsWith(key, "patch_transformer.");
+    if (key == "attractors.3._net.2.weight") last_attractor = &t;
+  }
+  if (!backbone) {
+    throw Error(Str(source, ": not a ZoeDepth state dict (no core.core.pretrained.model.* BEiT "
+                            "backbone; ", state.size(), " entries",
+                    state.empty() ? "" : ", the first is '" + state.front().first + "'", ")"));
+  }
+  if (router) return Variant::kNK;
+  if (!last_attractor || last_attractor->dim() != 4) {
+    throw Error(Str(source, ": ZoeDepth state dict without attractors.3._net.2.weight (the metric "
+                            "head is missing or not ZoeD_N/K/NK's)"));
+  }
+  // The last level has one attractor in the official models: 1 output (softplus) or 2 (normed).
+  const int64_t out = last_attractor->size(0);
+  if (out == 1) return Variant::kN;
+  if (out == 2) return Variant::kK;
+  throw Error(Str(source, ": cannot tell ZoeD_N from ZoeD_K: the last attractor layer has ", out,
+                  " outputs (1 or 2 in the official models)"));
+}
+
 ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
   config_.Check();
   const auto& hc = config_.head;
@@ -206,6 +232,22 @@ torch::Tensor ZoeDepthImpl::Infer(const torch::Tensor& x, bool with_flip_aug, bo
 }
 
 void ZoeDepthImpl::LoadStateDict(const checkpoint::NamedTensors& state, const std::string& source) {
+  Load(state, source, /*adopt=*/false);
+}
+
+void ZoeDepthImpl::TakeStateDict(checkpoint::NamedTensors&& state, const std::string& source) {
+  const checkpoint::NamedTensors taken = std::move(state);
+  Load(taken, source, /*adopt=*/true);
+}
+
+void ZoeDepthImpl::LoadCheckpoint(const std::filesystem::path& pt_file) {
+  // The state dict read here is used by nothing else, so its tensors become the parameters (no
+  // second copy of the weights: the model's own, never-touched allocations are released).
+  Load(checkpoint::ReadStateDict(pt_file, "model"), pt_file.string(), /*adopt=*/true);
+}
+
+void ZoeDepthImpl::Load(const checkpoint::NamedTensors& state, const std::string& source,
+                        bool adopt) {
   std::map<std::string, torch::Tensor> targets;
   for (const auto& item : named_parameters(true)) targets[item.key()] = item.value();
   for (const auto& item : named_buffers(true)) targets[item.key()] = item.value();
@@ -247,12 +289,19 @@ void ZoeDepthImpl::LoadStateDict(const checkpoint::NamedTensors& state, const st
   torch::NoGradGuard no_grad;
   for (const auto& [key, t] : state) {
     const auto it = targets.find(key);
-    if (it != targets.end()) it->second.copy_(t);
+    if (it == targets.end()) continue;
+    auto& target = it->second;
+    // A tensor that is the whole of its own storage is taken over: set_data swaps the storage
+    // under the registered tensor (every holder of it sees the new values). Views into a larger
+    // storage are copied, so they do not keep that storage alive.
+    const bool whole_storage = t.is_contiguous() && t.storage_offset() == 0 &&
+                               t.storage().nbytes() == t.numel() * t.element_size();
+    if (adopt && whole_storage && target.device() == t.device()) {
+      target.set_data(t);
+    } else {
+      target.copy_(t);
+    }
   }
-}
-
-void ZoeDepthImpl::LoadCheckpoint(const std::filesystem::path& pt_file) {
-  LoadStateDict(checkpoint::ReadStateDict(pt_file, "model"), pt_file.string());
 }
 
 std::vector<std::pair<std::string, std::vector<int64_t>>> ZoeDepthImpl::ExpectedKeys() const {

@@ -66,7 +66,13 @@ class ZoeDepthImpl : public torch::nn::Module {
   // exact shape and dtype, and every other key must be ignorable (IsIgnoredKey). Otherwise throws
   // bodyslam::Error naming `source` and listing the missing, unexpected and mismatched keys.
   void LoadStateDict(const checkpoint::NamedTensors& state, const std::string& source);
-  // Reads `pt_file` (official trainer format: {"model": state_dict, ...}) and loads it.
+  // As LoadStateDict, but the tensors of `state` become the parameters (no copy of the weights;
+  // the caller gives `state` up).
+  void TakeStateDict(checkpoint::NamedTensors&& state, const std::string& source);
+  // Reads `pt_file` (official trainer format: {"model": state_dict, ...}) and loads it, with the
+  // checks of LoadStateDict. The tensors read become the parameters (no copy), so loading holds
+  // one copy of the weights: peak memory is about the file's size. Call it while the model is
+  // on the CPU (afterwards `->to(device)` as usual).
   void LoadCheckpoint(const std::filesystem::path& pt_file);
 
   // Names and shapes of everything LoadStateDict expects, in registration order.
@@ -77,6 +83,8 @@ class ZoeDepthImpl : public torch::nn::Module {
 
  private:
   torch::Tensor Prep(const torch::Tensor& x) const;
+  // LoadStateDict's checks; then copies (adopt false) or takes over the tensors (adopt true).
+  void Load(const checkpoint::NamedTensors& state, const std::string& source, bool adopt);
 
   ZoeConfig config_;
   std::shared_ptr<Dpt> dpt_;
@@ -97,5 +105,12 @@ TORCH_MODULE(ZoeDepth);
 
 // Official state-dict keys that are accepted and not used (see the file comment).
 bool IsIgnoredKey(const std::string& key);
+
+// The variant a ZoeDepth state dict was saved from, by its keys: the router
+// (`patch_transformer.*`) means ZoeD_NK; otherwise the last attractor's outputs, one per
+// attractor (softplus bins, ZoeD_N) or two (normed bins, ZoeD_K); the official last level has one
+// attractor. Throws bodyslam::Error naming `source` for a state dict that is not ZoeDepth's (or
+// whose last level is not 1 or 2 outputs wide).
+Variant DetectVariant(const checkpoint::NamedTensors& state, const std::string& source);
 
 }  // namespace bodyslam::zoe

@@ -51,6 +51,15 @@ struct UkfOptions {
   double min_noise_factor = 0.01;
   double max_noise_factor = 100.0;
 
+  // Rotation of M_k (F9, rotation_fusion.h). `network`: CycleVO's R_k as it is (DESIGN.md's
+  // formulation: the filter corrects the translation only). `fused`: CycleVO's R_k and the
+  // measured rotation combined by their covariances (a Kalman update on SO(3)'s tangent space).
+  std::string rotation = "network";
+  // Per-axis standard deviation (degrees) of CycleVO's relative-rotation error per frame, and of
+  // a measured rotation of nominal quality (scaled like R by the quality factor, F8).
+  double rotation_sigma_deg = 1.0;
+  double measurement_rotation_sigma_deg = 0.1;
+
   // Innovation gate: a measurement whose normalised innovation squared (chi-square, 3 dof)
   // exceeds this is rejected and the step is prediction-only. 0 = no gate.
   double gate_chi2 = 0.0;

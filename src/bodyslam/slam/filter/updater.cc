@@ -9,13 +9,15 @@ namespace bodyslam::slam {
 
 Updater::Updater(const UkfOptions& options) : options_(options) {}
 
+double QualityFactor(const UkfOptions& o, int inliers, double rmse_px) {
+  if (!o.quality_scaling || inliers <= 0) return 1.0;
+  const double e = rmse_px / o.reference_rmse_px;
+  const double c = (o.reference_inliers / inliers) * 0.5 * (1.0 + e * e);
+  return std::clamp(c, o.min_noise_factor, o.max_noise_factor);
+}
+
 Eigen::Matrix3d Updater::MeasurementNoise(const Measurement& z) const {
-  double c = 1.0;
-  if (options_.quality_scaling && z.inliers > 0) {
-    const double e = z.rmse_px / options_.reference_rmse_px;
-    c = (options_.reference_inliers / z.inliers) * 0.5 * (1.0 + e * e);
-    c = std::clamp(c, options_.min_noise_factor, options_.max_noise_factor);
-  }
+  const double c = QualityFactor(options_, z.inliers, z.rmse_px);
   const double var = options_.measurement_sigma * options_.measurement_sigma * c;
   return var * Eigen::Matrix3d::Identity();
 }

@@ -35,6 +35,10 @@ struct UpdateOutcome {
   double nis = 0;        // normalised innovation squared (chi-square with 3 dof)
 };
 
+// The quality factor c of (F8) for a measurement with `inliers` inliers (<= 0: unknown, c = 1)
+// at reprojection RMSE `rmse_px`; 1 when options.quality_scaling is off.
+double QualityFactor(const UkfOptions& options, int inliers, double rmse_px);
+
 class Updater {
  public:
   explicit Updater(const UkfOptions& options);

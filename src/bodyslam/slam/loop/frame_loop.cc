@@ -19,6 +19,8 @@
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/io/ply.h"
 #include "bodyslam/io/sequence.h"
+#include "bodyslam/geometry/rotation.h"
+#include "bodyslam/slam/filter/rotation_fusion.h"
 #include "bodyslam/slam/filter/scale_filter.h"
 #include "bodyslam/slam/graph/edge_covariance.h"
 #include "bodyslam/slam/graph/keyframes.h"
@@ -70,6 +72,38 @@ struct IntegratedFrame {
   Pose3 world_from_cam = Pose3::Identity();  // the pose it was integrated with
 };
 
+// One row of OUT/steps.csv (output.write_steps).
+struct StepRecord {
+  Pose3 source = Pose3::Identity();  // the pose source's prev_from_cur (network units)
+  std::optional<Pose3> measured;     // the scale estimator's prev_from_cur (metres)
+  int inliers = 0;
+  double rmse_px = 0;
+  Pose3 used = Pose3::Identity();  // M_k as composed (after any rescaling of early frames)
+  double scale = 0;                // the filter's scale after the step (ukf), else 0
+  bool updated = false;            // the filter applied the measurement
+};
+
+void WriteSteps(const fs::path& file, const std::vector<StepRecord>& steps) {
+  std::string csv =
+      "frame,u_x,u_y,u_z,rnet_x,rnet_y,rnet_z,measured,z_x,z_y,z_z,rmeas_x,rmeas_y,rmeas_z,"
+      "inliers,rmse_px,t_x,t_y,t_z,r_x,r_y,r_z,scale,updated\n";
+  const auto vec = [](const Eigen::Vector3d& v) {
+    char buf[96];
+    std::snprintf(buf, sizeof(buf), "%.9g,%.9g,%.9g", v.x(), v.y(), v.z());
+    return std::string(buf);
+  };
+  for (size_t k = 1; k < steps.size(); ++k) {
+    const StepRecord& r = steps[k];
+    const Pose3 m = r.measured.value_or(Pose3::Identity());
+    csv += Str(k, ",", vec(r.source.translation()), ",", vec(geometry::LogSO3(r.source.linear())),
+               ",", r.measured ? 1 : 0, ",", vec(m.translation()), ",",
+               vec(geometry::LogSO3(m.linear())), ",", r.inliers, ",", r.rmse_px, ",",
+               vec(r.used.translation()), ",", vec(geometry::LogSO3(r.used.linear())), ",",
+               r.scale, ",", r.updated ? 1 : 0, "\n");
+  }
+  WriteFileAtomic(file, csv);
+}
+
 // Translation covariance of a step that did not come out of the filter (fusion measurement /
 // network): the filter's process-noise model, or its nominal measurement noise.
 Eigen::Matrix3d IsotropicCovariance(double sigma) {
@@ -88,7 +122,7 @@ class FrameLoop {
   void ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_from_cur_net);
   // Keyframes, graph and map for frame k whose pose world_from_cam_[k] is set.
   void PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
-                const Eigen::Matrix3d& t_cov);
+                const Eigen::Matrix3d& t_cov, double rotation_sigma);
   void FlushPending(double ratio);
   void Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
   void Optimize(const char* why);
@@ -121,6 +155,10 @@ class FrameLoop {
   int keyframes_since_opt_ = 0;
   bool loop_since_opt_ = false;
   std::vector<IntegratedFrame> integrated_;
+  std::vector<StepRecord> steps_;  // output.write_steps
+  double step_rotation_sigma_ = 0;  // the step's rotation std (radians), for the graph edges
+  Pose3 last_feature_step_ = Pose3::Identity();  // pose.source feature: constant-velocity fallback
+  int feature_fallbacks_ = 0;
 
   // Previous frame.
   PreparedFrame prev_prepared_;
@@ -133,6 +171,7 @@ class FrameLoop {
     cv::Mat bgr, depth;
     Pose3 M;
     Eigen::Matrix3d t_cov;
+    double rotation_sigma;
   };
   std::vector<PendingFrame> pending_;
   size_t processed_ = 0;  // the frame being processed (poses 0..processed_ exist)
@@ -146,7 +185,7 @@ InferSummary FrameLoop::Run() {
   depth_ = depth::MakeDepthBackend(o_.depth, seq_, device);  // config errors before loading nets
   pose_source_ = MakePoseSource(o_.pose, seq_, device);
   pose_only_ = !depth_->gives_depth();
-  fusion_ = pose_only_ ? "network" : o_.fusion;
+  fusion_ = pose_only_ ? "network" : o_.pose.source == "feature" ? "feature" : o_.fusion;
   log::Info("infer: ", seq_.path().string(), " (", n, " frames, ", seq_.intrinsics().width, "x",
             seq_.intrinsics().height, ") -> ", out_.string());
   log::Info("pose: ", pose_source_->Describe());
@@ -156,8 +195,16 @@ InferSummary FrameLoop::Run() {
               "translations UNSCALED (network units); no scale estimation, filter, pose graph "
               "or map");
   } else {
-    log::Info("translation: ", fusion_ == "ukf" ? Str("scale UKF (model ", o_.ukf.model, ")")
-                                                  : fusion_,
+    log::Info("translation: ",
+              fusion_ == "ukf"       ? Str("scale UKF (model ", o_.ukf.model, ")")
+              : fusion_ == "feature" ? std::string("the feature odometry's (no network)")
+                                     : fusion_,
+              "; rotation: ",
+              fusion_ == "feature" ? "the feature odometry's"
+              : o_.ukf.rotation == "fused"
+                  ? Str("fused (network ", o_.ukf.rotation_sigma_deg, " deg, measurement ",
+                        o_.ukf.measurement_rotation_sigma_deg, " deg per axis)")
+                  : "the network's",
               "; scale measurements: ", o_.scale.method);
     estimator_.emplace(o_.scale, seq_.intrinsics());
     last_measured_scale_ = o_.ukf.initial_scale;
@@ -177,6 +224,7 @@ InferSummary FrameLoop::Run() {
   }
 
   world_from_cam_.assign(n, Pose3::Identity());
+  if (o_.output.write_steps) steps_.assign(n, StepRecord{});
   anchor_.assign(n, 0);
   kf_from_frame_.assign(n, Pose3::Identity());
   ProgressBar bar("infer", static_cast<int64_t>(n));
@@ -250,7 +298,11 @@ InferSummary FrameLoop::Run() {
   {
     StageTimer::Scoped t(timer_, "io");
     io::WriteTumTrajectory(out_ / "trajectory.txt", summary_.trajectory);
+    if (o_.output.write_steps) WriteSteps(out_ / "steps.csv", steps_);
   }
+  if (feature_fallbacks_ > 0)
+    log::Info("feature odometry: ", feature_fallbacks_,
+              " frame pair(s) without a measurement repeated the previous step");
 
   // Map outputs.
   if (tsdf_) {
@@ -327,6 +379,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
   if (k > 0) {
     const Eigen::Vector3d u = prev_from_cur_net.translation();
     std::optional<Measurement> z;
+    std::optional<Pose3> measured;  // the measurement's full prev_from_cur
     if (estimator_) {
       StageTimer::Scoped t(timer_, "scale");
       PreparedFrame cur = estimator_->Prepare(bgr, depth);
@@ -338,6 +391,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
         m.inlier_ratio = r.quality.inlier_ratio;
         m.rmse_px = r.quality.rmse_px;
         z = m;
+        measured = r.measurement->prev_from_cur;
         ++summary_.measurements;
       } else {
         log::Debug(seq_.FrameName(k), ": no scale measurement: ", r.reason);
@@ -345,13 +399,45 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
       prev_prepared_ = std::move(cur);
     }
     Eigen::Vector3d t_k = u;
+    Eigen::Matrix3d R_k = prev_from_cur_net.linear();
+    double scale_after = 0;
+    bool updated = false;
     {
       StageTimer::Scoped t(timer_, "ukf");
       const double sig_rel = o_.ukf.translation_sigma_rel, sig_abs = o_.ukf.translation_sigma_abs;
-      if (fusion_ == "ukf") {
+      // (F9): the rotation, fused with the measured one or the network's as it is.
+      const Eigen::Matrix3d R_meas =
+          measured ? Eigen::Matrix3d(measured->linear()) : Eigen::Matrix3d::Identity();
+      const RotationFusionResult rot =
+          FuseRotation(o_.ukf, R_k, measured ? &R_meas : nullptr, z ? z->inliers : 0,
+                       z ? z->rmse_px : 0.0);
+      // The graph edge's rotation std: the fused rotation's own, or graph's
+      // odometry_rotation_sigma_deg for the network's rotation as it is.
+      step_rotation_sigma_ = fusion_ == "ukf" && o_.ukf.rotation == "fused"
+                                 ? rot.sigma_rad
+                                 : o_.graph.pose_graph.odometry_rotation_sigma_deg * kDegToRad;
+      if (fusion_ == "feature") {
+        // The feature odometry alone: its full metric pose, or constant velocity without one.
+        if (measured) {
+          last_feature_step_ = *measured;
+        } else {
+          ++feature_fallbacks_;
+        }
+        t_k = last_feature_step_.translation();
+        R_k = last_feature_step_.linear();
+        const double sigma_r =
+            o_.ukf.measurement_rotation_sigma_deg * kDegToRad *
+            std::sqrt(QualityFactor(o_.ukf, z ? z->inliers : 0, z ? z->rmse_px : 0.0));
+        step_rotation_sigma_ = measured ? sigma_r : o_.ukf.rotation_sigma_deg * kDegToRad;
+        t_cov = measured ? Updater(o_.ukf).MeasurementNoise(*z)
+                         : IsotropicCovariance(sig_rel * t_k.norm() + sig_abs);
+      } else if (fusion_ == "ukf") {
+        R_k = rot.R;
         const ScaleFilterResult r = filter_->Step(u, z);
         t_k = r.t_corrected;
         t_cov = r.covariance;
+        scale_after = r.scale;
+        updated = r.updated;
       } else if (fusion_ == "measurement") {
         if (z) {
           t_k = z->t_metric_prev_from_cur;
@@ -372,7 +458,16 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
                z ? Str(z->t_metric_prev_from_cur.transpose(), " (", z->inliers, " inliers)")
                  : std::string("none"),
                " | t ", t_k.transpose());
-    M = geometry::MakePose(prev_from_cur_net.linear(), t_k);
+    M = geometry::MakePose(R_k, t_k);
+    if (!steps_.empty()) {
+      StepRecord& rec = steps_[k];
+      rec.source = prev_from_cur_net;
+      rec.measured = measured;
+      rec.inliers = z ? z->inliers : 0;
+      rec.rmse_px = z ? z->rmse_px : 0.0;
+      rec.scale = scale_after;
+      rec.updated = updated;
+    }
   } else if (estimator_) {
     StageTimer::Scoped t(timer_, "scale");
     prev_prepared_ = estimator_->Prepare(bgr, depth);
@@ -381,11 +476,12 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
   // Scale initialisation: until the first measurement has set the scale, frames are composed
   // with ukf.initial_scale and held back; then their translations are rescaled (exact: every
   // position scales with them) and they go through keyframes, graph and map in order.
-  const bool ready = fusion_ == "network" || (fusion_ == "ukf" && filter_->state().scale_initialized) ||
+  const bool ready = fusion_ == "network" || fusion_ == "feature" ||
+                     (fusion_ == "ukf" && filter_->state().scale_initialized) ||
                      (fusion_ == "measurement" && have_measured_scale_);
   if (!ready) {
     if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
-    pending_.push_back({k, bgr, depth, M, t_cov});
+    pending_.push_back({k, bgr, depth, M, t_cov, step_rotation_sigma_});
     return;
   }
   if (!pending_.empty()) {
@@ -393,7 +489,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
     FlushPending(scale / o_.ukf.initial_scale);
   }
   if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
-  PostPose(k, bgr, depth, M, t_cov);
+  PostPose(k, bgr, depth, M, t_cov, step_rotation_sigma_);
 }
 
 void FrameLoop::FlushPending(double ratio) {
@@ -405,18 +501,16 @@ void FrameLoop::FlushPending(double ratio) {
     p.t_cov *= ratio * ratio;
     if (p.frame > 0)
       world_from_cam_[p.frame] = geometry::Orthonormalize(world_from_cam_[p.frame - 1] * p.M);
-    PostPose(p.frame, p.bgr, p.depth, p.M, p.t_cov);
+    PostPose(p.frame, p.bgr, p.depth, p.M, p.t_cov, p.rotation_sigma);
   }
   pending_.clear();
 }
 
 void FrameLoop::PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
-                         const Eigen::Matrix3d& t_cov) {
+                         const Eigen::Matrix3d& t_cov, double rotation_sigma) {
   processed_ = k;
-  if (k > 0 && use_keyframes_) {
-    edge_acc_.Add(M, StepCovariance(t_cov, o_.graph.pose_graph.odometry_rotation_sigma_deg *
-                                               kDegToRad));
-  }
+  if (!steps_.empty()) steps_[k].used = M;
+  if (k > 0 && use_keyframes_) edge_acc_.Add(M, StepCovariance(t_cov, rotation_sigma));
 
   // Keyframes, pose graph, anchors.
   bool is_keyframe = false;

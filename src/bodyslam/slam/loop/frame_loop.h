@@ -9,7 +9,10 @@
 //             prev_from_cur translation z_k with its quality, or no measurement;
 //   4. ukf:   ScaleFilter::Step(u_k, z_k) -> t_k (fusion: ukf), or t_k = z_k (fusion:
 //             measurement; where there is no z_k, u_k times the last measured |z|/|u|), or
-//             t_k = u_k (fusion: network; forced in pose-only mode);
+//             t_k = u_k (fusion: network; forced in pose-only mode). R_k: CycleVO's, or with
+//             ukf.rotation: fused (fusion: ukf) CycleVO's and the measured rotation combined by
+//             FuseRotation (filter/rotation_fusion.h, F9). pose.source: feature skips the network:
+//             M_k is the measurement's full pose (the previous M_k again where there is none);
 //   5. M_k = [R_k, t_k];  world_from_cam_k = world_from_cam_{k-1} M_k, rotation re-projected onto
 //             SO(3);
 //   6. keyframes: KeyframeSelector; each keyframe becomes a pose-graph node with an odometry edge
@@ -27,7 +30,10 @@
 //
 // OUT: trajectory.txt (TUM world_from_cam; world = the first camera, first pose identity;
 // timestamps Sequence::Timestamp), depth/NNNNNN.png + intrinsics.yaml (output.write_depth),
-// mesh.ply, cloud.ply, preview.png (map.enabled), timing.json, config.yaml, log.txt.
+// mesh.ply, cloud.ply, preview.png (map.enabled), timing.json, config.yaml, log.txt, and with
+// output.write_steps steps.csv (one row per frame pair k = 1..n-1: the pose source's u and
+// rotation vector, the measurement's z and rotation vector with inliers and RMSE, the M_k used,
+// the filter's scale; rotation vectors = axis * angle in radians of the prev_from_cur rotation).
 #pragma once
 
 #include <cstdint>

@@ -5,10 +5,11 @@
 namespace bodyslam::slam {
 
 void PoseSourceOptions::Visit(OptionVisitor& v) {
-  v.Choice("source", source, {"cyclevo", "groundtruth"},
+  v.Choice("source", source, {"cyclevo", "groundtruth", "feature"},
            "cyclevo: the pose network of `checkpoint`; groundtruth: an oracle from "
            "groundtruth.txt (true rotations, true translation directions, wrong scale) for "
-           "ablations and tests.");
+           "ablations and tests; feature: no network, the feature odometry's metric relative "
+           "pose alone (needs depth).");
   v.Field("checkpoint", checkpoint,
           "Exported pose file (bodyslam export) or a training checkpoint (source: cyclevo).");
   v.Field("batch", batch, "Frame pairs per network call.");
@@ -28,8 +29,8 @@ void PoseSourceOptions::Visit(OptionVisitor& v) {
 }
 
 void PoseSourceOptions::Check() const {
-  CheckOption(source == "cyclevo" || source == "groundtruth", "source",
-              "must be cyclevo or groundtruth");
+  CheckOption(source == "cyclevo" || source == "groundtruth" || source == "feature", "source",
+              "must be cyclevo, groundtruth or feature");
   if (source == "cyclevo") {
     CheckOption(!checkpoint.empty(), "checkpoint",
                 "is required for pose.source: cyclevo (an exported pose file)");
@@ -85,6 +86,9 @@ void InferOutputOptions::Visit(OptionVisitor& v) {
           "Write OUT/depth/<frame>.png (16-bit) and OUT/intrinsics.yaml (its depth_unit_m).");
   v.Field("depth_unit_m", depth_unit_m, "Metres per unit of the depth PNGs.");
   v.Field("write_cloud", write_cloud, "Write OUT/cloud.ply (the map's surface points).");
+  v.Field("write_steps", write_steps,
+          "Write OUT/steps.csv: per frame the pose source's and the measurement's relative "
+          "pose and the step used (for measuring each input's error).");
 }
 
 void InferOutputOptions::Check() const {
@@ -121,6 +125,11 @@ void InferOptions::Check() const {
   CheckSection("map", map);
   CheckSection("output", output);
   CheckSection("runtime", runtime);
+  if (pose.source == "feature") {
+    CheckOption(depth.backend != "none", "pose.source",
+                "is feature (the feature odometry alone), which needs metric depth: choose a "
+                "depth backend (depth.backend)");
+  }
   if (depth.backend == "none") {
     CheckOption(!map.enabled, "depth.backend",
                 "is none (no depth), but the map needs depth: set map.enabled: false (--no-map) "

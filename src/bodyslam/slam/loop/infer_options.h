@@ -23,7 +23,10 @@ struct PoseSourceOptions {
   // cyclevo: the pose network of `checkpoint`. groundtruth: an oracle for ablations and tests,
   // built from the sequence's groundtruth.txt: the true relative rotation (optionally perturbed)
   // and the true translation DIRECTION with a wrong, drifting length, i.e. what a monocular
-  // network gives at best (see groundtruth_* below).
+  // network gives at best (see groundtruth_* below). feature: no network at all, the feature
+  // odometry alone (the scale estimator's full metric relative pose, R and t; where it gives no
+  // measurement the previous step's motion is repeated): the classical baseline of the
+  // benchmark. Needs a depth backend; `fusion` and `ukf` are then unused.
   std::string source = "cyclevo";
   // Exported pose file (`bodyslam export`) or training checkpoint (G_AB's encoder + pose tail).
   std::filesystem::path checkpoint;
@@ -73,6 +76,10 @@ struct InferOutputOptions {
   bool write_depth = true;     // OUT/depth/<frame>.png (16-bit) and OUT/intrinsics.yaml
   double depth_unit_m = 1e-5;  // metres per depth PNG unit (0.655 m fits 16 bits)
   bool write_cloud = true;     // OUT/cloud.ply
+  // OUT/steps.csv: per frame pair the pose source's prev_from_cur (u, rotation vector), the
+  // measurement (z, rotation vector, inliers, RMSE) and the step the loop used, for measuring
+  // each input's error against ground truth (scripts/slam_eval.sh derives the ukf noise from it).
+  bool write_steps = false;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

@@ -71,6 +71,20 @@ class GroundTruthPoseSource : public PoseSource {
   std::vector<geometry::Pose3> poses_;
 };
 
+// pose.source: feature. There is no network: the frame loop takes the whole relative pose from
+// the scale estimator; this source only fills the batch with identities.
+class NoNetworkPoseSource : public PoseSource {
+ public:
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& cur_index,
+                                        const std::vector<cv::Mat>&,
+                                        const std::vector<cv::Mat>&) override {
+    return std::vector<geometry::Pose3>(cur_index.size(), geometry::Pose3::Identity());
+  }
+  std::string Describe() const override {
+    return "none: the feature odometry alone (pose.source: feature)";
+  }
+};
+
 }  // namespace
 
 std::vector<geometry::Pose3> GroundTruthOraclePoses(const PoseSourceOptions& o,
@@ -108,6 +122,7 @@ std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
     }
     return std::make_unique<GroundTruthPoseSource>(options, sequence);
   }
+  if (options.source == "feature") return std::make_unique<NoNetworkPoseSource>();
   return std::make_unique<CycleVoPoseSource>(options, device);
 }
 

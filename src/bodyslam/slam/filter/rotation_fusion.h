@@ -1,0 +1,34 @@
+// Rotation fusion of the SLAM loop (ukf.rotation: fused): CycleVO's relative rotation R_n and a
+// measured one R_m (both `prev_from_cur`), combined by their covariances.
+//
+// (F9) Error state delta in so(3), a left perturbation as in the pose graph (edge_covariance.h):
+//      R_true = Exp(delta) R_n with prior delta ~ N(0, sigma_n^2 I) (sigma_n =
+//      ukf.rotation_sigma_deg, CycleVO's per-axis error per frame). The measurement is
+//      z = Log(R_m R_n^T) = delta + v, v ~ N(0, sigma_m^2 c I) (sigma_m =
+//      ukf.measurement_rotation_sigma_deg, c the quality factor of (F8)). The model is linear,
+//      so the unscented update (F3) equals the Kalman update (ukf_test.cc checks that):
+//        K = sigma_n^2 / (sigma_n^2 + sigma_m^2 c),  delta+ = K z,  P+ = (1 - K) sigma_n^2 I,
+//      and the fused rotation is Exp(delta+) R_n. Without a measurement R = R_n, P = sigma_n^2 I.
+// Rotations are independent from frame to frame (each frame pair has its own), so there is no
+// prediction step across frames: this is the rotation's counterpart of the `paper` model.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "bodyslam/slam/filter/options.h"
+
+namespace bodyslam::slam {
+
+struct RotationFusionResult {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // fused prev_from_cur rotation
+  double sigma_rad = 0;  // per-axis standard deviation of its error (radians)
+  double gain = 0;       // K of (F9); 0 without a measurement
+};
+
+// Throws ConfigError (options.Check()) on invalid options. With options.rotation == "network",
+// Fuse returns R_n unchanged (and sigma_n) even when a measurement is given.
+RotationFusionResult FuseRotation(const UkfOptions& options, const Eigen::Matrix3d& R_network,
+                                  const Eigen::Matrix3d* R_measured, int inliers = 0,
+                                  double rmse_px = 0);
+
+}  // namespace bodyslam::slam

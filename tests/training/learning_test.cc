@@ -1,0 +1,89 @@
+// Does CycleVO learn pose? A tiny network trained for a few hundred steps on one synthetic
+// sequence, scored on another it never saw, against the trivial baseline that repeats the first
+// ground-truth step (issue #4's acceptance; checkpoints/README.md has the longer runs).
+#include <torch/torch.h>
+
+#include <unistd.h>
+
+#include "bodyslam/models/posenet/pose_network.h"
+#include "bodyslam/sim/synth.h"
+#include "bodyslam/training/trainer.h"
+#include "bodyslam/training/validation.h"
+#include "support/test_support.h"
+
+namespace bodyslam::training {
+namespace {
+namespace fs = std::filesystem;
+
+// The data of scripts/make_data.sh at a quarter of its area (80x64, fx 45: the field of view of
+// its 160x128 frames).
+fs::path Render(const fs::path& dir, int64_t seed, int frames) {
+  sim::SynthOptions o;
+  o.frames = frames;
+  o.width = 80;
+  o.height = 64;
+  o.fx = o.fy = 45;
+  o.seed = seed;
+  sim::RenderSynthetic(o, dir);
+  return dir;
+}
+
+// configs/cyclevo_tiny.yaml's network and objective (translate: warp, the paired loss alone).
+// Measured by the CLI equivalent (2026-12-12): ATE 8.78 mm vs 11.04 mm, RTE 0.551 mm vs 0.590 mm.
+CycleVoTrainConfig TinyWarpConfig(const fs::path& train, const fs::path& val) {
+  CycleVoTrainConfig c;
+  c.data.train = {train};
+  c.data.val = {val};
+  c.data.crop = 32;
+  c.data.resize_shorter = 32;
+  c.data.workers = 1;
+  c.model.encoder_widths = {8, 16, 32};
+  c.model.residual_blocks = 2;
+  c.model.pose_conv_width = 32;
+  c.model.pose_hidden = 32;
+  c.model.discriminator.base_width = 8;
+  c.model.discriminator.n_layers = 2;
+  c.model.translate = "warp";
+  c.model.warp_focal = 22.5;  // fx 45 at 80x64, halved by resize_shorter 32
+  c.loss.pair_weight = 10;
+  c.loss.lambda1 = 0;
+  c.loss.lambda2 = 0;
+  c.loss.adversarial_weight = 0;
+  c.train.batch_size = 4;
+  c.train.steps = 300;
+  c.train.seed = 0;
+  c.train.pool_size = 10;
+  c.train.sample_every = 0;
+  c.train.checkpoint_every = 300;
+  c.train.val_every = 0;
+  c.runtime.threads = 1;
+  c.runtime.log_level = "warning";
+  return c;
+}
+
+TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
+  torch::manual_seed(0);
+  const fs::path dir = bodyslam::testing::TempDir();
+  const fs::path train = Render(dir / "train", 11, 120);
+  // Seed 21, 100 frames: the trajectory of data/synth/val_0 (the trajectory depends on the seed
+  // and the frame count only, not on the image size).
+  const fs::path val = Render(dir / "val", 21, 100);
+  const CycleVoTrainConfig config = TinyWarpConfig(train, val);
+  TrainRequest request;
+  request.run_dir = dir / "run";
+  const TrainSummary summary = TrainCycleVo(config, request);
+  ASSERT_EQ(summary.final_step, config.train.steps);
+
+  // The network after its last step (no selection on the sequence it is scored on).
+  std::vector<std::string> lines;
+  const ValidationScore net =
+      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
+  const ValidationSet set({val}, models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
+  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
+  for (const auto& line : lines) std::printf("%s\n", line.c_str());
+  EXPECT_LT(net.ate, first_step.ate);
+  EXPECT_LT(net.rte, first_step.rte);
+}
+
+}  // namespace
+}  // namespace bodyslam::training
