@@ -9,6 +9,9 @@
 #include "bodyslam/core/error.h"
 #include "bodyslam/exe/commands.h"
 #include "bodyslam/slam/loop/frame_loop.h"
+#ifdef BODYSLAM_HAVE_CONVERT
+#include "bodyslam/datasets/datasets.h"  // --sequence scared:DIR etc.
+#endif
 
 namespace bodyslam::exe {
 namespace {
@@ -30,7 +33,15 @@ void RunInferCommand(const InferArgs& args) {
   }
   if (args.sequence.empty()) throw UsageError("bodyslam infer: --sequence SEQ|VIDEO is required");
   if (args.out.empty()) throw UsageError("bodyslam infer: --out OUT is required");
-  const slam::InferSummary s = slam::RunInfer(options, args.sequence, args.out, args.intrinsics);
+#ifdef BODYSLAM_HAVE_CONVERT
+  // A dataset's own layout (`scared:DIR`, `hamlyn:DIR`, ..., or detected) is converted once into
+  // OUT/input_sequence/ (reused when run again); sequence folders and videos pass unchanged.
+  const std::filesystem::path sequence =
+      datasets::ResolveSequenceSpec(args.sequence.string(), args.out / "input_sequence");
+#else
+  const std::filesystem::path& sequence = args.sequence;
+#endif
+  const slam::InferSummary s = slam::RunInfer(options, sequence, args.out, args.intrinsics);
   const auto& out = args.out;
   std::cout << "infer: " << s.frames << " frames in " << s.seconds << " s (" << s.fps
             << " fps), " << s.keyframes << " keyframes, " << s.loop_edges << " loop edges\n"
@@ -54,7 +65,9 @@ void RegisterInfer(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "infer", "Run the SLAM loop (CycleVO pose, depth, scale UKF, pose graph, TSDF) on a "
                "sequence folder or a video");
-  cmd->add_option("--sequence", args->sequence, "Sequence folder or video file");
+  cmd->add_option("--sequence", args->sequence,
+                  "Sequence folder, video file, or a dataset folder as KIND:DIR (scared, hamlyn, "
+                  "endoslam, c3vd; see bodyslam convert)");
   cmd->add_option("--out", args->out, "Output folder");
   cmd->add_option("--intrinsics", args->intrinsics,
                   "intrinsics.yaml for a video (default: <video>.intrinsics.yaml or "

@@ -1,0 +1,168 @@
+#include "bodyslam/bench/bench_options.h"
+
+#include <algorithm>
+
+namespace bodyslam::bench {
+
+void BenchCommonOptions::Visit(OptionVisitor& v) {
+  v.Field("peers", peers, "Run the peer scripts (bench/*.py) in the same run.");
+  v.Field("python", python, "Interpreter of the peers (Debian's has python3-torch/open3d).");
+  v.Field("peer_dir", peer_dir, "Folder of the peer scripts (empty = ./bench or <repo>/bench).");
+  v.Field("work_dir", work_dir, "Scratch folder (empty = a temporary folder).");
+  v.Field("keep_work", keep_work, "Keep the scratch folder (frames, meshes, peer outputs).");
+  v.Field("isolate_stages", isolate_stages,
+          "bench all: each stage in its own child process (per-stage peak RSS).");
+}
+void BenchCommonOptions::Check() const {}
+
+void TrainBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("crop", crop, "Crop side (paper: 128).");
+  v.Field("batch_size", batch_size, "Pairs per step (paper: 4).");
+  v.Field("pool_size", pool_size, "Image pool of the discriminators.");
+  v.Field("warmup", warmup, "Untimed steps first.");
+  v.Field("repeats", repeats, "Timed steps.");
+}
+void TrainBenchOptions::Check() const {
+  CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
+  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
+  CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
+  CheckOption(warmup >= 0, "warmup", "must be >= 0");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+}
+
+void PoseBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("checkpoint", checkpoint, "Pose file (empty = random network of `model`, paper size).");
+  v.Field("crop", crop, "Crop of the random network.");
+  v.Field("batches", batches, "Pairs per call, one measurement each.");
+  v.Field("iters", iters, "Calls per timed sample.");
+  v.Field("warmup", warmup, "Untimed calls first.");
+  v.Field("repeats", repeats, "Timed samples.");
+}
+void PoseBenchOptions::Check() const {
+  CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
+  CheckOption(!batches.empty(), "batches", "needs at least one batch size");
+  CheckOption(std::all_of(batches.begin(), batches.end(), [](int b) { return b >= 1; }),
+              "batches", "every batch size must be >= 1");
+  CheckOption(iters >= 1, "iters", "must be >= 1");
+  CheckOption(warmup >= 0, "warmup", "must be >= 0");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+}
+
+void DepthBenchOptions::Visit(OptionVisitor& v) {
+  v.Choice("variant", variant, {"N", "K", "NK"}, "ZoeDepth variant (ZoeD_N, ZoeD_K, ZoeD_NK).");
+  v.Field("height", height, "Input height.");
+  v.Field("width", width, "Input width.");
+  v.Field("warmup", warmup, "Untimed forwards first.");
+  v.Field("repeats", repeats, "Timed forwards.");
+}
+void DepthBenchOptions::Check() const {
+  CheckOption(variant == "N" || variant == "K" || variant == "NK", "variant", "must be N, K or NK");
+  CheckOption(height >= 32 && width >= 32, "height", "height and width must be >= 32");
+  CheckOption(warmup >= 0, "warmup", "must be >= 0");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+}
+
+void TsdfBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("frames", frames, "Rendered frames integrated.");
+  v.Field("width", width, "Frame width.");
+  v.Field("height", height, "Frame height.");
+  v.Field("seed", seed, "Scene seed of the rendered sequence.");
+  v.Field("voxel_size", voxel_size, "Voxel size in metres (both).");
+  v.Field("truncation_voxels", truncation_voxels, "Truncation distance in voxels (both).");
+  v.Field("max_depth", max_depth, "Depths beyond this are ignored (both).");
+  v.Field("incidence_weighting", incidence_weighting,
+          "Ours with cos(incidence) weights (false = Open3D's uniform weights).");
+  v.Field("block_size", block_size, "Ours: voxels per block edge.");
+  v.Field("o3d_block_resolution", o3d_block_resolution, "Open3D: volume_unit_resolution.");
+  v.Field("color", color, "Fuse colour (both).");
+  v.Field("warmup", warmup, "Untimed integrations of the sequence first.");
+  v.Field("repeats", repeats, "Timed integrations of the sequence.");
+}
+void TsdfBenchOptions::Check() const {
+  CheckOption(frames >= 1, "frames", "must be >= 1");
+  CheckOption(width >= 16 && height >= 16, "width", "width and height must be >= 16");
+  CheckOption(voxel_size > 0, "voxel_size", "must be > 0");
+  CheckOption(truncation_voxels >= 1, "truncation_voxels", "must be >= 1");
+  CheckOption(max_depth > 0, "max_depth", "must be > 0");
+  CheckOption(o3d_block_resolution >= 2, "o3d_block_resolution", "must be >= 2");
+  CheckOption(warmup >= 0, "warmup", "must be >= 0");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+}
+
+void SlamBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("infer_config", infer_config, "Infer config (empty = configs/infer.yaml).");
+  v.Field("overrides", overrides, "Extra key=value overrides of the infer config.");
+  v.Field("frames", frames, "Frames of the end-to-end runs.");
+  v.Field("width", width, "Frame width of the end-to-end runs.");
+  v.Field("height", height, "Frame height of the end-to-end runs.");
+  v.Field("seed", seed, "Scene seed of the rendered sequences.");
+  v.Field("warmup", warmup, "Untimed runs first (per mode).");
+  v.Field("repeats", repeats, "Timed runs (per mode).");
+  v.Field("curve_lengths", curve_lengths, "Sequence lengths of the cost-per-frame curve.");
+  v.Field("curve_width", curve_width, "Frame width of the length curve.");
+  v.Field("curve_height", curve_height, "Frame height of the length curve.");
+  v.Field("resolutions", resolutions, "Resolution curve: [w0, h0, w1, h1, ...].");
+  v.Field("resolution_frames", resolution_frames, "Frames per resolution point.");
+}
+void SlamBenchOptions::Check() const {
+  CheckOption(frames >= 2, "frames", "must be >= 2");
+  CheckOption(width >= 64 && height >= 64, "width", "width and height must be >= 64");
+  CheckOption(warmup >= 0, "warmup", "must be >= 0");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CheckOption(std::all_of(curve_lengths.begin(), curve_lengths.end(), [](int n) { return n >= 2; }),
+              "curve_lengths", "every length must be >= 2");
+  CheckOption(resolutions.size() % 2 == 0, "resolutions", "must list width, height pairs");
+  CheckOption(std::all_of(resolutions.begin(), resolutions.end(), [](int n) { return n >= 64; }),
+              "resolutions", "every width and height must be >= 64");
+  CheckOption(resolution_frames >= 2, "resolution_frames", "must be >= 2");
+}
+
+void PeakBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("sizes", sizes, "Square sgemm sizes (torch::mm).");
+  v.Field("conv_kernels", conv_kernels, "Also time oneDNN convolutions (1x1 as GEMM, 3x3).");
+  v.Field("repeats", repeats, "Timed products per size.");
+}
+void PeakBenchOptions::Check() const {
+  CheckOption(!sizes.empty(), "sizes", "needs at least one size");
+  CheckOption(std::all_of(sizes.begin(), sizes.end(), [](int n) { return n >= 16; }), "sizes",
+              "every size must be >= 16");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+}
+
+void BenchOptions::Visit(OptionVisitor& v) {
+  v.Section("bench", bench, "Shared settings of every stage.");
+  v.Section("model", model, "CycleVO architecture of the train and pose stages (paper).");
+  v.Section("train", train, "CycleVO training step vs bench/cyclevo_peer.py.");
+  v.Section("pose", pose, "Pose inference vs bench/cyclevo_peer.py.");
+  v.Section("depth", depth, "ZoeDepth forward vs bench/zoe_peer.py.");
+  v.Section("tsdf", tsdf, "TSDF integration + marching cubes vs Open3D (bench/tsdf_peer.py).");
+  v.Section("slam", slam, "infer end to end and its cost-per-frame curves.");
+  v.Section("peak", peak, "Dense matrix products: the measured limit.");
+  v.Section("runtime", runtime, "Threads (ours and the peers') and logging.");
+}
+
+void BenchOptions::Check() const {
+  CheckSection("bench", bench);
+  cyclevo::NetworkOptions checked = model;
+  checked.crop = train.crop;
+  CheckSection("model", checked);
+  CheckSection("train", train);
+  CheckSection("pose", pose);
+  CheckSection("depth", depth);
+  CheckSection("tsdf", tsdf);
+  CheckSection("slam", slam);
+  CheckSection("peak", peak);
+  CheckSection("runtime", runtime);
+}
+
+std::vector<std::string> LongRunOverrides() {
+  return {"slam.curve_lengths=[500,1000,2000,5000]",
+          "slam.resolutions=[160,128,320,256,640,512]",
+          "train.repeats=5",
+          "pose.repeats=10",
+          "depth.repeats=3",
+          "tsdf.repeats=5",
+          "tsdf.frames=100"};
+}
+
+}  // namespace bodyslam::bench

@@ -1,0 +1,432 @@
+// Network stages of `bodyslam bench`: peak (dense products), train (one CycleVO training step)
+// and pose (PoseEstimator), next to bench/cyclevo_peer.py.
+#include <torch/torch.h>
+#include <torch/version.h>
+
+#include <random>
+
+#include "bodyslam/bench/bench.h"
+#include "bodyslam/bench/flops.h"
+#include "bodyslam/bench/process.h"
+#include "bodyslam/bench/stages.h"
+#include "bodyslam/bench/stats.h"
+#include "bodyslam/core/config.h"
+#include "bodyslam/core/log.h"
+#include "bodyslam/core/timer.h"
+#include "bodyslam/models/cyclevo/losses.h"
+#include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/pose_network.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
+
+namespace bodyslam::bench {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kGiga = 1e9;
+
+int64_t CountParameters(const torch::nn::Module& module) {
+  int64_t n = 0;
+  for (const auto& p : module.parameters()) n += p.numel();
+  return n;
+}
+
+// The peer's architecture flags for a NetworkOptions.
+std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
+  std::string widths;
+  for (size_t i = 0; i < net.encoder_widths.size(); ++i)
+    widths += (i ? "," : "") + std::to_string(net.encoder_widths[i]);
+  return {"--crop", std::to_string(net.crop),
+          "--widths", widths,
+          "--residual-blocks", std::to_string(net.residual_blocks),
+          "--pose-conv-width", std::to_string(net.pose_conv_width),
+          "--pose-hidden", std::to_string(net.pose_hidden),
+          "--d-base", std::to_string(net.discriminator.base_width),
+          "--d-layers", std::to_string(net.discriminator.n_layers),
+          "--norm", net.norm,
+          "--init-gain", std::to_string(net.init_gain)};
+}
+
+void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
+  if (net.discriminator.variant != "patchgan" || net.init != "normal")
+    throw UsageError(
+        "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan and "
+        "model.init: normal only");
+}
+
+// Times `fn` once per sample after `warmup` untimed calls; seconds per call.
+template <typename F>
+std::vector<double> TimeCalls(int warmup, int repeats, int calls_per_sample, F&& fn) {
+  for (int i = 0; i < warmup; ++i) fn();
+  std::vector<double> samples;
+  for (int r = 0; r < repeats; ++r) {
+    Stopwatch watch;
+    for (int i = 0; i < calls_per_sample; ++i) fn();
+    samples.push_back(watch.Seconds() / calls_per_sample);
+  }
+  return samples;
+}
+
+// The trainer's ImagePool (training/trainer.cc), seeded per query.
+class ImagePool {
+ public:
+  explicit ImagePool(int capacity) : capacity_(capacity) {}
+  torch::Tensor Query(const torch::Tensor& images, uint64_t seed) {
+    if (capacity_ == 0) return images;
+    std::mt19937_64 rng(seed);
+    std::vector<torch::Tensor> out;
+    for (int64_t i = 0; i < images.size(0); ++i) {
+      torch::Tensor image = images[i].detach().clone();
+      if (static_cast<int>(stored_.size()) < capacity_) {
+        stored_.push_back(image);
+        out.push_back(image);
+      } else if (rng() % 2 == 0) {
+        const size_t k = rng() % stored_.size();
+        out.push_back(stored_[k]);
+        stored_[k] = image;
+      } else {
+        out.push_back(image);
+      }
+    }
+    return torch::stack(out);
+  }
+
+ private:
+  int capacity_;
+  std::vector<torch::Tensor> stored_;
+};
+
+bool AllFinite(const std::vector<torch::Tensor>& params) {
+  for (const auto& p : params)
+    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
+  return true;
+}
+
+// E + P under the names PoseEstimator loads ("encoder.*", "pose_tail.*").
+struct PoseNetImpl : torch::nn::Module {
+  explicit PoseNetImpl(const cyclevo::NetworkOptions& options) {
+    encoder = register_module("encoder", cyclevo::Encoder(options));
+    pose_tail = register_module("pose_tail", cyclevo::PoseTail(options));
+    cyclevo::InitWeights(*this, options);
+    pose_tail->ResetOutputBias();
+  }
+  cyclevo::Encoder encoder{nullptr};
+  cyclevo::PoseTail pose_tail{nullptr};
+};
+TORCH_MODULE(PoseNet);
+
+struct NetworkDoc {
+  cyclevo::NetworkOptions model;
+  void Visit(OptionVisitor& v) { v.Section("model", model); }
+  void Check() const { CheckSection("model", model); }
+};
+
+// Writes a pose file (the format of models/posenet/pose_network.h) of a random network.
+void WriteRandomPoseFile(const cyclevo::NetworkOptions& net, const fs::path& file) {
+  torch::manual_seed(0);
+  PoseNet module(net);
+  torch::serialize::OutputArchive archive;
+  archive.write("format", c10::IValue(std::string(models::kPoseFileFormat)));
+  archive.write("version", c10::IValue(models::kPoseFileVersion));
+  archive.write("network", c10::IValue(ToYaml(NetworkDoc{net}, /*with_docs=*/false)));
+  archive.write("crop", c10::IValue(static_cast<int64_t>(net.crop)));
+  archive.write("resize_shorter", c10::IValue(static_cast<int64_t>(0)));
+  models::SaveModuleState(archive, "", *module);
+  models::SaveArchiveAtomic(archive, file);
+}
+
+// The network description and crop stored in a pose file.
+cyclevo::NetworkOptions ReadPoseFileNetwork(const fs::path& file) {
+  auto archive = models::OpenArchive(file);
+  NetworkDoc doc = LoadOptions<NetworkDoc>(
+      ConfigSource::FromString(models::ReadString(archive, "network", file), file.string()));
+  doc.model.crop = static_cast<int>(models::ReadInt(archive, "crop", file));
+  return doc.model;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+Json RunPeakStage(StageContext& context) {
+  const PeakBenchOptions& o = context.options.peak;
+  c10::InferenceMode guard;
+  Json kernels = Json::object();
+  double best = 0;
+  std::string best_name;
+  auto record = [&](const std::string& name, double flops, const std::vector<double>& seconds,
+                    const std::string& what) {
+    std::vector<double> gflops;
+    for (double s : seconds) gflops.push_back(flops / s / kGiga);
+    const SampleStats stats = Summarize(gflops);
+    kernels[name] = {{"what", what}, {"flops", flops}, {"gflops", StatsJson(gflops)}};
+    if (stats.median > best) {
+      best = stats.median;
+      best_name = name;
+    }
+  };
+  for (int n : o.sizes) {
+    const torch::Tensor a = torch::randn({n, n});
+    const torch::Tensor b = torch::randn({n, n});
+    torch::Tensor c;
+    const auto seconds = TimeCalls(1, o.repeats, 1, [&] { c = torch::mm(a, b); });
+    record(Str("mm_", n), 2.0 * n * n * n, seconds, Str("torch::mm ", n, "x", n, " float32"));
+  }
+  if (o.conv_kernels) {
+    for (int n : o.sizes) {
+      // A 1x1 convolution over a 32x32 grid is the GEMM [1024, n] x [n, n], through oneDNN.
+      const torch::Tensor x = torch::randn({1, n, 32, 32});
+      const torch::Tensor w = torch::randn({n, n, 1, 1});
+      torch::Tensor y;
+      const auto seconds = TimeCalls(1, o.repeats, 1, [&] { y = torch::conv2d(x, w); });
+      record(Str("conv1x1_", n), 2.0 * 1024 * n * n, seconds,
+             Str("torch::conv2d 1x1, ", n, "->", n, " channels, 32x32 (GEMM 1024x", n, "x", n,
+                 ", oneDNN)"));
+    }
+    const torch::Tensor x = torch::randn({1, 256, 32, 32});
+    const torch::Tensor w = torch::randn({256, 256, 3, 3});
+    torch::Tensor y;
+    const auto seconds =
+        TimeCalls(1, o.repeats, 4, [&] { y = torch::conv2d(x, w, {}, 1, 1); });
+    record("conv3x3_256", 2.0 * 256 * 9 * 256 * 32 * 32, seconds,
+           "torch::conv2d 3x3, 256->256 channels, 32x32, padding 1 (oneDNN)");
+  }
+  context.peak_gflops = best;
+  Json out;
+  out["what"] = "dense products of the same LibTorch; peak = the fastest kernel's median";
+  out["torch_version"] = TORCH_VERSION;
+  out["threads"] = torch::get_num_threads();
+  out["kernels"] = kernels;
+  out["peak_gflops"] = best;
+  out["peak_kernel"] = best_name;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Json RunTrainStage(StageContext& context) {
+  const TrainBenchOptions& o = context.options.train;
+  cyclevo::NetworkOptions net = context.options.model;
+  net.crop = o.crop;
+  RequirePeerMirrors(net);
+  cyclevo::LossOptions loss;  // the paper's objective (defaults)
+  log::Info("bench train: CycleVO step, crop ", o.crop, ", batch ", o.batch_size, ", ",
+            context.threads, " thread(s)");
+
+  Json ours;
+  double our_step_s = 0;
+  double flops = 0;
+  {
+    torch::manual_seed(0);
+    cyclevo::Generator g_ab(net), g_ba(net);
+    cyclevo::Discriminator d_a(net), d_b(net);
+    const auto adam = torch::optim::AdamOptions(2e-4).betas({0.5, 0.999});
+    std::vector<torch::Tensor> g_params = g_ab->parameters();
+    for (const auto& p : g_ba->parameters()) g_params.push_back(p);
+    std::vector<torch::Tensor> d_params = d_a->parameters();
+    for (const auto& p : d_b->parameters()) d_params.push_back(p);
+    torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
+        opt_d_b(d_b->parameters(), adam);
+    ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
+    const torch::Tensor f1 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
+    const torch::Tensor f2 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
+    uint64_t step = 0;
+    // The trainer's step (training/trainer.cc): generators with the discriminators frozen,
+    // backward, discriminators on pooled detached fakes, backward, three Adam updates; the same
+    // finiteness checks.
+    auto train_step = [&] {
+      opt_g.zero_grad();
+      const cyclevo::GeneratorLosses g =
+          cyclevo::ComputeGeneratorLosses(g_ab, g_ba, d_a, d_b, f1, f2, loss);
+      if (!std::isfinite(g.total.item<double>())) throw Error("bench train: non-finite loss");
+      g.total.backward();
+      AllFinite(g_params);
+      opt_d_a.zero_grad();
+      opt_d_b.zero_grad();
+      const torch::Tensor fake2 = pool_b.Query(g.fake2.detach(), 2 * step);
+      const torch::Tensor fake1 = pool_a.Query(g.fake1.detach(), 2 * step + 1);
+      const torch::Tensor loss_d =
+          cyclevo::DiscriminatorLoss(d_b->forward(f2), d_b->forward(fake2)) +
+          cyclevo::DiscriminatorLoss(d_a->forward(f1), d_a->forward(fake1));
+      if (!std::isfinite(loss_d.item<double>())) throw Error("bench train: non-finite D loss");
+      loss_d.backward();
+      AllFinite(d_params);
+      opt_g.step();
+      opt_d_a.step();
+      opt_d_b.step();
+      ++step;
+    };
+    {
+      FlopCounter counter;  // one untimed step, counted
+      train_step();
+      flops = static_cast<double>(counter.total());
+    }
+    const PeakRssScope rss;
+    const auto seconds = TimeCalls(std::max(0, o.warmup - 1), o.repeats, 1, train_step);
+    our_step_s = Summarize(seconds).median;
+    ours["step_s"] = StatsJson(seconds);
+    ours["pairs_per_s"] = o.batch_size / our_step_s;
+    ours["flops_per_step"] = flops;
+    ours["gflops"] = flops / our_step_s / kGiga;
+    ours["peak_fraction"] = PeakFraction(flops, our_step_s, context.peak_gflops);
+    ours["peak_rss_mb"] = rss.PeakMb();
+    ours["peak_rss_method"] = rss.method();
+    ours["params"] = {{"generator", CountParameters(*g_ab)},
+                      {"discriminator", CountParameters(*d_a)},
+                      {"pose_network", CountParameters(*g_ab->encoder) +
+                                           CountParameters(*g_ab->pose_tail)}};
+  }
+
+  std::vector<std::string> args = {"train", "--batch", std::to_string(o.batch_size),
+                                   "--pool", std::to_string(o.pool_size),
+                                   "--warmup", std::to_string(o.warmup),
+                                   "--repeats", std::to_string(o.repeats),
+                                   "--threads", std::to_string(context.threads)};
+  for (const auto& a : ArchitectureArgs(net)) args.push_back(a);
+  const PeerRun peer = RunPeer(context, "cyclevo_peer.py", args, "train_peer.json");
+
+  Json out;
+  out["what"] = Str("one CycleVO training step (G_AB, G_BA, D_A, D_B; paper losses; three Adam "
+                    "updates) at crop ", o.crop, ", batch ", o.batch_size, "; random frames");
+  out["threads"] = context.threads;
+  out["ours"] = ours;
+  Json peer_figures;
+  if (peer.ran) {
+    const std::vector<double> samples = peer.result.at("step_s_samples").get<std::vector<double>>();
+    const double peer_step_s = Summarize(samples).median;
+    peer_figures["step_s"] = StatsJson(samples);
+    peer_figures["pairs_per_s"] = o.batch_size / peer_step_s;
+    peer_figures["gflops"] = flops / peer_step_s / kGiga;
+    peer_figures["peak_fraction"] = PeakFraction(flops, peer_step_s, context.peak_gflops);
+    peer_figures["peak_rss_mb"] = peer.result.value("peak_rss_mb", 0.0);
+    peer_figures["peak_rss_method"] = peer.result.value("peak_rss_method", "");
+    peer_figures["process_max_rss_mb"] = peer.max_rss_mb;
+    peer_figures["params"] = peer.result.at("params");
+    out["params_equal"] = peer.result.at("params") == ours["params"];
+    if (const auto s = Speedup(peer_step_s, our_step_s)) out["speedup"] = *s;
+  }
+  out["peer"] = PeerJson(peer, peer_figures);
+  out["peak_fraction"] = ours["peak_fraction"];
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Json RunPoseStage(StageContext& context) {
+  const PoseBenchOptions& o = context.options.pose;
+  fs::path file = o.checkpoint;
+  cyclevo::NetworkOptions net;
+  if (file.empty()) {
+    net = context.options.model;
+    net.crop = o.crop;
+    file = context.work_dir / "pose_random.pt";
+    WriteRandomPoseFile(net, file);
+  } else {
+    net = ReadPoseFileNetwork(file);
+  }
+  RequirePeerMirrors(net);
+  models::PoseEstimator estimator = models::PoseEstimator::Load(file, "cpu");
+  const int crop = estimator.input().crop;
+  int64_t params = 0;
+  {
+    PoseNet module(net);
+    params = CountParameters(*module);
+  }
+  log::Info("bench pose: ", file.string(), " (crop ", crop, ", ", params, " parameters), ",
+            context.threads, " thread(s)");
+
+  // FLOPs of one pair (batch 1), counted.
+  std::mt19937 rng(0);
+  auto random_crops = [&](int n) {
+    std::vector<uint8_t> v(static_cast<size_t>(n) * crop * crop * 3);
+    for (auto& x : v) x = static_cast<uint8_t>(rng() & 0xff);
+    return v;
+  };
+  double flops_per_pair = 0;
+  {
+    const auto prev = random_crops(1), cur = random_crops(1);
+    FlopCounter counter;
+    estimator.EstimateCropped(prev.data(), cur.data(), 1);
+    flops_per_pair = static_cast<double>(counter.total());
+  }
+
+  std::string batches_arg;
+  for (size_t i = 0; i < o.batches.size(); ++i)
+    batches_arg += (i ? "," : "") + std::to_string(o.batches[i]);
+  std::vector<std::string> args = {"pose", "--batches", batches_arg,
+                                   "--iters", std::to_string(o.iters),
+                                   "--warmup", std::to_string(o.warmup),
+                                   "--repeats", std::to_string(o.repeats),
+                                   "--threads", std::to_string(context.threads)};
+  for (const auto& a : ArchitectureArgs(net)) args.push_back(a);
+
+  Json results = Json::object();
+  std::vector<Json> ours_by_batch;
+  std::vector<double> our_ms;
+  for (int batch : o.batches) {
+    const auto prev = random_crops(batch), cur = random_crops(batch);
+    const PeakRssScope rss;
+    const auto seconds = TimeCalls(o.warmup, o.repeats, o.iters, [&] {
+      estimator.EstimateCropped(prev.data(), cur.data(), batch);
+    });
+    std::vector<double> ms;
+    for (double s : seconds) ms.push_back(1000.0 * s / batch);
+    const double median_ms = Summarize(ms).median;
+    Json ours;
+    ours["ms_per_frame"] = StatsJson(ms);
+    ours["frames_per_s"] = 1000.0 / median_ms;
+    ours["gflops"] = flops_per_pair / (median_ms / 1000.0) / kGiga;
+    ours["peak_fraction"] = PeakFraction(flops_per_pair, median_ms / 1000.0, context.peak_gflops);
+    ours["peak_rss_mb"] = rss.PeakMb();
+    ours["peak_rss_method"] = rss.method();
+    ours_by_batch.push_back(ours);
+    our_ms.push_back(median_ms);
+  }
+  const PeerRun peer = RunPeer(context, "cyclevo_peer.py", args, "pose_peer.json");
+  for (size_t i = 0; i < o.batches.size(); ++i) {
+    const std::string key = std::to_string(o.batches[i]);
+    Json entry;
+    entry["batch"] = o.batches[i];
+    entry["ours"] = ours_by_batch[i];
+    Json peer_figures;
+    if (peer.ran) {
+      const Json& p = peer.result.at("batches").at(key);
+      const std::vector<double> ms = p.at("ms_per_frame_samples").get<std::vector<double>>();
+      const double median_ms = Summarize(ms).median;
+      peer_figures["ms_per_frame"] = StatsJson(ms);
+      peer_figures["frames_per_s"] = 1000.0 / median_ms;
+      peer_figures["gflops"] = flops_per_pair / (median_ms / 1000.0) / kGiga;
+      peer_figures["peak_fraction"] =
+          PeakFraction(flops_per_pair, median_ms / 1000.0, context.peak_gflops);
+      peer_figures["peak_rss_mb"] = p.value("peak_rss_mb", 0.0);
+      peer_figures["peak_rss_method"] = p.value("peak_rss_method", "");
+      if (const auto s = Speedup(median_ms, our_ms[i])) entry["speedup"] = *s;
+    }
+    entry["peer"] = PeerJson(peer, peer_figures);
+    entry["peak_fraction"] = ours_by_batch[i]["peak_fraction"];
+    results["batch_" + key] = entry;
+  }
+
+  Json out;
+  out["what"] = "pose inference (encoder + pose tail) from uint8 crops to SO(3)-projected poses";
+  out["network"] = file.string();
+  out["random_weights"] = o.checkpoint.empty();
+  out["crop"] = crop;
+  out["threads"] = context.threads;
+  out["flops_per_pair"] = flops_per_pair;
+  out["params"] = {{"ours", params}};
+  if (peer.ran) {
+    out["params"]["peer"] = peer.result.at("params").at("pose_network");
+    out["params_equal"] = peer.result.at("params").at("pose_network").get<int64_t>() == params;
+    out["peer_process_max_rss_mb"] = peer.max_rss_mb;
+  }
+  for (auto& [key, value] : results.items()) out[key] = value;
+  return out;
+}
+
+}  // namespace bodyslam::bench
+
+namespace bodyslam::bench {
+void ApplyBenchRuntime(const RuntimeOptions& runtime) { models::ApplyTorchRuntime(runtime); }
+}  // namespace bodyslam::bench
