@@ -8,6 +8,7 @@
 #include <fstream>
 #include <random>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -32,11 +33,12 @@ int64_t ResumedStep(const std::string& output) {
 }
 
 // Leftover temporaries of interrupted atomic writes (`.last.pt.tmp<pid>_<n>`).
-int CountTemporaries(const fs::path& dir) {
-  int n = 0;
+std::set<std::string> Temporaries(const fs::path& dir) {
+  std::set<std::string> names;
   for (const auto& e : fs::directory_iterator(dir))
-    if (e.path().filename().string().rfind(".last.pt.tmp", 0) == 0) ++n;
-  return n;
+    if (e.path().filename().string().rfind(".last.pt.tmp", 0) == 0)
+      names.insert(e.path().filename().string());
+  return names;
 }
 
 // Loads a checkpoint through `bodyslam export` (a strict load of G_AB: format, every key, shape).
@@ -81,15 +83,28 @@ TEST(Interruption, RandomKill9NeverCostsTheLastGoodCheckpoint) {
     }
   }
   EXPECT_GE(resumed, 3) << "too few runs got far enough to load a checkpoint";
-  // A last run goes to the end from the newest checkpoint.
-  const fs::path final_config = reliability::WriteTinyTrainConfig(
-      dir / "final", reliability::TinySequence(dir), /*steps=*/last_step + 3, /*checkpoint_every=*/1);
-  const ProcessResult r = RunBodyslam(
-      {"train", "--config", final_config.string(), "--out", run.string(), "--resume"},
-      dir / "final.log");
+  // A last run goes to the end from the newest checkpoint. The last killed run may have written
+  // checkpoints past the step it resumed from, so when the newest one is already at or past the
+  // target, the run stops there at once; then a second run goes 3 steps further.
+  auto run_to = [&](int64_t steps, const std::string& name) {
+    const fs::path final_config = reliability::WriteTinyTrainConfig(
+        dir / name, reliability::TinySequence(dir), steps, /*checkpoint_every=*/1);
+    return RunBodyslam({"train", "--config", final_config.string(), "--out", run.string(),
+                        "--resume"},
+                       dir / (name + ".log"));
+  };
+  int64_t target = last_step + 3;
+  ProcessResult r = run_to(target, "final");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_GE(ResumedStep(r.output), last_step) << r.output;
-  EXPECT_NE(r.output.find("finished at step " + std::to_string(last_step + 3)), std::string::npos)
+  const int64_t newest = ResumedStep(r.output);
+  EXPECT_GE(newest, last_step) << r.output;
+  if (newest >= target) {
+    target = newest + 3;
+    r = run_to(target, "final2");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(ResumedStep(r.output), newest) << r.output;
+  }
+  EXPECT_NE(r.output.find("finished at step " + std::to_string(target)), std::string::npos)
       << r.output;
   ExpectLoadable(run / "checkpoints" / "last.pt", dir);
 }
@@ -108,7 +123,9 @@ TEST(Interruption, Kill9DuringCheckpointWriteKeepsThePreviousOne) {
   int64_t previous = -1;
   int mid_write = 0;
   for (int i = 0; i < 6; ++i) {
-    const int temps_before = CountTemporaries(ckpt);
+    // The trainer removes the temporaries earlier kills left (at start-up), so a kill inside the
+    // write shows as a temporary that was not there before this run.
+    const std::set<std::string> temps_before = Temporaries(ckpt);
     testing::Process p({"train", "--config", config.string(), "--out", run.string(), "--resume"},
                        dir / ("write_" + std::to_string(i) + ".log"));
     // Skip the write of the first checkpoint this run makes only when last.pt does not exist yet
@@ -125,10 +142,12 @@ TEST(Interruption, Kill9DuringCheckpointWriteKeepsThePreviousOne) {
           return true;
         },
         [&] { return p.Running(); }, 120s);
+    if (!hit) p.Signal(SIGKILL);  // never wait on a run of 100000 steps
     const ProcessResult r = p.Wait();
     ASSERT_TRUE(hit) << "no checkpoint write seen in run " << i << ":\n" << r.output;
     ASSERT_EQ(r.term_signal, SIGKILL) << r.output;
-    if (CountTemporaries(ckpt) > temps_before) ++mid_write;  // killed before the rename
+    for (const std::string& name : Temporaries(ckpt))
+      if (!temps_before.count(name)) ++mid_write;  // killed before the rename
     ASSERT_TRUE(fs::exists(ckpt / "last.pt")) << "run " << i;
     // The next run loads it (a full, strict load of every network and optimiser).
     const int64_t step = ResumedStep(r.output);
@@ -142,6 +161,7 @@ TEST(Interruption, Kill9DuringCheckpointWriteKeepsThePreviousOne) {
       dir / "final.log");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_GE(ResumedStep(r.output), previous) << r.output;
+  EXPECT_TRUE(Temporaries(ckpt).empty()) << "temporaries of the killed writes are removed";
   ExpectLoadable(ckpt / "last.pt", dir);
 }
 
@@ -160,12 +180,15 @@ TEST(Interruption, Kill9DuringPeriodicCopyLeavesNoBrokenStepFile) {
   const bool hit = testing::WatchCreations(
       ckpt,
       [&](const std::string& name) {
-        if (name.rfind("step_", 0) != 0) return false;
+        // The step file is written as a temporary ".step_NNNNNNN.pt.tmp..." and renamed (a
+        // rename is no creation): the kill lands inside that write.
+        if (name.rfind(".step_", 0) != 0 && name.rfind("step_", 0) != 0) return false;
         p.Signal(SIGKILL);
         created = name;
         return true;
       },
       [&] { return p.Running(); }, 120s);
+  if (!hit) p.Signal(SIGKILL);  // never wait on a run of 100000 steps
   const ProcessResult r = p.Wait();
   ASSERT_TRUE(hit) << r.output;
   for (const auto& e : fs::directory_iterator(ckpt)) {
@@ -248,7 +271,7 @@ TEST(Interruption, FullDiskNamesThePathAndKeepsThePreviousCheckpoint) {
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find(last.string()), std::string::npos) << "names the path:\n" << r.output;
   EXPECT_EQ(ReadFileToString(last), before) << "the previous checkpoint must be kept";
-  EXPECT_EQ(CountTemporaries(run / "checkpoints"), 0) << "the failed temporary is removed";
+  EXPECT_TRUE(Temporaries(run / "checkpoints").empty()) << "the failed temporary is removed";
   // And it still resumes from step 2.
   const ProcessResult again = RunBodyslam({"train", "--config", config.string(), "--out",
                                            run.string(), "--resume", "--set", "train.steps=3"},
