@@ -18,6 +18,7 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
+#include "bodyslam/training/image_pool.h"
 
 namespace bodyslam::bench {
 namespace fs = std::filesystem;
@@ -68,34 +69,6 @@ std::vector<double> TimeCalls(int warmup, int repeats, int calls_per_sample, F&&
   return samples;
 }
 
-// The trainer's ImagePool (training/trainer.cc), seeded per query.
-class ImagePool {
- public:
-  explicit ImagePool(int capacity) : capacity_(capacity) {}
-  torch::Tensor Query(const torch::Tensor& images, uint64_t seed) {
-    if (capacity_ == 0) return images;
-    std::mt19937_64 rng(seed);
-    std::vector<torch::Tensor> out;
-    for (int64_t i = 0; i < images.size(0); ++i) {
-      torch::Tensor image = images[i].detach().clone();
-      if (static_cast<int>(stored_.size()) < capacity_) {
-        stored_.push_back(image);
-        out.push_back(image);
-      } else if (rng() % 2 == 0) {
-        const size_t k = rng() % stored_.size();
-        out.push_back(stored_[k]);
-        stored_[k] = image;
-      } else {
-        out.push_back(image);
-      }
-    }
-    return torch::stack(out);
-  }
-
- private:
-  int capacity_;
-  std::vector<torch::Tensor> stored_;
-};
 
 bool AllFinite(const std::vector<torch::Tensor>& params) {
   for (const auto& p : params)
@@ -228,7 +201,7 @@ Json RunTrainStage(StageContext& context) {
     for (const auto& p : d_b->parameters()) d_params.push_back(p);
     torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
         opt_d_b(d_b->parameters(), adam);
-    ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
+    training::ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
     const torch::Tensor f1 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
     const torch::Tensor f2 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
     uint64_t step = 0;

@@ -3,7 +3,7 @@ bodyslam_add_library(training_data
   SOURCES pair_dataset.cc
   DEPS bodyslam::io bodyslam::posenet_input bodyslam::core ${OpenCV_LIBS} Threads::Threads)
 bodyslam_add_library(training
-  SOURCES train_options.cc trainer.cc validation.cc ablation.cc distributed.cc
+  SOURCES train_options.cc trainer.cc image_pool.cc validation.cc ablation.cc distributed.cc
   DEPS bodyslam::training_data bodyslam::posenet bodyslam::cyclevo bodyslam::eval TORCH)
 # Distributed training uses LibTorch's c10d (ProcessGroupGloo, TCPStore); its Gloo headers come
 # from Debian's libgloo-dev, the library libtorch_cpu itself links (libgloo.so.0).
