@@ -1,6 +1,9 @@
 #include "bodyslam/slam/odometry/features.h"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -41,12 +44,41 @@ void FeatureOptions::Check() const {
 }
 
 double LocalContrast(const cv::Mat& gray, const cv::Mat& mask) {
-  cv::Mat f, blurred;
-  gray.convertTo(f, CV_32F);
-  cv::blur(f, blurred, cv::Size(9, 9), cv::Point(-1, -1), cv::BORDER_REFLECT);
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(f - blurred, mean, stddev, mask);
-  return stddev[0];
+  if (gray.type() != CV_8UC1) throw Error("LocalContrast: gray must be CV_8UC1");
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != gray.size()))
+    throw Error("LocalContrast: mask must be CV_8UC1 of the image size");
+  // std(gray - box9x9(gray)) in exact integer arithmetic: with S the 9x9 sum (borders reflected
+  // as cv::BORDER_REFLECT), 81 * (gray - box) = 81 * gray - S is an integer, so the mean and
+  // the variance come from int64 sums. (The float version through cv::blur costs ~10x more.)
+  constexpr int kHalf = 4, kArea = 81;
+  cv::Mat padded, integral;
+  cv::copyMakeBorder(gray, padded, kHalf, kHalf, kHalf, kHalf, cv::BORDER_REFLECT);
+  cv::integral(padded, integral, CV_32S);
+  const int W = gray.cols, H = gray.rows;
+  int64_t sum = 0, count = 0;
+  __int128 sum_sq = 0;
+  for (int v = 0; v < H; ++v) {
+    const int* top = integral.ptr<int>(v);
+    const int* bottom = integral.ptr<int>(v + 2 * kHalf + 1);
+    const uchar* g = gray.ptr<uchar>(v);
+    const uchar* m = mask.empty() ? nullptr : mask.ptr<uchar>(v);
+    int64_t row_sum = 0, row_sq = 0;
+    for (int u = 0; u < W; ++u) {
+      if (m && !m[u]) continue;
+      const int box = bottom[u + 2 * kHalf + 1] - bottom[u] - top[u + 2 * kHalf + 1] + top[u];
+      const int64_t d = int64_t{kArea} * g[u] - box;
+      row_sum += d;
+      row_sq += d * d;
+      ++count;
+    }
+    sum += row_sum;
+    sum_sq += row_sq;
+  }
+  if (count == 0) return 0.0;
+  const double n = static_cast<double>(count);
+  const double mean = static_cast<double>(sum) / n;
+  const double var = std::max(0.0, static_cast<double>(sum_sq) / n - mean * mean);
+  return std::sqrt(var) / kArea;
 }
 
 FeatureExtractor::FeatureExtractor(const std::string& type, const FeatureOptions& options,
@@ -126,8 +158,20 @@ PreparedFrame FeatureExtractor::Prepare(const cv::Mat& image, const cv::Mat& dep
       const int half = std::max(2, static_cast<int>(std::lround(2 * level_scale)));
       std::vector<cv::Point2f> pts;
       for (size_t i : idx) pts.push_back(frame.keypoints[i].pt);
-      cv::cornerSubPix(detect_on, pts, cv::Size(half, half), cv::Size(-1, -1),
-                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+      // cornerSubPix refines each point on its own: chunks in parallel give the same points.
+      constexpr int kChunk = 64;
+      const int chunks = static_cast<int>((pts.size() + kChunk - 1) / kChunk);
+      cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
+        for (int c = range.start; c < range.end; ++c) {
+          const size_t begin = static_cast<size_t>(c) * kChunk;
+          const size_t end = std::min(pts.size(), begin + kChunk);
+          std::vector<cv::Point2f> part(pts.begin() + begin, pts.begin() + end);
+          cv::cornerSubPix(
+              detect_on, part, cv::Size(half, half), cv::Size(-1, -1),
+              cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+          std::copy(part.begin(), part.end(), pts.begin() + begin);
+        }
+      });
       for (size_t k = 0; k < idx.size(); ++k) {
         // Keep a refinement that stays within the level's grid cell (a corner, not an edge drift).
         const cv::Point2f d = pts[k] - frame.keypoints[idx[k]].pt;
@@ -180,10 +224,84 @@ PreparedFrame FeatureExtractor::Prepare(const cv::Mat& image, const cv::Mat& dep
   return frame;
 }
 
+namespace {
+
+using Knn2 = std::array<std::pair<int, int>, 2>;  // (distance, train row) of the two nearest
+
+// The k = 2 nearest train rows (Hamming distance) of query rows [begin, end), with cv::BFMatcher's
+// tie rule (batchDistance: a candidate displaces a kept one only when strictly closer, so among
+// equal distances the lower train row comes first). Inlined into the two entry points below so
+// that one of them compiles __builtin_popcountll to the popcnt instruction.
+__attribute__((always_inline)) inline void HammingKnn2(const cv::Mat& query, const cv::Mat& train,
+                                                       int begin, int end, std::vector<Knn2>& best) {
+  const int bytes = query.cols;
+  for (int q = begin; q < end; ++q) {
+    const uchar* a = query.ptr<uchar>(q);
+    int d0 = std::numeric_limits<int>::max(), d1 = d0, i0 = -1, i1 = -1;
+    for (int t = 0; t < train.rows; ++t) {
+      const uchar* b = train.ptr<uchar>(t);
+      int d = 0, i = 0;
+      for (; i + 8 <= bytes; i += 8) {
+        uint64_t x, y;
+        std::memcpy(&x, a + i, 8);
+        std::memcpy(&y, b + i, 8);
+        d += __builtin_popcountll(x ^ y);
+      }
+      for (; i < bytes; ++i) d += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
+      if (d < d1) {
+        if (d < d0) {
+          d1 = d0, i1 = i0;
+          d0 = d, i0 = t;
+        } else {
+          d1 = d, i1 = t;
+        }
+      }
+    }
+    best[q] = {std::make_pair(d0, i0), std::make_pair(d1, i1)};
+  }
+}
+
+void HammingKnn2Generic(const cv::Mat& query, const cv::Mat& train, int begin, int end,
+                        std::vector<Knn2>& best) {
+  HammingKnn2(query, train, begin, end, best);
+}
+
+__attribute__((target("popcnt"))) void HammingKnn2Popcnt(const cv::Mat& query,
+                                                          const cv::Mat& train, int begin,
+                                                          int end, std::vector<Knn2>& best) {
+  HammingKnn2(query, train, begin, end, best);
+}
+
+}  // namespace
+
 std::vector<cv::DMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train, int norm_type,
                                          double ratio) {
   std::vector<cv::DMatch> good;
   if (query.rows < 2 || train.rows < 2) return good;
+  if (norm_type == cv::NORM_HAMMING && query.type() == CV_8UC1 && train.type() == CV_8UC1 &&
+      query.cols == train.cols && query.isContinuous() && train.isContinuous()) {
+    // ORB: our own brute force (what cv::BFMatcher computes, without its per-pair call and
+    // tracing overhead), in parallel over query rows. Same matches as BFMatcher, tie rule included
+    // (features test).
+    static const bool popcnt = __builtin_cpu_supports("popcnt");
+    std::vector<Knn2> best(query.rows);
+    constexpr int kRows = 64;
+    const int chunks = (query.rows + kRows - 1) / kRows;
+    cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
+      const int begin = range.start * kRows, end = std::min(query.rows, range.end * kRows);
+      if (popcnt)
+        HammingKnn2Popcnt(query, train, begin, end, best);
+      else
+        HammingKnn2Generic(query, train, begin, end, best);
+    });
+    for (int q = 0; q < query.rows; ++q) {
+      const auto& [first, second] = best[q];
+      if (second.second < 0) continue;
+      const float d0 = static_cast<float>(first.first), d1 = static_cast<float>(second.first);
+      if (d0 < ratio * d1) good.emplace_back(q, first.second, 0, d0);
+    }
+    return good;
+  }
   cv::BFMatcher matcher(norm_type);
   std::vector<std::vector<cv::DMatch>> knn;
   matcher.knnMatch(query, train, knn, 2);
