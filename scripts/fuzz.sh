@@ -41,7 +41,7 @@ cmake --build "$build_dir" -j "$jobs" --target "${fuzzers[@]}"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 # LibTorch's own leak on corrupt zips (see the file) is not ours.
-export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$BODYSLAM_ROOT/fuzz/lsan.supp:print_suppressions=0}"
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$BODYSLAM_ROOT/scripts/lsan.supp:print_suppressions=0}"
 status=0
 summary=()
 for t in "${targets[@]}"; do
