@@ -4,8 +4,8 @@
 #
 #   scripts/slam_eval.sh [OUT]          (default OUT: runs/slam_eval, git-ignored)
 #
-# Environment: SEEDS (default "31 32 33"; the shipped network trained on seeds 11-13 and
-# validated on 21), FRAMES (150), WIDTH x HEIGHT (160 x 128, fx = 90 * WIDTH / 160: the field of
+# Environment: SEEDS (default "31 32 33 34 35"; the shipped network trained on seeds 11-13 and
+# validated on 21, and its README scores it on a seed-31 sequence: none of them trains it), FRAMES (150), WIDTH x HEIGHT (160 x 128, fx = 90 * WIDTH / 160: the field of
 # view of the 320x256 / fx 180 default, and the frames the network was trained on; 320 x 256 costs
 # 4x the rendering and feature time),
 # CAL_SEED (41: the sequence the input noise is measured on, never evaluated),
@@ -20,23 +20,29 @@
 #      rotation and translation errors, the feature odometry's, at the measurements' quality ->
 #      OUT/noise.json; the fused runs use these values (ukf.*), so the noise follows the network;
 #   3. runs, on every evaluation sequence:
-#        fused        the SLAM loop as configs/infer.yaml has it (scale UKF, rotation fusion,
-#                     pose graph, TSDF map) with the measured noise
+#        fused        the SLAM loop (scale UKF, pose graph, TSDF map) with the measured noise,
+#                     ukf.rotation=measured (the measured rotation where there is one: the
+#                     network's rotation error is a bias, see noise.json) and the Mahalanobis
+#                     gate ukf.gate_chi2=7.81 (chi-square 3 dof, 95%)
 #        fused_paper  the same with ukf.model=paper (state t only), no map
+#        fused_nogate the same as fused without the gate, no map
+#        fused_rotmix the same as fused with ukf.rotation=fused (CycleVO's rotation and the
+#                     measured one weighted by their per-frame errors), no map
 #        fused_tonly  the same with ukf.rotation=network (the translation fused, CycleVO's
 #                     rotation kept: DESIGN.md's literal formulation), no map
 #        cyclevo      CycleVO alone (depth.backend=none, pose-only)
 #        feature      the feature odometry alone (pose.source=feature), no map
 #      and evaluates each with `eval traj --align sim3` (evo's definitions);
 #   4. `eval compare` over all (OUT/compare/report.html, summary.md), and OUT/results.json +
-#      OUT/results.md: ATE/RTE/RRE per mode and seed, means, and ms per frame of each stage;
+#      OUT/results.md: ATE/RTE/RRE per mode and seed, means, ms per frame of each stage, and
+#      per seed whether fused beats both CycleVO alone and the feature odometry alone (ATE);
 #   5. the real frames (JHU sinus, 35 frames at 1920x1080, SfM poses, no depth): CycleVO alone,
 #      Sim3 ATE against the SfM trajectory (its scale is arbitrary, so only Sim3 is meaningful).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${BODYSLAM:-$root/build/bodyslam}"
 out="${1:-$root/runs/slam_eval}"
-seeds="${SEEDS:-31 32 33}"
+seeds="${SEEDS:-31 32 33 34 35}"
 frames="${FRAMES:-150}"
 width="${WIDTH:-160}"
 height="${HEIGHT:-128}"
@@ -130,6 +136,18 @@ for r in rows:
         e_meas_t.append((vec(r, 'z') - tg) / math.sqrt(c))
         ratio.append(np.linalg.norm(vec(r, 'z')) / max(np.linalg.norm(tg), 1e-12))
 us, ts = np.array(us), np.array(ts)
+# Predicting no rotation at all: if the network's rotation error is not below this one's, its
+# rotation carries no information (its error is then the true rotation: a bias, not noise).
+e_none = [rv(rel_R.T) for rel_R in
+          [(np.linalg.inv(gt[int(r['frame']) - 1]) @ gt[int(r['frame'])])[:3, :3] for r in rows]]
+
+def drift_equivalent(e, n=20):
+    # Per-axis rms of the sum of n consecutive errors, / sqrt(n): the per-frame error that white
+    # noise would need to drift as much over n frames; equals the per-frame error for white noise,
+    # grows with n for a bias (what integrates into a trajectory's drift).
+    e = np.asarray(e)
+    sums = np.array([e[i:i + n].sum(axis=0) for i in range(len(e) - n + 1)])
+    return float(np.sqrt(np.mean(np.sum(sums ** 2, axis=1)) / 3 / n))
 s_ls = float((us * ts).sum() / (us * us).sum())  # least-squares metres per network unit
 # The filter's scale is positive and learnt from |z| / |u|: the error it sees is that of
 # s u with s = median |t| / |u| (a negative least-squares scale means u points backwards).
@@ -155,6 +173,16 @@ out = {
     'measurement_rotation_sigma_deg': math.degrees(per_axis(e_meas_rot)),
     'measurement_length_ratio_median': float(np.median(ratio)),
     'quality_factor_median': float(np.median(quality)),
+    # The case for ukf.rotation=measured: the network's rotation error against predicting no
+    # rotation, its lag-1 autocorrelation (white noise: 0), and drift-equivalent errors
+    # (20 frames) of both inputs' rotations (degrees) and translations (metres).
+    'rotation_no_rotation_sigma_deg': math.degrees(per_axis(e_none)),
+    'rotation_error_lag1_autocorrelation': float(np.mean(
+        [np.corrcoef(np.asarray(e_net)[:-1, i], np.asarray(e_net)[1:, i])[0, 1] for i in range(3)])),
+    'rotation_drift_equivalent_sigma_deg': math.degrees(drift_equivalent(e_net)),
+    'measurement_rotation_drift_equivalent_sigma_deg': math.degrees(drift_equivalent(e_meas_rot)),
+    'translation_drift_equivalent_sigma_abs': drift_equivalent(s * us - ts),
+    'measurement_drift_equivalent_sigma': drift_equivalent(e_meas_t),
 }
 print(json.dumps(out, indent=2))
 PY
@@ -168,14 +196,18 @@ done
 echo "== fused runs use: ${noise_sets[*]}"
 
 # --- 3. the modes on every evaluation sequence
-modes="fused fused_paper fused_tonly cyclevo feature"
+modes="fused fused_paper fused_nogate fused_rotmix fused_tonly cyclevo feature"
+best=(--set ukf.rotation=measured --set ukf.gate_chi2=7.81)
 for s in $seeds; do
   seq="$out/seq_s$s"
   echo "== seed $s"
-  infer "$seq" "$out/fused_s$s" "${noise_sets[@]}" --set ukf.rotation=fused \
+  infer "$seq" "$out/fused_s$s" "${noise_sets[@]}" "${best[@]}" --set output.write_depth=false
+  infer "$seq" "$out/fused_paper_s$s" "${noise_sets[@]}" "${best[@]}" --no-map \
+    --set ukf.model=paper --set output.write_depth=false
+  infer "$seq" "$out/fused_nogate_s$s" "${noise_sets[@]}" --no-map --set ukf.rotation=measured \
     --set output.write_depth=false
-  infer "$seq" "$out/fused_paper_s$s" "${noise_sets[@]}" --no-map --set ukf.model=paper \
-    --set ukf.rotation=fused --set output.write_depth=false
+  infer "$seq" "$out/fused_rotmix_s$s" "${noise_sets[@]}" --no-map --set ukf.rotation=fused \
+    --set output.write_depth=false
   infer "$seq" "$out/fused_tonly_s$s" "${noise_sets[@]}" --no-map --set ukf.rotation=network \
     --set output.write_depth=false
   infer "$seq" "$out/cyclevo_s$s" --no-map --set depth.backend=none
@@ -228,6 +260,19 @@ lines += ["", "ms per frame (mean over seeds):", "",
 for m in modes:
     r = res["modes"][m]["ms_per_frame_mean"]
     lines.append(f"| {m} | " + " | ".join(f"{r[k]:.2f}" for k in stages) + " |")
+lines += ["", "Per seed (Sim3; ATE and RTE in mm, RRE in degrees):", "",
+          "| seed | mode | ATE | RTE | RRE |", "|---|---|---|---|---|"]
+for s in seeds:
+    for m in modes:
+        p = res["modes"][m]["per_seed"][s]
+        lines.append(f"| {s} | {m} | {p['ate_mm']:.2f} | {p['rte_mm']:.3f} | {p['rre_deg']:.3f} |")
+if all(m in modes for m in ("fused", "cyclevo", "feature")):
+    ate = lambda m, s: res["modes"][m]["per_seed"][s]["ate_mm"]
+    wins = [s for s in seeds if ate("fused", s) < min(ate("cyclevo", s), ate("feature", s))]
+    res["fused_beats_both"] = wins
+    json.dump(res, open(os.path.join(out, "results.json"), "w"), indent=2)
+    lines += ["", f"fused ATE below both CycleVO alone and the feature odometry alone on "
+              f"{len(wins)} of {len(seeds)} seeds ({' '.join(wins) or 'none'})"]
 open(os.path.join(out, "results.md"), "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))
 PY

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/geometry/rotation.h"
@@ -79,6 +81,75 @@ TEST(FuseRotation, PoorerMeasurementsWeighLess) {
   EXPECT_NEAR(geometry::RotationAngleBetween(good.R, Rn), good.gain * 0.02, 1e-9);
   EXPECT_LT(good.sigma_rad, poor.sigma_rad);
   EXPECT_THROW(FuseRotation(o, Rn * NAN, &Rm), Error);
+}
+
+TEST(FuseRotation, MeasuredModeTakesTheMeasurementWithItsQuality) {
+  UkfOptions o;
+  o.rotation = "measured";
+  o.rotation_sigma_deg = 0.5;
+  o.measurement_rotation_sigma_deg = 2.0;  // noisier than the network: still the measurement
+  const Eigen::Matrix3d Rn = geometry::ExpSO3(Eigen::Vector3d(0.01, 0.02, -0.03));
+  const Eigen::Matrix3d Rm = geometry::ExpSO3(Eigen::Vector3d(0.0, 0.0, 0.05));
+  const RotationFusionResult r = FuseRotation(o, Rn, &Rm, 25, 2.0);  // c = 4 * 2.5 = 10
+  EXPECT_TRUE(r.R.isApprox(Rm, 1e-12));
+  EXPECT_DOUBLE_EQ(r.gain, 1.0);
+  EXPECT_NEAR(r.sigma_rad, 2.0 * kDeg * std::sqrt(10.0), 1e-12);
+  const RotationFusionResult none = FuseRotation(o, Rn, nullptr);
+  EXPECT_TRUE(none.R.isApprox(Rn, 1e-15));
+  EXPECT_DOUBLE_EQ(none.gain, 0);
+  EXPECT_NEAR(none.sigma_rad, 0.5 * kDeg, 1e-15);
+  const Eigen::Matrix3d bad = Rm * NAN;
+  EXPECT_THROW(FuseRotation(o, Rn, &bad), Error);
+}
+
+// A network whose rotation error is a bias, not white noise: it predicts almost no rotation
+// (5% of the true 0.8 deg per frame) while the camera turns smoothly (the shipped checkpoint's
+// behaviour, docs/slam_results.md). Per frame, `fused` with the network's measured per-frame
+// error beats the measurement alone; over a trajectory the share of the bias that `fused` lets
+// into every frame integrates linearly, so `measured` (F10) gives far less orientation drift.
+TEST(FuseRotation, MeasuredModeBeatsFusedWhenTheNetworkErrorIsABias) {
+  constexpr int kN = 150;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<Eigen::Matrix3d> truth, net, meas;
+  const double sigma_m = 0.4 * kDeg;
+  double net_se = 0;
+  for (int k = 0; k < kN; ++k) {
+    const Eigen::Vector3d axis =
+        Eigen::Vector3d(std::sin(k / 40.0), std::cos(k / 55.0), 0.3).normalized();
+    const Eigen::Vector3d w = 0.8 * kDeg * axis;
+    truth.push_back(geometry::ExpSO3(w));
+    net.push_back(geometry::ExpSO3(0.05 * w + 0.03 * kDeg * Eigen::Vector3d(g(rng), g(rng), g(rng))));
+    meas.push_back(geometry::ExpSO3(sigma_m * Eigen::Vector3d(g(rng), g(rng), g(rng))) * truth[k]);
+    net_se += geometry::LogSO3(net[k] * truth[k].transpose()).squaredNorm();
+  }
+  UkfOptions o;
+  o.rotation_sigma_deg = std::sqrt(net_se / (3 * kN)) / kDeg;  // per-axis, as slam_eval.sh measures
+  o.measurement_rotation_sigma_deg = 0.4;
+  struct Score {
+    double per_frame_rms = 0, drift_rms = 0;
+  };
+  const auto run = [&](const std::string& mode) {
+    o.rotation = mode;
+    Eigen::Matrix3d W_true = Eigen::Matrix3d::Identity(), W = W_true;
+    Score s;
+    for (int k = 0; k < kN; ++k) {
+      const Eigen::Matrix3d R = FuseRotation(o, net[k], &meas[k], 100, 1.0).R;
+      s.per_frame_rms += std::pow(geometry::RotationAngleBetween(R, truth[k]), 2);
+      W = W * R;
+      W_true = W_true * truth[k];
+      s.drift_rms += std::pow(geometry::RotationAngleBetween(W, W_true), 2);
+    }
+    s.per_frame_rms = std::sqrt(s.per_frame_rms / kN) / kDeg;
+    s.drift_rms = std::sqrt(s.drift_rms / kN) / kDeg;
+    std::printf("[rotation %s] per-frame rms %.3f deg, orientation drift rms %.2f deg\n",
+                mode.c_str(), s.per_frame_rms, s.drift_rms);
+    return s;
+  };
+  const Score network = run("network"), fused = run("fused"), measured = run("measured");
+  EXPECT_LT(fused.per_frame_rms, measured.per_frame_rms);  // why per-frame weighting picks it
+  EXPECT_LT(measured.drift_rms, 0.5 * fused.drift_rms);
+  EXPECT_LT(measured.drift_rms, 0.5 * network.drift_rms);
 }
 
 }  // namespace

@@ -258,6 +258,37 @@ TEST(ScaleFilter, GateRejectsAnOutlierMeasurement) {
   EXPECT_TRUE(ok.updated);
 }
 
+// Known motion and noise with gross outliers: 8% of the measurements are off by 6 mm along a
+// random axis (a wrong PnP solution). The Mahalanobis gate (chi-square 3 dof, 95%) rejects
+// them, so the gated filter beats the ungated one and either input alone, in both models.
+TEST(ScaleFilter, GateBeatsEitherInputWithOutlierMeasurements) {
+  for (const std::string model : {"scale", "paper"}) {
+    for (uint32_t seed : {4u, 5u}) {
+      Sim sim = Simulate(400, seed);
+      std::mt19937 rng(100 + seed);
+      std::uniform_real_distribution<double> uni(0, 1);
+      int outliers = 0;
+      for (auto& z : sim.z) {
+        if (!z || uni(rng) >= 0.08) continue;
+        z->t_metric_prev_from_cur[static_cast<int>(uni(rng) * 3) % 3] += 6e-3;
+        ++outliers;
+      }
+      ASSERT_GT(outliers, 15);
+      UkfOptions o = TunedOptions(model);
+      const Errors open = RunAndCompare(o, sim);
+      o.gate_chi2 = 7.81;
+      const Errors gated = RunAndCompare(o, sim);
+      std::printf("[ gate %s seed %u ] RMSE gated %.3f mm, ungated %.3f mm, measurement %.3f "
+                  "mm, scaled CycleVO %.3f mm (%d outliers)\n",
+                  model.c_str(), seed, gated.filter * 1e3, open.filter * 1e3,
+                  gated.measurement * 1e3, gated.cyclevo * 1e3, outliers);
+      EXPECT_LT(gated.filter, 0.8 * open.filter);
+      EXPECT_LT(gated.filter, 0.5 * gated.measurement);
+      EXPECT_LT(gated.filter, 0.9 * gated.cyclevo);
+    }
+  }
+}
+
 TEST(ScaleFilter, CovarianceStaysSymmetricPositiveDefinite) {
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> inl(5, 400);

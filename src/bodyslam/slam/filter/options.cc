@@ -27,15 +27,18 @@ void UkfOptions::Visit(OptionVisitor& v) {
           "Reprojection RMSE (pixels) of a nominal measurement.");
   v.Field("min_noise_factor", min_noise_factor, "Lower clamp of the quality factor of R.");
   v.Field("max_noise_factor", max_noise_factor, "Upper clamp of the quality factor of R.");
-  v.Choice("rotation", rotation, {"network", "fused"},
-           "Rotation of each step: network (CycleVO's, as it is) or fused (CycleVO's and the "
-           "measured rotation weighted by rotation_sigma_deg / measurement_rotation_sigma_deg).");
+  v.Choice("rotation", rotation, {"network", "fused", "measured"},
+           "Rotation of each step: network (CycleVO's, as it is), fused (CycleVO's and the "
+           "measured rotation weighted by rotation_sigma_deg / measurement_rotation_sigma_deg) "
+           "or measured (the measured rotation where there is one, CycleVO's elsewhere: for a "
+           "network whose rotation error is a bias, not independent per frame).");
   v.Field("rotation_sigma_deg", rotation_sigma_deg,
           "Per-axis std (degrees) of CycleVO's relative-rotation error per frame.");
   v.Field("measurement_rotation_sigma_deg", measurement_rotation_sigma_deg,
           "Per-axis std (degrees) of a measured rotation of nominal quality.");
   v.Field("gate_chi2", gate_chi2,
-          "Reject measurements whose normalised innovation squared exceeds this (0 = off).");
+          "Reject translation measurements whose normalised innovation squared (chi-square, 3 "
+          "dof; 7.81 = 95%) exceeds this; the step is then prediction-only (0 = off).");
   v.Field("min_translation_norm", min_translation_norm,
           "Shorter translations carry no usable direction or scale.");
 }
@@ -56,8 +59,8 @@ void UkfOptions::Check() const {
   CheckOption(min_noise_factor > 0, "min_noise_factor", "must be > 0");
   CheckOption(max_noise_factor >= min_noise_factor, "max_noise_factor",
               "must be >= min_noise_factor");
-  CheckOption(rotation == "network" || rotation == "fused", "rotation",
-              "must be network or fused");
+  CheckOption(rotation == "network" || rotation == "fused" || rotation == "measured", "rotation",
+              "must be network, fused or measured");
   CheckOption(rotation_sigma_deg > 0, "rotation_sigma_deg", "must be > 0");
   CheckOption(measurement_rotation_sigma_deg > 0, "measurement_rotation_sigma_deg",
               "must be > 0");

@@ -54,14 +54,20 @@ struct UkfOptions {
   // Rotation of M_k (F9, rotation_fusion.h). `network`: CycleVO's R_k as it is (DESIGN.md's
   // formulation: the filter corrects the translation only). `fused`: CycleVO's R_k and the
   // measured rotation combined by their covariances (a Kalman update on SO(3)'s tangent space).
+  // `measured`: the measured rotation where there is a measurement, CycleVO's elsewhere (F10):
+  // for a network whose rotation error is a slowly varying bias rather than white noise (the
+  // shipped checkpoint predicts almost no rotation, so its error is the true rotation itself,
+  // lag-1 autocorrelation 0.99): weighting it by its per-frame error treats the bias as
+  // independent noise, and the share of it that enters every frame integrates into drift.
   std::string rotation = "network";
   // Per-axis standard deviation (degrees) of CycleVO's relative-rotation error per frame, and of
   // a measured rotation of nominal quality (scaled like R by the quality factor, F8).
   double rotation_sigma_deg = 1.0;
   double measurement_rotation_sigma_deg = 0.1;
 
-  // Innovation gate: a measurement whose normalised innovation squared (chi-square, 3 dof)
-  // exceeds this is rejected and the step is prediction-only. 0 = no gate.
+  // Innovation gate (Mahalanobis): a translation measurement whose normalised innovation squared
+  // (chi-square, 3 dof: 7.81 = 95%, 11.34 = 99%) exceeds this is rejected and the step is
+  // prediction-only for the translation (the rotation does not depend on it). 0 = no gate.
   double gate_chi2 = 0.0;
 
   // Translations shorter than this (in their units) carry no usable direction or scale.

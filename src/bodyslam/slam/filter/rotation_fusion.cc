@@ -16,11 +16,17 @@ RotationFusionResult FuseRotation(const UkfOptions& o, const Eigen::Matrix3d& R_
   RotationFusionResult r;
   r.R = R_n;
   r.sigma_rad = std::sqrt(var_n);
-  if (o.rotation != "fused" || R_m == nullptr) return r;
+  if (o.rotation == "network" || R_m == nullptr) return r;
   if (!R_m->allFinite()) throw Error("FuseRotation: non-finite measured rotation");
-  // (F9)
   const double var_m = std::pow(o.measurement_rotation_sigma_deg * kDegToRad, 2) *
                        QualityFactor(o, inliers, rmse_px);
+  if (o.rotation == "measured") {  // (F10)
+    r.gain = 1.0;
+    r.R = geometry::ProjectToSO3(*R_m);
+    r.sigma_rad = std::sqrt(var_m);
+    return r;
+  }
+  // (F9)
   r.gain = var_n / (var_n + var_m);
   const Eigen::Vector3d z = geometry::LogSO3(*R_m * R_n.transpose());
   r.R = geometry::ProjectToSO3(geometry::ExpSO3(r.gain * z) * R_n);

@@ -9,6 +9,11 @@
 //      so the unscented update (F3) equals the Kalman update (ukf_test.cc checks that):
 //        K = sigma_n^2 / (sigma_n^2 + sigma_m^2 c),  delta+ = K z,  P+ = (1 - K) sigma_n^2 I,
 //      and the fused rotation is Exp(delta+) R_n. Without a measurement R = R_n, P = sigma_n^2 I.
+// (F10) `measured` (ukf.rotation: measured): R = R_m, sigma = sigma_m sqrt(c), gain 1; without a
+//      measurement R = R_n, sigma = sigma_n. The limit sigma_n -> infinity of (F9), for a network
+//      whose rotation error is a bias: (F9) with sigma_n measured per frame lets the share
+//      (1 - K) of that bias into every frame, and a bias integrates into orientation drift
+//      linearly in the number of frames, white noise only as its square root.
 // Rotations are independent from frame to frame (each frame pair has its own), so there is no
 // prediction step across frames: this is the rotation's counterpart of the `paper` model.
 #pragma once
@@ -25,8 +30,8 @@ struct RotationFusionResult {
   double gain = 0;       // K of (F9); 0 without a measurement
 };
 
-// Throws ConfigError (options.Check()) on invalid options. With options.rotation == "network",
-// Fuse returns R_n unchanged (and sigma_n) even when a measurement is given.
+// With options.rotation == "network", Fuse returns R_n unchanged (and sigma_n) even when a
+// measurement is given. Throws Error on non-finite rotations.
 RotationFusionResult FuseRotation(const UkfOptions& options, const Eigen::Matrix3d& R_network,
                                   const Eigen::Matrix3d* R_measured, int inliers = 0,
                                   double rmse_px = 0);

@@ -1,7 +1,7 @@
 // The scale filter of the SLAM loop: fuses CycleVO's unscaled translation u_k (network units)
 // with the classical estimator's metric translation z_k, both `prev_from_cur`
 // (DESIGN.md "The scale filter (UKF), precisely"; paper section 3.3). The corrected translation
-// replaces t in CycleVO's M_k; the rotation stays CycleVO's.
+// replaces t in CycleVO's M_k; the rotation is rotation_fusion.h's (ukf.rotation).
 //
 //   ScaleFilter filter(options);               // options.Check() first
 //   for each frame k:
