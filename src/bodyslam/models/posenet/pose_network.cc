@@ -7,6 +7,7 @@
 #include "bodyslam/core/log.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/pose_inference.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/models/posenet/torchscript_builder.h"
 #include "bodyslam/models/posenet/torchscript_export.h"
@@ -38,10 +39,18 @@ struct NetworkDoc {
 
 }  // namespace
 
+// Activation bytes per call at most: larger batches run in chunks. glibc serves blocks above
+// 32 MiB (its largest mmap threshold) with fresh mmaps, whose page faults cost more than the
+// network on this class of machine (a batch of 8 at crop 128 is 33.5 MB for the first layer).
+constexpr int64_t kMaxActivationBytes = int64_t{16} << 20;
+
 struct PoseEstimator::Impl {
   PoseNet net{nullptr};
   PoseInputSpec spec;
   torch::Device device{torch::kCPU};
+  std::unique_ptr<FastPoseNet> fast;
+  std::string precision = "fp32";
+  int max_chunk = 1;  // pairs per forward of the fast path
 };
 
 PoseEstimator::PoseEstimator() : impl_(std::make_unique<Impl>()) {}
@@ -49,8 +58,15 @@ PoseEstimator::~PoseEstimator() = default;
 PoseEstimator::PoseEstimator(PoseEstimator&&) noexcept = default;
 PoseEstimator& PoseEstimator::operator=(PoseEstimator&&) noexcept = default;
 const PoseInputSpec& PoseEstimator::input() const { return impl_->spec; }
+std::string PoseEstimator::path() const {
+  return impl_->fast ? "fast " + impl_->precision : "module";
+}
 
-PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& device) {
+PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& device,
+                                  const PoseInferenceOptions& inference) {
+  if (inference.precision != "fp32" && inference.precision != "bf16")
+    throw ConfigError("pose.precision",
+                      Str("unknown precision '", inference.precision, "' (fp32 or bf16)"));
   auto archive = OpenArchive(file);
   const std::string format = HasKey(archive, "format") ? ReadString(archive, "format", file) : "";
   std::string prefix;
@@ -85,6 +101,25 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
   impl.device = ResolveDevice(device);
   impl.net->to(impl.device);
   impl.net->eval();
+  if (impl.device.is_cpu() && !inference.module_forward) {
+    KeepFreedTensorMemory();
+    impl.precision = inference.precision;
+    try {
+      impl.fast = std::make_unique<FastPoseNet>(*impl.net->encoder, *impl.net->pose_tail,
+                                                impl.spec.crop, inference.precision);
+    } catch (const Error& e) {
+      if (inference.precision != "fp32") throw;
+      log::Warn("'", file.string(), "': the modules' forward runs (", e.what(), ")");
+    }
+    const int64_t first_layer_bytes = int64_t{4} * doc.model.encoder_widths.front() *
+                                      impl.spec.crop * impl.spec.crop;
+    impl.max_chunk = inference.max_chunk > 0
+                         ? inference.max_chunk
+                         : static_cast<int>(std::max<int64_t>(
+                               1, kMaxActivationBytes / first_layer_bytes));
+  } else if (inference.precision != "fp32") {
+    throw ConfigError("pose.precision", "bf16 runs only on the CPU's inference path");
+  }
   return estimator;
 }
 
@@ -92,6 +127,18 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
                                                             const uint8_t* cur_rgb, int count) {
   const int crop = impl_->spec.crop;
   c10::InferenceMode guard;
+  if (impl_->fast) {
+    std::vector<geometry::Pose3> poses;
+    poses.reserve(count);
+    const size_t bytes = static_cast<size_t>(crop) * crop * 3;
+    for (int first = 0; first < count; first += impl_->max_chunk) {
+      const int n = std::min(impl_->max_chunk, count - first);
+      for (auto& p : PosesFromMatrices(impl_->fast->Forward(prev_rgb + first * bytes,
+                                                            cur_rgb + first * bytes, n, crop)))
+        poses.push_back(p);
+    }
+    return poses;
+  }
   const torch::Tensor pair =
       torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
                   CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},

@@ -26,16 +26,34 @@ inline constexpr char kPoseFileFormat[] = "bodyslam.cyclevo_pose";
 inline constexpr char kTrainCheckpointFormat[] = "bodyslam.cyclevo_train";
 inline constexpr int64_t kPoseFileVersion = 1;
 
+// How PoseEstimator runs the network. The default on the CPU is the inference-only forward of
+// pose_inference.h (channels-last, prepacked oneDNN convolutions, fused instance norm + ReLU):
+// the same poses as the modules' forward up to float rounding, faster.
+struct PoseInferenceOptions {
+  // "fp32" (default) or "bf16" (opt-in: convolutions in bfloat16, AVX512-BF16 CPUs; poses
+  // change by the bf16 rounding, see docs/performance.md).
+  std::string precision = "fp32";
+  // true: the modules' own forward (the reference the fast path is tested against; also what
+  // FLOP counters that observe aten::convolution see).
+  bool module_forward = false;
+  // Pairs per forward of the inference path (0: as many as keep the largest activation within
+  // 16 MiB, e.g. 4 at crop 128; larger blocks come from fresh mmaps whose page faults dominate).
+  int max_chunk = 0;
+};
+
 class PoseEstimator {
  public:
   // Loads an exported pose file or a training checkpoint; `device` is "cpu" or "cuda".
   // Error naming the file when it is neither, or does not fit its own network description.
-  static PoseEstimator Load(const std::filesystem::path& file, const std::string& device = "cpu");
+  static PoseEstimator Load(const std::filesystem::path& file, const std::string& device = "cpu",
+                            const PoseInferenceOptions& inference = {});
   ~PoseEstimator();
   PoseEstimator(PoseEstimator&&) noexcept;
   PoseEstimator& operator=(PoseEstimator&&) noexcept;
 
   const PoseInputSpec& input() const;
+  // "fast fp32", "fast bf16" or "module" (the path Load chose).
+  std::string path() const;
   // `prev_from_cur` of (prev, cur) frames, BGR CV_8UC3 of any size >= the crop; batched through
   // the network in one forward. Translation in network units (unscaled).
   std::vector<geometry::Pose3> Estimate(const std::vector<cv::Mat>& prev_bgr,

@@ -1,5 +1,9 @@
 #include "bodyslam/models/posenet/torch_runtime.h"
 
+#include <malloc.h>
+
+#include <mutex>
+
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
 
@@ -10,6 +14,15 @@ void ApplyTorchRuntime(const RuntimeOptions& options) {
   const int threads = options.ResolvedThreads();
   torch::set_num_threads(threads);
   log::Debug("torch intra-op threads: ", torch::get_num_threads());
+}
+
+void KeepFreedTensorMemory() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    const bool ok =
+        mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1 && mallopt(M_TRIM_THRESHOLD, 1 << 30) == 1;
+    log::Debug("malloc: mmap threshold 32 MiB, trim threshold 1 GiB", ok ? "" : " (refused)");
+  });
 }
 
 torch::Device ResolveDevice(const std::string& device) {
