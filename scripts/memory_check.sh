@@ -7,12 +7,20 @@
 # its progress (frames or steps done, read from its progress bar through a pseudo-terminal). Prints
 # peak RSS and the slope of RSS per frame/step (least-squares line over the second half of the
 # run, when start-up allocations are over) and writes OUT/memory.json and OUT/<run>_rss.csv.
+# For the infer runs it also prints what the loop held at the end (timing.json's "memory": TSDF
+# blocks and MB, frames kept for re-integration, loop edges and candidates, the most frames held
+# waiting for the scale) and the log's state lines (every 1000 frames).
 #
 #   scripts/memory_check.sh                       5000 frames at 64x48, 3000 training steps
 #   FRAMES=2000 STEPS=1000 scripts/memory_check.sh
 #   RENDER=1000 scripts/memory_check.sh           render 1000 frames, play them forth and back
 #   BODYSLAM=build-rel/bodyslam OUT=runs/memory scripts/memory_check.sh
 #   RUNS="train" scripts/memory_check.sh          only some of infer_pose infer_map train
+#   INFER_MAP_SET="scale.method=orb" scripts/memory_check.sh   --set overrides of the mapped run
+# The mapped run measures scale with dense RGB-D odometry (INFER_MAP_SET default
+# "scale.method=rgbd"): at 64x48 ORB finds no usable features, so with configs/infer.yaml's orb no
+# scale measurement ever comes and the map is built in the pose network's units (hundreds of
+# thousands of TSDF blocks: a wrong map, capped by map.max_memory_mb, not a bounded one).
 # RENDER < FRAMES (default: RENDER = FRAMES) renders RENDER frames and builds the FRAMES-frame
 # sequence from them as hard links in ping-pong order (0..R-1, R-2..1, 0.., groundtruth rows and
 # timestamps to match), for machines where rendering thousands of frames takes too long: the
@@ -110,7 +118,9 @@ runs = {
                    "--set", "output.write_depth=false"],
     "infer_map": [exe, "infer", "--config", infer_cfg, "--sequence", seq, "--out", f"{out}/infer_map",
                   "--set", "depth.backend=sequence", "--set", "map.enabled=true",
-                  "--set", f"runtime.threads={threads}", "--set", "output.write_depth=false"],
+                  "--set", f"runtime.threads={threads}", "--set", "output.write_depth=false"]
+                 + [a for kv in os.environ.get("INFER_MAP_SET", "scale.method=rgbd").split()
+                    for a in ("--set", kv)],
     "train": [exe, "train", "--config", f"{out}/train_tiny.yaml", "--out", f"{out}/train"],
 }
 runs = {k: v for k, v in runs.items() if k in selected.split()}
@@ -194,6 +204,16 @@ for name, cmd in runs.items():
     print(f"== {name}: exit {p.returncode}, {done}/{total} {unit}s in {seconds:.0f} s, "
           f"peak RSS {peak / 1024:.1f} MB, second-half slope {slope:.3f} kB/{unit} "
           f"({slope * 1000 / 1024:.2f} MB per 1000 {unit}s), {len(samples)} samples", flush=True)
+    timing = f"{out}/{name}/timing.json"
+    if name.startswith("infer") and os.path.exists(timing):
+        held = json.load(open(timing)).get("memory")
+        if held:
+            results[name]["held_at_end"] = held
+            print("   held at the end: " + ", ".join(f"{k} {v:.1f}" if isinstance(v, float)
+                                                     else f"{k} {v}" for k, v in held.items()))
+        for line in open(f"{out}/{name}/log.txt", errors="replace"):
+            if "frames kept for re-integration" in line or "no scale measurement" in line:
+                print("   " + line.rstrip())
     if p.returncode != 0:
         print(open(f"{out}/{name}.log", "rb").read()[-2000:].decode(errors="replace"))
 summary = {"runs": {}}

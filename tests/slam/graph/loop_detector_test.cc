@@ -61,8 +61,33 @@ TEST(LoopDetector, FindsVerifiedRevisitsWithTheirRelativePose) {
       EXPECT_GT(l.information(0, 0), 0);
     }
   }
-  EXPECT_EQ(detector.size(), static_cast<size_t>(kFrames));
+  // store_closed: false (default): the keyframes that closed a loop are not stored again.
+  EXPECT_EQ(detector.size(), static_cast<size_t>(o.min_keyframe_gap));
   EXPECT_GE(loops_found, 3);
+}
+
+TEST(LoopDetector, StoresKeyframesThatClosedALoopOnlyWhenAsked) {
+  const io::Intrinsics in = testing::SceneIntrinsics();
+  const testing::SceneView a = testing::TexturedSurface(11).Render(Pose3::Identity(), in, 1.0);
+  const testing::SceneView b = testing::TexturedSurface(12).Render(Pose3::Identity(), in, 1.0);
+  for (const bool store_closed : {false, true}) {
+    LoopDetectorOptions o;
+    o.min_keyframe_gap = 1;
+    o.store_closed = store_closed;
+    LoopDetector detector(o, in);
+    detector.AddKeyframe(0, a.bgr, a.depth, Pose3::Identity());
+    detector.AddKeyframe(1, b.bgr, b.depth, Pose3::Identity());
+    // Revisits of place a, five times: each closes a loop (with keyframe 0 at least).
+    for (int id = 2; id < 7; ++id) {
+      const auto loops = detector.AddKeyframe(id, a.bgr, a.depth, Pose3::Identity());
+      ASSERT_FALSE(loops.empty()) << "keyframe " << id;
+      for (const LoopClosure& l : loops) {
+        EXPECT_EQ(l.new_id, id);
+        if (!store_closed) EXPECT_EQ(l.old_id, 0) << "only keyframes 0 and 1 are stored";
+      }
+    }
+    EXPECT_EQ(detector.size(), store_closed ? 7u : 2u);
+  }
 }
 
 TEST(LoopDetector, NoLoopWithAnUnrelatedPlaceOrWhenDisabled) {

@@ -15,6 +15,9 @@ void LoopDetectorOptions::Visit(OptionVisitor& v) {
   v.Field("min_matches", min_matches, "Ratio-test matches for a keyframe to be a candidate.");
   v.Field("max_search_distance", max_search_distance,
           "Search only keyframes this close (metres) by the current poses; 0 = all.");
+  v.Field("store_closed", store_closed,
+          "Keep keyframes that closed a loop as candidates too (false: candidates grow with the "
+          "places visited, not with revisits).");
   v.Field("min_depth", min_depth, "Smallest usable keyframe depth (metres).");
   v.Field("max_depth", max_depth, "Largest usable keyframe depth (metres).");
   v.Field("translation_sigma", translation_sigma,
@@ -84,9 +87,12 @@ std::vector<LoopClosure> LoopDetector::AddKeyframe(int id, const cv::Mat& image,
                                               /*keep_images=*/false),
                     world_from_cam};
   std::vector<LoopClosure> loops;
-  // Eligible: stored keyframes at least min_keyframe_gap keyframes before the new one (whose
-  // index is keyframes.size()).
-  const int n_old = static_cast<int>(impl_->keyframes.size()) + 1 - o.min_keyframe_gap;
+  // Eligible: stored keyframes whose id is at least min_keyframe_gap below the new one's (ids
+  // increase, so they are a prefix of the stored ones).
+  int n_old = 0;
+  while (n_old < static_cast<int>(impl_->keyframes.size()) &&
+         impl_->keyframes[n_old].id <= id - o.min_keyframe_gap)
+    ++n_old;
   if (o.enabled && n_old > 0) {
     // Rank the eligible keyframes by their ratio-test matches with the new one.
     std::vector<std::pair<int, int>> ranked;  // (matches, index)
@@ -123,7 +129,7 @@ std::vector<LoopClosure> LoopDetector::AddKeyframe(int id, const cv::Mat& image,
       return a.quality.inliers > b.quality.inliers;
     });
   }
-  impl_->keyframes.push_back(std::move(kf));
+  if (o.store_closed || loops.empty()) impl_->keyframes.push_back(std::move(kf));
   return loops;
 }
 

@@ -1,6 +1,8 @@
 // Loop detection by feature-verified revisits. Every keyframe's ORB keypoints, descriptors and
-// back-projected 3D points (from its metric depth) are kept. A new keyframe is matched (ratio
-// test) against every stored keyframe at least `min_keyframe_gap` keyframes before it (and,
+// back-projected 3D points (from its metric depth) are kept (with store_closed: false, not those
+// of a keyframe that closed a loop: its place is already stored). A new keyframe is matched
+// (ratio test) against every stored keyframe whose id is at least `min_keyframe_gap` below its
+// own (and,
 // optionally, lies within max_search_distance of it by the current pose estimates); the
 // candidates with the most matches are verified with PnP RANSAC of the old keyframe's 3D points
 // against the new keyframe's keypoints, giving new_from_old, inverted into the loop edge's
@@ -29,6 +31,10 @@ struct LoopDetectorOptions {
   // Search only keyframes within this distance (metres) of the new one by the current pose
   // estimates; 0 = search all (appearance only).
   double max_search_distance = 0.0;
+  // Keep a keyframe that closed a loop as a candidate for later loops too. false: a place is
+  // represented by the keyframes first stored there, so the candidates (and the matching work
+  // per keyframe) grow with the places visited, not with the revisits; true: every keyframe.
+  bool store_closed = false;
   double min_depth = 1e-3, max_depth = 1.0;  // usable keyframe depths (metres)
   // Standard deviations of a verified loop's relative pose (its edge information).
   double translation_sigma = 1e-3;
@@ -56,15 +62,16 @@ class LoopDetector {
   LoopDetector& operator=(LoopDetector&&) noexcept;
 
   // Stores keyframe `id` (increasing; image CV_8UC3/CV_8UC1, depth CV_32FC1 metres) with its
-  // current pose estimate and returns the verified loops between it and older keyframes, best
-  // first (at most max_candidates). Nothing is returned while disabled.
+  // current pose estimate (unless it closed a loop and store_closed is false) and returns the
+  // verified loops between it and older keyframes, best first (at most max_candidates). Nothing
+  // is returned while disabled.
   std::vector<LoopClosure> AddKeyframe(int id, const cv::Mat& image, const cv::Mat& depth_m,
                                        const geometry::Pose3& world_from_cam);
 
   // Pose estimates after a pose-graph optimisation (ids not stored are ignored).
   void UpdatePoses(const std::map<int, geometry::Pose3>& world_from_cam);
 
-  size_t size() const;
+  size_t size() const;  // keyframes stored as candidates
 
  private:
   struct Impl;

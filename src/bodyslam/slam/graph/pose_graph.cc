@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <optional>
+#include <unordered_map>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/timer.h"
@@ -131,6 +133,15 @@ struct PoseGraph::Impl {
   std::map<int, PoseData> poses;  // std::map: stable addresses for Ceres's parameter blocks
   std::vector<PoseGraphEdge> edges;
   int loop_edges = 0;
+  // Odometry edges (indices into `edges`) by the pose ids they join.
+  std::unordered_map<int, std::vector<size_t>> odometry_at;
+  // Per edge: a loop's chi2 and loss scale against its odometry chain, computed once (edges never
+  // change; a loop without a chain yet is looked at again at the next optimisation).
+  struct LoopGate {
+    double chi2 = -1;
+    double scale_factor = 1;  // sqrt(lambda_max) of pose_graph.h
+  };
+  std::vector<std::optional<LoopGate>> gates;
 
   // The odometry chain from `from` to `to` (following odometry edges forwards or backwards,
   // ids moving monotonically towards `to`), composed with its covariance; false when none.
@@ -141,8 +152,10 @@ struct PoseGraph::Impl {
     while (cur != to) {
       const PoseGraphEdge* step = nullptr;
       bool forward = true;
-      for (const PoseGraphEdge& e : edges) {
-        if (e.kind != EdgeKind::kOdometry) continue;
+      const auto at = odometry_at.find(cur);
+      if (at == odometry_at.end()) return false;
+      for (const size_t index : at->second) {
+        const PoseGraphEdge& e = edges[index];
         if (e.from == cur && (e.to - cur) * dir > 0 && (to - e.to) * dir >= 0) {
           step = &e, forward = true;
           break;
@@ -219,7 +232,12 @@ void PoseGraph::AddEdge(const PoseGraphEdge& e) {
     throw Error(Str("pose graph: information of edge ", e.from, " -> ", e.to,
                     " is not positive semi-definite"));
   impl_->edges.push_back(e);
+  impl_->gates.emplace_back();
   if (e.kind == EdgeKind::kLoop) ++impl_->loop_edges;
+  if (e.kind == EdgeKind::kOdometry) {
+    impl_->odometry_at[e.from].push_back(impl_->edges.size() - 1);
+    impl_->odometry_at[e.to].push_back(impl_->edges.size() - 1);
+  }
 }
 
 const std::vector<PoseGraphEdge>& PoseGraph::edges() const { return impl_->edges; }
@@ -244,28 +262,34 @@ PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options) {
 
   ceres::Problem problem;  // owns the cost functions, losses and the manifold given to it
   ceres::Manifold* quaternion_manifold = new ceres::EigenQuaternionManifold;
-  for (const PoseGraphEdge& e : impl_->edges) {
+  for (size_t index = 0; index < impl_->edges.size(); ++index) {
+    const PoseGraphEdge& e = impl_->edges[index];
     PoseData& pa = impl_->Get(e.from, "Optimize");
     PoseData& pb = impl_->Get(e.to, "Optimize");
     ceres::LossFunction* loss = nullptr;
     if (e.kind == EdgeKind::kLoop) {
-      double scale = options.loop_loss_scale;
-      double chi2 = -1;
-      EdgeCovarianceAccumulator chain;
-      if (impl_->Chain(e.from, e.to, chain)) {
-        const Matrix6d loop_cov = CovarianceOf(e.information);
-        const Matrix6d total = chain.covariance() + loop_cov;
-        const Eigen::Matrix<double, 6, 1> d = Discrepancy(e.from_from_to, chain.kf_from_cur());
-        chi2 = d.dot(total.ldlt().solve(d));
-        // lambda_max(L^T total L) with L L^T = information = loop_cov^-1.
-        const Eigen::LLT<Matrix6d> info_llt(e.information);
-        if (info_llt.info() == Eigen::Success) {
-          const Matrix6d L = info_llt.matrixL();
-          const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(L.transpose() * total * L);
-          scale *= std::sqrt(std::max(eig.eigenvalues().maxCoeff(), 1.0));
+      std::optional<Impl::LoopGate>& gate = impl_->gates[index];
+      if (!gate) {
+        EdgeCovarianceAccumulator chain;
+        if (impl_->Chain(e.from, e.to, chain)) {
+          Impl::LoopGate g;
+          const Matrix6d loop_cov = CovarianceOf(e.information);
+          const Matrix6d total = chain.covariance() + loop_cov;
+          const Eigen::Matrix<double, 6, 1> d = Discrepancy(e.from_from_to, chain.kf_from_cur());
+          g.chi2 = d.dot(total.ldlt().solve(d));
+          // lambda_max(L^T total L) with L L^T = information = loop_cov^-1.
+          const Eigen::LLT<Matrix6d> info_llt(e.information);
+          if (info_llt.info() == Eigen::Success) {
+            const Matrix6d L = info_llt.matrixL();
+            const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(L.transpose() * total * L);
+            g.scale_factor = std::sqrt(std::max(eig.eigenvalues().maxCoeff(), 1.0));
+          }
+          gate = g;  // a chain was found: final (without one: no gate, looked at again next time)
         }
       }
+      const double chi2 = gate ? gate->chi2 : -1;
       s.loop_chi2.push_back(chi2);
+      const double scale = options.loop_loss_scale * (gate ? gate->scale_factor : 1.0);
       if (options.loop_gate_chi2 > 0 && chi2 > options.loop_gate_chi2) {
         ++s.loop_edges_rejected;
         continue;

@@ -19,6 +19,8 @@
 // i.e. loop_loss_scale standard deviations of the discrepancy the chain allows: a genuine loop
 // that closes a drift the odometry covariances account for stays in the quadratic zone, a wrong
 // one loses its influence. With no odometry chain between i and j, a = loop_loss_scale and no gate.
+// Edges never change, so chi2 and a are computed once per loop edge (at the first optimisation
+// that finds its chain) over an index of the odometry edges by pose id.
 // Ceres stays out of this header (pimpl).
 #pragma once
 

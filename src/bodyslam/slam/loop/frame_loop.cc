@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <deque>
+#include <limits>
 #include <map>
 #include <optional>
 #include <vector>
@@ -26,6 +28,7 @@
 #include "bodyslam/slam/graph/keyframes.h"
 #include "bodyslam/slam/graph/loop_detector.h"
 #include "bodyslam/slam/graph/pose_graph.h"
+#include "bodyslam/slam/loop/depth_writer.h"
 #include "bodyslam/slam/loop/pose_source.h"
 #include "bodyslam/slam/map/preview.h"
 #include "bodyslam/slam/map/tsdf_volume.h"
@@ -65,12 +68,34 @@ std::string FrameStem(size_t i) {
   }
 }
 
-// A frame fused into the TSDF, kept for re-integration after pose-graph updates.
+// A frame fused into the TSDF, kept for re-integration after pose-graph updates: depth in
+// 16-bit units of `quantum` metres (it was fused with exactly that depth), colour or empty.
 struct IntegratedFrame {
   size_t frame = 0;
-  cv::Mat depth, bgr;
+  cv::Mat depth16, bgr;
   Pose3 world_from_cam = Pose3::Identity();  // the pose it was integrated with
+  size_t Bytes() const { return depth16.total() * depth16.elemSize() + bgr.total() * bgr.elemSize(); }
 };
+
+// Depth quantised to 16 bits of `quantum` metres; invalid (0, NaN, beyond 65535 units) -> 0.
+cv::Mat QuantizeDepth(const cv::Mat& depth, double quantum) {
+  cv::Mat q(depth.size(), CV_16UC1);
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* d = depth.ptr<float>(y);
+    uint16_t* o = q.ptr<uint16_t>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const double v = std::isfinite(d[x]) && d[x] > 0 ? std::round(d[x] / quantum) : 0.0;
+      o[x] = v > 0 && v <= 65535.0 ? static_cast<uint16_t>(v) : 0;
+    }
+  }
+  return q;
+}
+
+cv::Mat DequantizeDepth(const cv::Mat& depth16, double quantum) {
+  cv::Mat d;
+  depth16.convertTo(d, CV_32FC1, quantum);
+  return d;
+}
 
 // One row of OUT/steps.csv (output.write_steps).
 struct StepRecord {
@@ -83,7 +108,8 @@ struct StepRecord {
   bool updated = false;            // the filter applied the measurement
 };
 
-void WriteSteps(const fs::path& file, const std::vector<StepRecord>& steps) {
+void WriteSteps(const fs::path& file, const std::vector<StepRecord>& steps,
+                const std::vector<char>& written) {
   std::string csv =
       "frame,u_x,u_y,u_z,rnet_x,rnet_y,rnet_z,measured,z_x,z_y,z_z,rmeas_x,rmeas_y,rmeas_z,"
       "inliers,rmse_px,t_x,t_y,t_z,r_x,r_y,r_z,scale,updated\n";
@@ -93,6 +119,7 @@ void WriteSteps(const fs::path& file, const std::vector<StepRecord>& steps) {
     return std::string(buf);
   };
   for (size_t k = 1; k < steps.size(); ++k) {
+    if (!written[k]) continue;  // the first good frame, or a skipped one
     const StepRecord& r = steps[k];
     const Pose3 m = r.measured.value_or(Pose3::Identity());
     csv += Str(k, ",", vec(r.source.translation()), ",", vec(geometry::LogSO3(r.source.linear())),
@@ -119,6 +146,10 @@ class FrameLoop {
   InferSummary Run();
 
  private:
+  // Frame k's image into `bgr`; false when it cannot be read and input.on_bad_frame is skip
+  // (warned and recorded); otherwise read errors propagate naming the frame.
+  bool ReadFrame(size_t k, cv::Mat& bgr);
+  // Frame k, paired with the previous good frame prev_of_[k] (k itself for the first frame).
   void ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_from_cur_net);
   // Keyframes, graph and map for frame k whose pose world_from_cam_[k] is set.
   void PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
@@ -138,6 +169,7 @@ class FrameLoop {
   bool use_graph_ = false, use_keyframes_ = false;
 
   std::unique_ptr<PoseSource> pose_source_;
+  std::unique_ptr<DepthWriter> depth_writer_;  // output.write_depth, on its own thread
   std::unique_ptr<depth::DepthBackend> depth_;
   std::optional<ScaleEstimator> estimator_;
   std::optional<ScaleFilter> filter_;
@@ -154,7 +186,10 @@ class FrameLoop {
   EdgeCovarianceAccumulator edge_acc_;
   int keyframes_since_opt_ = 0;
   bool loop_since_opt_ = false;
-  std::vector<IntegratedFrame> integrated_;
+  std::deque<IntegratedFrame> integrated_;  // the last map.reintegrate_keep fused frames
+  size_t integrated_bytes_ = 0;
+  double depth_quantum_ = 1e-5;  // metres per unit of IntegratedFrame::depth16
+  bool map_full_ = false;        // map.max_memory_mb reached
   std::vector<StepRecord> steps_;  // output.write_steps
   double step_rotation_sigma_ = 0;  // the step's rotation std (radians), for the graph edges
   Pose3 last_feature_step_ = Pose3::Identity();  // pose.source feature: constant-velocity fallback
@@ -174,8 +209,56 @@ class FrameLoop {
     double rotation_sigma;
   };
   std::vector<PendingFrame> pending_;
+  bool scale_wait_over_ = false;  // scale_wait_frames passed without a measurement
   size_t processed_ = 0;  // the frame being processed (poses 0..processed_ exist)
+  size_t first_ = 0;      // the first good frame: the world frame, pose identity
+  std::vector<size_t> prev_of_;   // per frame: the good frame it is paired with
+  std::vector<char> good_;        // per frame: read and processed (not skipped)
+
+  void LogState(size_t k) const;
+  void UpdateMemorySummary();
 };
+
+bool FrameLoop::ReadFrame(size_t k, cv::Mat& bgr) {
+  try {
+    StageTimer::Scoped t(timer_, "io");
+    bgr = seq_.Rgb(k);
+    return true;
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::exception& e) {
+    const std::string name = seq_.FrameName(k);
+    std::string what = e.what();
+    if (what.find(name) == std::string::npos) what = Str(name, ": ", what);
+    if (o_.input.on_bad_frame != "skip")
+      throw Error(Str(what, " (input.on_bad_frame: skip would leave the frame out)"));
+    log::Warn(what, "; frame skipped (input.on_bad_frame: skip)");
+    summary_.skipped.push_back(k);
+    summary_.skipped_names.push_back(name);
+    return false;
+  }
+}
+
+void FrameLoop::UpdateMemorySummary() {
+  if (tsdf_) {
+    summary_.tsdf_blocks = tsdf_->num_blocks();
+    summary_.tsdf_mb = static_cast<double>(tsdf_->memory_bytes()) / (1024.0 * 1024.0);
+  }
+  summary_.stored_frames = integrated_.size();
+  summary_.peak_stored_frames = std::max(summary_.peak_stored_frames, integrated_.size());
+  summary_.stored_mb = static_cast<double>(integrated_bytes_) / (1024.0 * 1024.0);
+  summary_.peak_pending_frames = std::max(summary_.peak_pending_frames, pending_.size());
+  summary_.loop_candidates = loops_ ? loops_->size() : 0;
+}
+
+void FrameLoop::LogState(size_t k) const {
+  log::Info(seq_.FrameName(k), ": ", keyframe_frames_.size(), " keyframes, ", summary_.loop_edges,
+            " loop edges, ", summary_.loop_candidates, " loop candidates; map ",
+            summary_.tsdf_blocks, " blocks (", std::lround(summary_.tsdf_mb * 10) / 10.0,
+            " MB); ", summary_.stored_frames, " frames kept for re-integration (",
+            std::lround(summary_.stored_mb * 10) / 10.0, " MB); ", pending_.size(),
+            " frames waiting for the scale");
+}
 
 InferSummary FrameLoop::Run() {
   Stopwatch total;
@@ -204,7 +287,8 @@ InferSummary FrameLoop::Run() {
               : o_.ukf.rotation == "fused"
                   ? Str("fused (network ", o_.ukf.rotation_sigma_deg, " deg, measurement ",
                         o_.ukf.measurement_rotation_sigma_deg, " deg per axis)")
-                  : "the network's",
+              : o_.ukf.rotation == "measured" ? "the measured one, the network's where none"
+                                              : "the network's",
               "; scale measurements: ", o_.scale.method);
     estimator_.emplace(o_.scale, seq_.intrinsics());
     last_measured_scale_ = o_.ukf.initial_scale;
@@ -221,62 +305,83 @@ InferSummary FrameLoop::Run() {
     intr.depth_unit_m = o_.output.depth_unit_m;
     intr.num_frames = static_cast<int>(n);
     io::WriteIntrinsics(out_ / "intrinsics.yaml", intr);
+    depth_writer_ = std::make_unique<DepthWriter>(o_.output.depth_unit_m, /*capacity=*/16);
   }
+
+  if (tsdf_) depth_quantum_ = o_.map.tsdf.max_depth / 65535.0;
 
   world_from_cam_.assign(n, Pose3::Identity());
   if (o_.output.write_steps) steps_.assign(n, StepRecord{});
   anchor_.assign(n, 0);
   kf_from_frame_.assign(n, Pose3::Identity());
+  prev_of_.assign(n, 0);
+  good_.assign(n, 0);
   ProgressBar bar("infer", static_cast<int64_t>(n));
 
-  // Frame 0.
+  // The first good frame: the world frame.
   cv::Mat prev_bgr;
-  try {
-    {
-      StageTimer::Scoped t(timer_, "io");
-      prev_bgr = seq_.Rgb(0);
-    }
-    ProcessFrame(0, prev_bgr, Pose3::Identity());
-  } catch (...) {
-    RethrowForFrame(seq_, 0);
+  while (!ReadFrame(first_, prev_bgr)) {
+    if (++first_ == n)
+      throw Error(Str(seq_.path().string(), ": no frame of the sequence could be read (",
+                      summary_.skipped.size(), " skipped)"));
   }
-  bar.Update(1);
+  try {
+    prev_of_[first_] = first_;
+    good_[first_] = 1;
+    ProcessFrame(first_, prev_bgr, Pose3::Identity());
+  } catch (...) {
+    RethrowForFrame(seq_, first_);
+  }
+  bar.Update(static_cast<int64_t>(first_ + 1));
 
   const size_t batch = static_cast<size_t>(o_.pose.batch);
-  for (size_t start = 1; start < n; start += batch) {
-    const size_t end = std::min(n, start + batch);
-    std::vector<size_t> index;
+  size_t prev_good = first_;
+  size_t next = first_ + 1;
+  constexpr size_t kStateEvery = 1000;  // frames between the log's state lines
+  while (next < n) {
+    // The next `batch` good frames, each paired with the good frame before it.
+    std::vector<size_t> prev_index, index;
     std::vector<cv::Mat> prev, cur;
-    for (size_t k = start; k < end; ++k) {
-      try {
-        StageTimer::Scoped t(timer_, "io");
-        cv::Mat bgr = seq_.Rgb(k);
-        index.push_back(k);
-        prev.push_back(cur.empty() ? prev_bgr : cur.back());
-        cur.push_back(bgr);
-      } catch (...) {
-        RethrowForFrame(seq_, k);
+    while (index.size() < batch && next < n) {
+      const size_t k = next++;
+      cv::Mat bgr;
+      if (!ReadFrame(k, bgr)) {
+        bar.Update(static_cast<int64_t>(k + 1));
+        continue;
       }
+      prev_index.push_back(index.empty() ? prev_good : index.back());
+      prev.push_back(cur.empty() ? prev_bgr : cur.back());
+      index.push_back(k);
+      cur.push_back(std::move(bgr));
     }
+    if (index.empty()) break;
     std::vector<Pose3> rel;
     try {
       StageTimer::Scoped t(timer_, "pose");
-      rel = pose_source_->Estimate(index, prev, cur);
+      rel = pose_source_->Estimate(prev_index, index, prev, cur);
     } catch (...) {
-      RethrowForFrame(seq_, start);
+      RethrowForFrame(seq_, index.front());
     }
     if (rel.size() != index.size())
       throw Error(Str("pose source returned ", rel.size(), " poses for ", index.size(), " pairs"));
     for (size_t i = 0; i < index.size(); ++i) {
+      const size_t k = index[i];
       try {
-        ProcessFrame(index[i], cur[i], rel[i]);
+        prev_of_[k] = prev_index[i];
+        good_[k] = 1;
+        ProcessFrame(k, cur[i], rel[i]);
       } catch (...) {
-        RethrowForFrame(seq_, index[i]);
+        RethrowForFrame(seq_, k);
       }
-      const double fps = static_cast<double>(index[i] + 1) / std::max(1e-9, total.Seconds());
-      bar.Update(static_cast<int64_t>(index[i] + 1), Str(std::lround(fps * 10) / 10.0, " fps"));
+      if (!pose_only_ && (k + 1) % kStateEvery == 0) {
+        UpdateMemorySummary();
+        LogState(k);
+      }
+      const double fps = static_cast<double>(k + 1) / std::max(1e-9, total.Seconds());
+      bar.Update(static_cast<int64_t>(k + 1), Str(std::lround(fps * 10) / 10.0, " fps"));
     }
     prev_bgr = cur.back();
+    prev_good = index.back();
   }
   bar.Finish();
   if (!pending_.empty()) {
@@ -288,17 +393,30 @@ InferSummary FrameLoop::Run() {
   // Final optimisation of what the periodic ones left over.
   if (use_graph_ && (keyframes_since_opt_ > 0 || loop_since_opt_)) Optimize("end of sequence");
 
-  // Trajectory.
-  summary_.frames = static_cast<int>(n);
-  summary_.trajectory.resize(n);
+  // Trajectory: the good frames.
+  summary_.frames = static_cast<int>(n - summary_.skipped.size());
+  summary_.trajectory.reserve(static_cast<size_t>(summary_.frames));
   for (size_t i = 0; i < n; ++i) {
-    summary_.trajectory[i].timestamp = seq_.Timestamp(i);
-    summary_.trajectory[i].world_from_cam = world_from_cam_[i];
+    if (!good_[i]) continue;
+    io::StampedPose pose;
+    pose.timestamp = seq_.Timestamp(i);
+    pose.world_from_cam = world_from_cam_[i];
+    summary_.trajectory.push_back(pose);
   }
   {
     StageTimer::Scoped t(timer_, "io");
+    if (depth_writer_) depth_writer_->Finish();  // every depth PNG is written (or its error thrown)
     io::WriteTumTrajectory(out_ / "trajectory.txt", summary_.trajectory);
-    if (o_.output.write_steps) WriteSteps(out_ / "steps.csv", steps_);
+    if (o_.output.write_steps) {
+      std::vector<char> written = good_;
+      written[first_] = 0;
+      WriteSteps(out_ / "steps.csv", steps_, written);
+    }
+    if (!summary_.skipped.empty()) {
+      std::string text;
+      for (const std::string& name : summary_.skipped_names) text += name + "\n";
+      WriteFileAtomic(out_ / "skipped_frames.txt", text);
+    }
   }
   if (feature_fallbacks_ > 0)
     log::Info("feature odometry: ", feature_fallbacks_,
@@ -342,6 +460,22 @@ InferSummary FrameLoop::Run() {
     stages[stage] = {{"ms_per_frame", 1000.0 * s / summary_.frames}, {"total_s", s}};
   }
   timing["stages"] = stages;
+  if (depth_writer_) {
+    // The "io" stage counts the main thread's time only; the PNG encoding ran beside it.
+    timing["depth_writer"] = {{"frames", depth_writer_->written()},
+                              {"background_s", depth_writer_->write_seconds()}};
+  }
+  timing["skipped_frames"] = summary_.skipped_names;
+  UpdateMemorySummary();
+  timing["memory"] = {{"tsdf_blocks", summary_.tsdf_blocks},
+                      {"tsdf_mb", summary_.tsdf_mb},
+                      {"reintegration_frames", summary_.stored_frames},
+                      {"reintegration_frames_peak", summary_.peak_stored_frames},
+                      {"reintegration_mb", summary_.stored_mb},
+                      {"scale_wait_frames_peak", summary_.peak_pending_frames},
+                      {"keyframes", keyframe_frames_.size()},
+                      {"loop_edges", summary_.loop_edges},
+                      {"loop_candidates", summary_.loop_candidates}};
   WriteFileAtomic(out_ / "timing.json", timing.dump(2) + "\n");
 
   std::string per_stage;
@@ -354,6 +488,13 @@ InferSummary FrameLoop::Run() {
             " frame pairs; ", summary_.keyframes, " keyframes, ", summary_.loop_edges,
             " loop edges, ", summary_.optimizations, " optimisations, ", summary_.reintegrations,
             " re-integrations");
+  if (!summary_.skipped.empty()) {
+    std::string names;
+    for (const std::string& name : summary_.skipped_names)
+      names += (names.empty() ? "" : ", ") + name;
+    log::Warn(summary_.skipped.size(), " frame(s) skipped (input.on_bad_frame: skip; listed in ",
+              (out_ / "skipped_frames.txt").string(), "): ", names);
+  }
   return summary_;
 }
 
@@ -367,16 +508,17 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
     }
     if (depth.empty() || depth.size() != bgr.size() || depth.type() != CV_32FC1)
       throw Error(Str("the depth backend returned no CV_32F depth map of the frame's size"));
-    if (o_.output.write_depth) {
+    if (depth_writer_) {
       StageTimer::Scoped t(timer_, "io");
-      io::WriteDepthPng(out_ / "depth" / (FrameStem(k) + ".png"), depth, o_.output.depth_unit_m);
+      // A copy: the backend may reuse its buffer for the next frame.
+      depth_writer_->Push(out_ / "depth" / (FrameStem(k) + ".png"), depth.clone());
     }
   }
 
   // Scale measurement and translation.
   Eigen::Matrix3d t_cov = Eigen::Matrix3d::Zero();
   Pose3 M = Pose3::Identity();
-  if (k > 0) {
+  if (k != first_) {
     const Eigen::Vector3d u = prev_from_cur_net.translation();
     std::optional<Measurement> z;
     std::optional<Pose3> measured;  // the measurement's full prev_from_cur
@@ -413,7 +555,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
                        z ? z->rmse_px : 0.0);
       // The graph edge's rotation std: the fused rotation's own, or graph's
       // odometry_rotation_sigma_deg for the network's rotation as it is.
-      step_rotation_sigma_ = fusion_ == "ukf" && o_.ukf.rotation == "fused"
+      step_rotation_sigma_ = fusion_ == "ukf" && o_.ukf.rotation != "network"
                                  ? rot.sigma_rad
                                  : o_.graph.pose_graph.odometry_rotation_sigma_deg * kDegToRad;
       if (fusion_ == "feature") {
@@ -476,19 +618,31 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
   // Scale initialisation: until the first measurement has set the scale, frames are composed
   // with ukf.initial_scale and held back; then their translations are rescaled (exact: every
   // position scales with them) and they go through keyframes, graph and map in order.
-  const bool ready = fusion_ == "network" || fusion_ == "feature" ||
+  // Without any measurement for scale_wait_frames frames, the loop stops waiting (bounded
+  // memory: each held frame keeps its image and depth).
+  const bool ready = fusion_ == "network" || fusion_ == "feature" || scale_wait_over_ ||
                      (fusion_ == "ukf" && filter_->state().scale_initialized) ||
                      (fusion_ == "measurement" && have_measured_scale_);
+  if (k != first_) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[prev_of_[k]] * M);
   if (!ready) {
-    if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
     pending_.push_back({k, bgr, depth, M, t_cov, step_rotation_sigma_});
+    summary_.peak_pending_frames = std::max(summary_.peak_pending_frames, pending_.size());
+    if (o_.scale_wait_frames > 0 && pending_.size() >= static_cast<size_t>(o_.scale_wait_frames)) {
+      log::Warn(seq_.FrameName(k), ": no scale measurement in the first ", pending_.size(),
+                " frames (scale_wait_frames): going on with ukf.initial_scale (",
+                o_.ukf.initial_scale, "); translations stay in the pose source's units times "
+                "that until a measurement comes");
+      scale_wait_over_ = true;
+      FlushPending(1.0);
+    }
     return;
   }
   if (!pending_.empty()) {
     const double scale = fusion_ == "ukf" ? filter_->state().scale : last_measured_scale_;
     FlushPending(scale / o_.ukf.initial_scale);
+    // The previous frame moved with the rescaling.
+    world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[prev_of_[k]] * M);
   }
-  if (k > 0) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[k - 1] * M);
   PostPose(k, bgr, depth, M, t_cov, step_rotation_sigma_);
 }
 
@@ -499,18 +653,20 @@ void FrameLoop::FlushPending(double ratio) {
   for (PendingFrame& p : pending_) {
     p.M.translation() *= ratio;
     p.t_cov *= ratio * ratio;
-    if (p.frame > 0)
-      world_from_cam_[p.frame] = geometry::Orthonormalize(world_from_cam_[p.frame - 1] * p.M);
+    if (p.frame != first_)
+      world_from_cam_[p.frame] =
+          geometry::Orthonormalize(world_from_cam_[prev_of_[p.frame]] * p.M);
     PostPose(p.frame, p.bgr, p.depth, p.M, p.t_cov, p.rotation_sigma);
   }
   pending_.clear();
+  pending_.shrink_to_fit();
 }
 
 void FrameLoop::PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
                          const Eigen::Matrix3d& t_cov, double rotation_sigma) {
   processed_ = k;
   if (!steps_.empty()) steps_[k].used = M;
-  if (k > 0 && use_keyframes_) edge_acc_.Add(M, StepCovariance(t_cov, rotation_sigma));
+  if (k != first_ && use_keyframes_) edge_acc_.Add(M, StepCovariance(t_cov, rotation_sigma));
 
   // Keyframes, pose graph, anchors.
   bool is_keyframe = false;
@@ -560,6 +716,7 @@ void FrameLoop::Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
       edge.kind = EdgeKind::kLoop;
       graph_.AddEdge(edge);
       ++summary_.loop_edges;
+      summary_.loop_frames.emplace_back(keyframe_frames_[loop.old_id], k);
       loop_since_opt_ = true;
       log::Info(seq_.FrameName(k), ": loop closure keyframe ", loop.new_id, " (frame ", k,
                 ") -> keyframe ", loop.old_id, " (frame ", keyframe_frames_[loop.old_id], "), ",
@@ -605,7 +762,7 @@ void FrameLoop::Optimize(const char* why) {
     selector_->UpdateLastKeyframePose(kf_pose.back());
     if (loops_) loops_->UpdatePoses(poses);
   }
-  if (!tsdf_) return;
+  if (!tsdf_ || map_full_) return;
   StageTimer::Scoped t(timer_, "tsdf");
   const double max_t = o_.map.reintegrate_translation;
   const double max_r = o_.map.reintegrate_rotation_deg * kDegToRad;
@@ -614,17 +771,44 @@ void FrameLoop::Optimize(const char* why) {
     if (geometry::TranslationDistance(now, f.world_from_cam) <= max_t &&
         geometry::RotationDistance(now, f.world_from_cam) <= max_r)
       continue;
-    tsdf_->Reintegrate(f.depth, f.bgr, seq_.intrinsics(), f.world_from_cam, now);
+    tsdf_->Reintegrate(DequantizeDepth(f.depth16, depth_quantum_), f.bgr, seq_.intrinsics(),
+                       f.world_from_cam, now);
     f.world_from_cam = now;
     ++summary_.reintegrations;
   }
 }
 
 void FrameLoop::Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
+  if (map_full_) return;
   StageTimer::Scoped t(timer_, "tsdf");
   const cv::Mat color = o_.map.tsdf.integrate_color ? bgr : cv::Mat();
-  tsdf_->Integrate(depth, color, seq_.intrinsics(), world_from_cam_[k]);
-  if (use_graph_) integrated_.push_back({k, depth, color, world_from_cam_[k]});
+  const int keep = o_.map.reintegrate_keep;
+  if (use_graph_ && keep != 0) {
+    // Fused with the depth it is kept as, so that a later re-integration removes exactly it.
+    IntegratedFrame f{k, QuantizeDepth(depth, depth_quantum_), color.clone(), world_from_cam_[k]};
+    tsdf_->Integrate(DequantizeDepth(f.depth16, depth_quantum_), f.bgr, seq_.intrinsics(),
+                     f.world_from_cam);
+    integrated_bytes_ += f.Bytes();
+    integrated_.push_back(std::move(f));
+    while (keep > 0 && integrated_.size() > static_cast<size_t>(keep)) {
+      integrated_bytes_ -= integrated_.front().Bytes();
+      integrated_.pop_front();
+    }
+    summary_.peak_stored_frames = std::max(summary_.peak_stored_frames, integrated_.size());
+  } else {
+    tsdf_->Integrate(depth, color, seq_.intrinsics(), world_from_cam_[k]);
+  }
+  const double cap = o_.map.max_memory_mb;
+  if (cap > 0 && static_cast<double>(tsdf_->memory_bytes()) > cap * 1024.0 * 1024.0) {
+    map_full_ = true;
+    integrated_.clear();
+    integrated_bytes_ = 0;
+    log::Warn(seq_.FrameName(k), ": the map holds ", tsdf_->num_blocks(), " blocks (",
+              std::lround(static_cast<double>(tsdf_->memory_bytes()) / (1024.0 * 1024.0)),
+              " MB), more than map.max_memory_mb (", cap,
+              "): no further frames are fused (wrong poses? a map this size is more than the "
+              "scene needs unless map.max_memory_mb is set for it)");
+  }
 }
 
 }  // namespace

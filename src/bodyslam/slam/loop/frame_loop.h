@@ -25,12 +25,19 @@
 //             (TsdfVolume::Reintegrate);
 //   7. tsdf:  the frame (map.integrate: all) or keyframe (keyframes) is fused with its pose.
 // At the end: marching cubes -> mesh.ply, surface points -> cloud.ply, preview.png.
+// Bounded memory: frames waiting for the first scale are capped (scale_wait_frames), the frames
+// kept for re-integration are the last map.reintegrate_keep (16-bit depth), the loop detector
+// keeps a keyframe that closed a loop only with graph.loops.store_closed, and the TSDF stops
+// growing at map.max_memory_mb; what remains per frame is a pose and a few indices.
+// Bad frames (input.on_bad_frame): fail stops naming the frame; skip leaves it out (see
+// InferInputOptions).
 // Pose-only mode (depth.backend: none, map.enabled: false): steps 2-4 and 6-7 are skipped and
 // the trajectory is in the pose source's units (unscaled), as the log says.
 //
 // OUT: trajectory.txt (TUM world_from_cam; world = the first camera, first pose identity;
 // timestamps Sequence::Timestamp), depth/NNNNNN.png + intrinsics.yaml (output.write_depth),
-// mesh.ply, cloud.ply, preview.png (map.enabled), timing.json, config.yaml, log.txt, and with
+// mesh.ply, cloud.ply, preview.png (map.enabled), timing.json, config.yaml, log.txt,
+// skipped_frames.txt (only when frames were skipped), and with
 // output.write_steps steps.csv (one row per frame pair k = 1..n-1: the pose source's u and
 // rotation vector, the measurement's z and rotation vector with inliers and RMSE, the M_k used,
 // the filter's scale; rotation vectors = axis * angle in radians of the prev_from_cur rotation).
@@ -39,6 +46,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "bodyslam/io/trajectory.h"
 #include "bodyslam/slam/loop/infer_options.h"
@@ -55,7 +64,19 @@ struct InferSummary {
   int optimizations = 0;  // pose-graph optimisations
   int reintegrations = 0;  // frames re-integrated after optimisations
   size_t mesh_vertices = 0, mesh_triangles = 0;
-  io::Trajectory trajectory;  // as written to trajectory.txt
+  io::Trajectory trajectory;  // as written to trajectory.txt (no line for a skipped frame)
+  // Frames skipped by input.on_bad_frame: skip, by index and by name (`rgb/000009.png`).
+  std::vector<size_t> skipped;
+  std::vector<std::string> skipped_names;
+  // What the loop holds in memory (timing.json's "memory"): at the end, and the peaks.
+  size_t tsdf_blocks = 0;
+  double tsdf_mb = 0;
+  size_t stored_frames = 0, peak_stored_frames = 0;  // kept for re-integration (map.reintegrate_keep)
+  double stored_mb = 0;
+  size_t peak_pending_frames = 0;  // held back waiting for the first scale (scale_wait_frames)
+  size_t loop_candidates = 0;      // keyframes the loop detector keeps (graph.loops.store_closed)
+  // Frame indices (old, new) of every loop edge added to the graph.
+  std::vector<std::pair<size_t, size_t>> loop_frames;
 };
 
 // Runs the loop on a sequence folder or video (`intrinsics` as for io::Sequence::Open) and writes

@@ -4,6 +4,19 @@
 
 namespace bodyslam::slam {
 
+void InferInputOptions::Visit(OptionVisitor& v) {
+  v.Choice("on_bad_frame", on_bad_frame, {"fail", "skip"},
+           "A frame whose image cannot be read (missing, truncated, corrupt, another size): "
+           "fail (stop with an error naming it), or skip (warn naming it, no trajectory line for "
+           "it; the next good frame pairs with the previous good one; listed in the log, "
+           "timing.json and OUT/skipped_frames.txt).");
+}
+
+void InferInputOptions::Check() const {
+  CheckOption(on_bad_frame == "fail" || on_bad_frame == "skip", "on_bad_frame",
+              "must be fail or skip");
+}
+
 void PoseSourceOptions::Visit(OptionVisitor& v) {
   v.Choice("source", source, {"cyclevo", "groundtruth", "feature"},
            "cyclevo: the pose network of `checkpoint`; groundtruth: an oracle from "
@@ -68,6 +81,12 @@ void MapSectionOptions::Visit(OptionVisitor& v) {
           "After a pose-graph update, re-integrate frames whose pose moved more than this "
           "(metres) ...");
   v.Field("reintegrate_rotation_deg", reintegrate_rotation_deg, "... or turned more than this.");
+  v.Field("reintegrate_keep", reintegrate_keep,
+          "Fused frames whose depth (16-bit) and colour are kept for re-integration: the most "
+          "recent ones; older ones stay as fused. -1 = all (memory grows with the sequence), "
+          "0 = none (no re-integration).");
+  v.Field("max_memory_mb", max_memory_mb,
+          "TSDF memory cap (MB): beyond it no further frames are fused (a warning); 0 = no cap.");
   v.Field("preview_width", preview_width, "Width of preview.png in pixels; 0 = no preview.");
   tsdf.Visit(v);
 }
@@ -77,6 +96,8 @@ void MapSectionOptions::Check() const {
               "must be keyframes or all");
   CheckOption(reintegrate_translation >= 0, "reintegrate_translation", "must be >= 0");
   CheckOption(reintegrate_rotation_deg >= 0, "reintegrate_rotation_deg", "must be >= 0");
+  CheckOption(reintegrate_keep >= -1, "reintegrate_keep", "must be >= -1 (-1 = all, 0 = none)");
+  CheckOption(max_memory_mb >= 0, "max_memory_mb", "must be >= 0 (0 = no cap)");
   CheckOption(preview_width >= 0, "preview_width", "must be >= 0");
   tsdf.Check();
 }
@@ -96,6 +117,7 @@ void InferOutputOptions::Check() const {
 }
 
 void InferOptions::Visit(OptionVisitor& v) {
+  v.Section("input", input, "Frames of the sequence that cannot be used.");
   v.Section("pose", pose, "Relative poses: the CycleVO network or the ground-truth oracle.");
   v.Section("depth", depth, "Metric depth backend.");
   v.Section("scale", scale,
@@ -105,6 +127,10 @@ void InferOptions::Visit(OptionVisitor& v) {
            "Translation of each step: ukf (CycleVO's translation fused with the metric "
            "measurement), measurement (the measurement alone; the scaled network translation "
            "where there is none), network (unscaled network translation).");
+  v.Field("scale_wait_frames", scale_wait_frames,
+          "Frames held back (images and depth in memory) waiting for the first scale "
+          "measurement; after this many without one the scale stays ukf.initial_scale (a "
+          "warning) and the loop goes on. 0 = wait for ever.");
   v.Section("ukf", ukf, "The scale filter (DESIGN.md 'The scale filter (UKF), precisely').");
   v.Section("keyframes", keyframes, "Keyframe selection.");
   v.Section("graph", graph, "Keyframe pose graph and loop closure.");
@@ -114,11 +140,13 @@ void InferOptions::Visit(OptionVisitor& v) {
 }
 
 void InferOptions::Check() const {
+  CheckSection("input", input);
   CheckSection("pose", pose);
   CheckSection("depth", depth);
   CheckSection("scale", scale);
   CheckOption(fusion == "ukf" || fusion == "measurement" || fusion == "network", "fusion",
               "must be ukf, measurement or network");
+  CheckOption(scale_wait_frames >= 0, "scale_wait_frames", "must be >= 0 (0 = wait for ever)");
   CheckSection("ukf", ukf);
   CheckSection("keyframes", keyframes);
   CheckSection("graph", graph);

@@ -1,5 +1,6 @@
 // The config of `bodyslam infer` (configs/infer.yaml): the root Options of the SLAM frame loop.
-// Sections: pose, depth, scale, fusion, ukf, keyframes, graph (+ graph.loops), map, output, runtime.
+// Sections: input, pose, depth, scale, fusion, ukf, keyframes, graph (+ graph.loops), map, output,
+// runtime.
 #pragma once
 
 #include <cstdint>
@@ -17,6 +18,20 @@
 #include "bodyslam/slam/odometry/scale_estimator.h"
 
 namespace bodyslam::slam {
+
+// Section `input`: what the loop does with frames of the sequence it cannot use.
+struct InferInputOptions {
+  // A frame whose image cannot be read (missing, truncated or corrupt file, a size other than the
+  // intrinsics'): fail (the run stops with an Error naming it, e.g. `rgb/000009.png`), or skip
+  // (a warning naming it; the frame gets no trajectory line, depth PNG or map update, the next
+  // good frame is paired with the previous good one: pose source, scale measurement and filter
+  // step span the gap; the skipped frames are listed in the log, in timing.json's
+  // skipped_frames and in OUT/skipped_frames.txt, one name per line).
+  std::string on_bad_frame = "fail";
+
+  void Visit(bodyslam::OptionVisitor& v);
+  void Check() const;
+};
 
 // Where the relative poses come from (section `pose`).
 struct PoseSourceOptions {
@@ -65,6 +80,19 @@ struct MapSectionOptions {
   // After a pose-graph update, frames whose pose moved more than this are re-integrated.
   double reintegrate_translation = 1e-4;  // metres
   double reintegrate_rotation_deg = 0.05;
+  // Frames fused into the TSDF whose depth and colour are kept for re-integration after
+  // pose-graph updates: the most recent ones (keyframes with integrate: keyframes), depth stored
+  // as 16 bits of max_depth / 65535 m (the frame is fused with that same quantised depth, so
+  // re-integration stays exact), colour as 8-bit BGR. Older frames stay in the map with the
+  // poses they were fused with (loop corrections move mostly the recent frames; the gauge is
+  // frame 0). -1 = keep all (memory grows with the sequence, not with the map), 0 = keep none
+  // (no re-integration).
+  int reintegrate_keep = 300;
+  // Cap of the TSDF's memory (voxels + hash table, MB): once the volume holds more, no further
+  // frames are fused or re-integrated (one warning naming the frame); the trajectory goes on.
+  // A map bigger than the scene needs comes from wrong poses (e.g. no scale measurement: the
+  // camera path is in network units). 0 = no cap.
+  double max_memory_mb = 4096;
   int preview_width = 800;  // preview.png width (0 = no preview)
   TsdfOptions tsdf;
 
@@ -86,6 +114,7 @@ struct InferOutputOptions {
 };
 
 struct InferOptions {
+  InferInputOptions input;
   PoseSourceOptions pose;
   depth::DepthOptions depth;
   ScaleEstimatorOptions scale;
@@ -94,6 +123,11 @@ struct InferOptions {
   // the network translation times the last measured scale), network (the network's translation,
   // unscaled: pose-only). depth.backend: none forces network.
   std::string fusion = "ukf";
+  // Until the first scale measurement (fusion ukf / measurement) frames are held back with their
+  // images and depth, then rescaled and mapped. When none has come after this many frames, the
+  // scale stays ukf.initial_scale (a warning), the held frames go on to keyframes, graph and map,
+  // and the loop no longer waits. 0 = wait for ever (the whole sequence may be held in memory).
+  int scale_wait_frames = 300;
   UkfOptions ukf;
   KeyframeOptions keyframes;
   GraphSectionOptions graph;

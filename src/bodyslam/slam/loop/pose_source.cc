@@ -29,7 +29,8 @@ class CycleVoPoseSource : public PoseSource {
   CycleVoPoseSource(const PoseSourceOptions& options, const std::string& device)
       : file_(options.checkpoint.string()),
         estimator_(models::PoseEstimator::Load(options.checkpoint, device)) {}
-  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&, const std::vector<cv::Mat>& prev,
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&, const std::vector<size_t>&,
+                                        const std::vector<cv::Mat>& prev,
                                         const std::vector<cv::Mat>& cur) override {
     return estimator_.Estimate(prev, cur);
   }
@@ -50,12 +51,18 @@ class GroundTruthPoseSource : public PoseSource {
  public:
   GroundTruthPoseSource(const PoseSourceOptions& options, const io::Sequence& sequence)
       : options_(options), poses_(GroundTruthOraclePoses(options, sequence.groundtruth())) {}
-  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& cur_index,
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& prev_index,
+                                        const std::vector<size_t>& cur_index,
                                         const std::vector<cv::Mat>&,
                                         const std::vector<cv::Mat>&) override {
     std::vector<geometry::Pose3> out;
     out.reserve(cur_index.size());
-    for (size_t k : cur_index) out.push_back(poses_.at(k));
+    for (size_t i = 0; i < cur_index.size(); ++i) {
+      // Over a gap (skipped frames) the oracle's steps compose.
+      geometry::Pose3 rel = poses_.at(cur_index[i]);
+      for (size_t k = cur_index[i] - 1; k > prev_index.at(i); --k) rel = poses_.at(k) * rel;
+      out.push_back(rel);
+    }
     return out;
   }
   std::string Describe() const override {
@@ -75,7 +82,8 @@ class GroundTruthPoseSource : public PoseSource {
 // the scale estimator; this source only fills the batch with identities.
 class NoNetworkPoseSource : public PoseSource {
  public:
-  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& cur_index,
+  std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&,
+                                        const std::vector<size_t>& cur_index,
                                         const std::vector<cv::Mat>&,
                                         const std::vector<cv::Mat>&) override {
     return std::vector<geometry::Pose3>(cur_index.size(), geometry::Pose3::Identity());

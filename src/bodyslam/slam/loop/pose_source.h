@@ -18,10 +18,12 @@ namespace bodyslam::slam {
 class PoseSource {
  public:
   virtual ~PoseSource() = default;
-  // prev_from_cur of the pairs (cur_index[i] - 1, cur_index[i]) whose images are prev[i], cur[i]
-  // (BGR CV_8UC3); translation in the source's units (network units, unscaled). One call = one
-  // batched network forward for cyclevo.
-  virtual std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& cur_index,
+  // prev_from_cur of the pairs (prev_index[i], cur_index[i]) whose images are prev[i], cur[i]
+  // (BGR CV_8UC3); prev_index[i] < cur_index[i], normally cur_index[i] - 1 (more where frames were
+  // skipped, input.on_bad_frame: skip); translation in the source's units (network units,
+  // unscaled). One call = one batched network forward for cyclevo.
+  virtual std::vector<geometry::Pose3> Estimate(const std::vector<size_t>& prev_index,
+                                                const std::vector<size_t>& cur_index,
                                                 const std::vector<cv::Mat>& prev,
                                                 const std::vector<cv::Mat>& cur) = 0;
   // One line for the log.
