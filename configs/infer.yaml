@@ -19,9 +19,14 @@ scale:
 fusion: ukf
 ukf:
   model: scale           # scale (state [t, log s]) | paper (state t)
-  # fused: CycleVO's rotation combined with the feature odometry's (filter/rotation_fusion.h);
-  # network: CycleVO's rotation as it is (DESIGN.md's translation-only formulation).
-  rotation: fused
+  # measured: the feature odometry's rotation where there is a measurement, CycleVO's elsewhere
+  # (the shipped network predicts almost no rotation, a slowly varying bias that a per-frame
+  # weighting turns into drift: docs/slam_results.md); fused: CycleVO's rotation combined with
+  # the feature odometry's by their noise (filter/rotation_fusion.h); network: CycleVO's
+  # rotation as it is (DESIGN.md's translation-only formulation).
+  rotation: measured
+  # Measurements whose innovation exceeds this chi-square (3 dof; 7.81 = 95 %) are not fused.
+  gate_chi2: 7.81
   # Noise of each input, measured with scripts/slam_eval.sh (OUT/noise.json) on a calibration
   # sequence never evaluated (bodyslam synth seed 41, 150 frames, 160x128, fx 90) with the
   # shipped checkpoint (md5 0b2df683...): CycleVO's per-axis error per frame 0.73 deg in rotation
@@ -53,6 +58,11 @@ map:
   voxel_size: 0.001      # 1 mm
   integrate: keyframes   # keyframes | all
   max_depth: 0.3
+input:
+  on_bad_frame: fail     # fail | skip (an unreadable frame is left out and listed in skipped_frames.txt)
+# Frames held (image + depth) until the first scale measurement; then the loop goes on without
+# one (and fuses nothing into the map until a measurement comes: the map is metric).
+scale_wait_frames: 300
 output:
   write_depth: true      # OUT/depth/NNNNNN.png
 runtime:

@@ -1,5 +1,5 @@
 // The depth backends: sequence (stored maps), none, torchscript (a scripted module built here),
-// zoe (not built yet) and their config errors.
+// and their config errors (the zoe backend: zoe_backend_test.cc).
 #include <torch/script.h>
 #include <torch/torch.h>
 
@@ -90,20 +90,6 @@ TEST(NoneBackend, GivesNoDepth) {
   auto backend = MakeDepthBackend(Options("depth: {backend: none}"), seq);
   EXPECT_FALSE(backend->gives_depth());
   EXPECT_TRUE(backend->Depth(0, seq.Rgb(0)).empty());
-}
-
-TEST(ZoeBackend, SaysItIsNotBuiltYet) {
-#ifdef BODYSLAM_HAVE_ZOE_BACKEND
-  GTEST_SKIP() << "the zoe backend is built";
-#endif
-  const io::Sequence seq = io::Sequence::Open(MakeSequence(true));
-  try {
-    MakeDepthBackend(Options("depth: {backend: zoe, weights: /nonexistent/ZoeD_M12_N.pt}"), seq);
-    FAIL() << "expected a ConfigError";
-  } catch (const ConfigError& e) {
-    EXPECT_EQ(e.key(), "depth.backend");
-    EXPECT_NE(std::string(e.what()).find("not built yet"), std::string::npos) << e.what();
-  }
 }
 
 TEST(DepthOptions, NetworkBackendsNeedWeights) {

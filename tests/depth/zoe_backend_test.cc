@@ -20,6 +20,7 @@
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/io/sequence.h"
 #include "support/test_support.h"
+#include "support/zoe_fixtures.h"
 
 namespace bodyslam::depth {
 namespace {
@@ -28,43 +29,11 @@ using nlohmann::json;
 
 constexpr double kRelTolerance = 1e-4;  // PROVENANCE.md
 
-json ReadJson(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(Str(path.string(), ": cannot open"));
-  json j;
-  in >> j;
-  return j;
-}
-
-torch::Tensor ReadBin(const fs::path& path, const json& meta) {
-  const auto shape = meta.at("shape").get<std::vector<int64_t>>();
-  const std::string bytes = ReadFileToString(path);
-  auto t = torch::empty(shape, torch::kFloat);
-  if (static_cast<size_t>(t.numel()) * sizeof(float) != bytes.size())
-    throw Error(Str(path.string(), ": ", bytes.size(), " bytes for shape ", t.sizes()));
-  std::memcpy(t.data_ptr<float>(), bytes.data(), bytes.size());
-  return t;
-}
-
-fs::path FixtureRoot(const fs::path& shared) {
-  if (const char* env = std::getenv("BODYSLAM_ZOE_FIXTURES"); env && *env) return fs::path(env);
-  return shared / "fixtures/zoe";
-}
-
-std::vector<fs::path> FixtureSets(const fs::path& root) {
-  std::vector<fs::path> sets;
-  if (!fs::is_directory(root)) return sets;
-  for (const auto& entry : fs::directory_iterator(root)) {
-    if (entry.is_directory() && fs::exists(entry.path() / "config.json"))
-      sets.push_back(entry.path());
-  }
-  std::sort(sets.begin(), sets.end());
-  return sets;
-}
-
-fs::path CheckpointOf(const fs::path& set) {
-  return set / ReadJson(set / "config.json").at("checkpoint").at("file").get<std::string>();
-}
+using testing::ReadBin;
+using testing::ReadJson;
+using testing::ZoeFixtureCheckpoint;
+using testing::ZoeFixtureRoot;
+using testing::ZoeFixtureSets;
 
 // The set's `endo` input (1, 3, H, W) in [0, 1], which is k / 255 exactly, as a BGR image.
 cv::Mat EndoImage(const fs::path& set) {
@@ -104,7 +73,7 @@ DepthOptions Options(const std::string& yaml) {
 }
 
 DepthOptions ZoeOptionsFor(const fs::path& set, const std::string& extra = "") {
-  return Options("depth: {backend: zoe, weights: '" + CheckpointOf(set).string() +
+  return Options("depth: {backend: zoe, weights: '" + ZoeFixtureCheckpoint(set).string() +
                  "', zoe: {config: '" + (set / "config.json").string() + "'" + extra + "}}");
 }
 
@@ -124,8 +93,8 @@ std::string ErrorOf(F f) {
 
 TEST(ZoeBackend, ReproducesTheOfficialInferOutputOfEveryFixtureSet) {
   BODYSLAM_REQUIRE_SHARED(shared);
-  const auto sets = FixtureSets(FixtureRoot(shared));
-  ASSERT_FALSE(sets.empty()) << "no fixture set in " << FixtureRoot(shared);
+  const auto sets = ZoeFixtureSets(ZoeFixtureRoot(shared));
+  ASSERT_FALSE(sets.empty()) << "no fixture set in " << ZoeFixtureRoot(shared);
   for (const auto& set : sets) {
     const std::string name = set.filename().string();
     SCOPED_TRACE(name);
@@ -150,7 +119,7 @@ TEST(ZoeBackend, ReproducesTheOfficialInferOutputOfEveryFixtureSet) {
 
 TEST(ZoeBackend, BatchesGiveWhatSingleFramesGive) {
   BODYSLAM_REQUIRE_SHARED(shared);
-  const fs::path set = FixtureRoot(shared) / "tiny_ZoeD_N";
+  const fs::path set = ZoeFixtureRoot(shared) / "tiny_ZoeD_N";
   if (!fs::exists(set / "config.json")) GTEST_SKIP() << "no tiny_ZoeD_N set";
   const cv::Mat a = EndoImage(set);
   cv::Mat b;
@@ -173,7 +142,7 @@ TEST(ZoeBackend, BatchesGiveWhatSingleFramesGive) {
 
 TEST(ZoeBackend, FlipAndEvalOptionsChangeTheOutput) {
   BODYSLAM_REQUIRE_SHARED(shared);
-  const fs::path set = FixtureRoot(shared) / "tiny_ZoeD_N";
+  const fs::path set = ZoeFixtureRoot(shared) / "tiny_ZoeD_N";
   if (!fs::exists(set / "config.json")) GTEST_SKIP() << "no tiny_ZoeD_N set";
   const io::Sequence seq = io::Sequence::Open(WriteSequence("flip", {EndoImage(set)}));
   const json index = ReadJson(set / "index.json");
@@ -198,16 +167,17 @@ TEST(ZoeBackend, FlipAndEvalOptionsChangeTheOutput) {
 
 TEST(ZoeBackend, VariantAndSizeMismatchesAreClearErrors) {
   BODYSLAM_REQUIRE_SHARED(shared);
-  const fs::path root = FixtureRoot(shared);
+  const fs::path root = ZoeFixtureRoot(shared);
   const fs::path n_set = root / "tiny_ZoeD_N", k_set = root / "tiny_ZoeD_K";
   if (!fs::exists(n_set / "config.json") || !fs::exists(k_set / "config.json"))
     GTEST_SKIP() << "needs tiny_ZoeD_N and tiny_ZoeD_K";
   const io::Sequence seq = io::Sequence::Open(WriteSequence("mismatch", {EndoImage(n_set)}));
   // The K checkpoint with the N config: the keys say K.
   try {
-    MakeDepthBackend(Options("depth: {backend: zoe, weights: '" + CheckpointOf(k_set).string() +
-                             "', zoe: {config: '" + (n_set / "config.json").string() + "'}}"),
-                     seq);
+    MakeDepthBackend(
+        Options("depth: {backend: zoe, weights: '" + ZoeFixtureCheckpoint(k_set).string() +
+                "', zoe: {config: '" + (n_set / "config.json").string() + "'}}"),
+        seq);
     ADD_FAILURE() << "accepted a K checkpoint for an N config";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), "depth.zoe.config");
@@ -217,18 +187,19 @@ TEST(ZoeBackend, VariantAndSizeMismatchesAreClearErrors) {
   // which keys and how to describe other sizes.
   const std::string what = ErrorOf([&] {
     MakeDepthBackend(
-        Options("depth: {backend: zoe, weights: '" + CheckpointOf(n_set).string() + "'}"), seq);
+        Options("depth: {backend: zoe, weights: '" + ZoeFixtureCheckpoint(n_set).string() + "'}"),
+        seq);
   });
-  EXPECT_NE(what.find(CheckpointOf(n_set).string()), std::string::npos) << what;
+  EXPECT_NE(what.find(ZoeFixtureCheckpoint(n_set).string()), std::string::npos) << what;
   EXPECT_NE(what.find("wrong shape"), std::string::npos) << what;
   EXPECT_NE(what.find("depth.zoe.config"), std::string::npos) << what;
   // An explicit variant that is not the config's.
-  EXPECT_THROW(MakeDepthBackend(Options("depth: {backend: zoe, weights: '" +
-                                        CheckpointOf(n_set).string() +
-                                        "', zoe: {variant: NK, config: '" +
-                                        (n_set / "config.json").string() + "'}}"),
-                                seq),
-               ConfigError);
+  EXPECT_THROW(
+      MakeDepthBackend(
+          Options("depth: {backend: zoe, weights: '" + ZoeFixtureCheckpoint(n_set).string() +
+                  "', zoe: {variant: NK, config: '" + (n_set / "config.json").string() + "'}}"),
+          seq),
+      ConfigError);
 }
 
 TEST(ZoeBackend, MissingAndForeignWeightsAreClearErrors) {
@@ -270,7 +241,7 @@ TEST(ZoeBackend, MissingAndForeignWeightsAreClearErrors) {
 // the backend's depth (up to the PNG quantisation).
 TEST(ZoeBackend, DepthCommandWritesPngsForTheWholeSequence) {
   BODYSLAM_REQUIRE_SHARED(shared);
-  const fs::path set = FixtureRoot(shared) / "tiny_ZoeD_N";
+  const fs::path set = ZoeFixtureRoot(shared) / "tiny_ZoeD_N";
   if (!fs::exists(set / "config.json")) GTEST_SKIP() << "no tiny_ZoeD_N set";
   const fs::path exe = fs::path(BODYSLAM_BINARY_DIR) / "bodyslam";
   ASSERT_TRUE(fs::exists(exe)) << exe << " is not built";
@@ -282,7 +253,7 @@ TEST(ZoeBackend, DepthCommandWritesPngsForTheWholeSequence) {
   constexpr double kUnit = 1e-4;  // 0.1 mm; the tiny N model gives about 1-2 m
   const std::string cmd = Str(
       "'", exe.string(), "' depth --sequence '", seq_dir.string(), "' --out '", out.string(),
-      "' --set depth.backend=zoe --set depth.weights='", CheckpointOf(set).string(),
+      "' --set depth.backend=zoe --set depth.weights='", ZoeFixtureCheckpoint(set).string(),
       "' --set depth.zoe.config='", (set / "config.json").string(),
       "' --set depth.zoe.batch_size=3 --set output.depth_unit_m=", kUnit, " > '",
       (out / "log.txt").string(), "' 2>&1");

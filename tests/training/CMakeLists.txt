@@ -1,6 +1,6 @@
 bodyslam_add_test(training PART data SOURCES pair_dataset_test.cc
   DEPS bodyslam::training_data bodyslam::io)
-bodyslam_add_test(training PART trainer SOURCES trainer_test.cc
+bodyslam_add_test(training PART trainer SOURCES trainer_test.cc train_step_test.cc
   DEPS bodyslam::training bodyslam::sim bodyslam::io TORCH)
 # Data-parallel training: spawns the built `bodyslam` (launch, train --distributed) as real ranks.
 bodyslam_add_test(training PART distributed SOURCES distributed_test.cc

@@ -23,6 +23,7 @@
 #include "bodyslam/training/distributed.h"
 #include "bodyslam/training/trainer.h"
 #include "support/test_support.h"
+#include "support/tiny_training_data.h"
 
 extern char** environ;
 
@@ -34,21 +35,7 @@ using Clock = std::chrono::steady_clock;
 fs::path Binary() { return fs::path(BODYSLAM_BINARY_DIR) / "bodyslam"; }
 
 // 18 frames -> 17 pairs: with 4 pairs per global step, 4 steps per epoch (one pair dropped).
-const fs::path& SyntheticSequence() {
-  static const fs::path path = [] {
-    const fs::path dir = fs::temp_directory_path() /
-                         ("bodyslam_ddp_seq_" + std::to_string(::getpid()));
-    sim::SynthOptions o;
-    o.frames = 18;
-    o.width = 64;
-    o.height = 48;
-    o.fx = o.fy = 40;
-    o.seed = 5;
-    sim::RenderSynthetic(o, dir);
-    return dir;
-  }();
-  return path;
-}
+const fs::path& SyntheticSequence() { return testing::TinySyntheticSequence(18, /*seed=*/5); }
 
 // A tiny network, no image pool (per-rank pools cannot equal one pool over the union batch), no
 // samples or validation; a checkpoint after every step so every step can be compared. No norm
@@ -56,16 +43,7 @@ const fs::path& SyntheticSequence() {
 // and Adam turns its rounding noise (which differs with the summation order) into +-lr steps, so
 // such biases would differ by ~2 lr between equivalent runs while changing nothing they compute.
 fs::path WriteTinyConfig(const fs::path& dir, int batch_size, int64_t steps, double timeout_s) {
-  CycleVoTrainConfig c;
-  c.data.train = {SyntheticSequence()};
-  c.data.crop = 32;
-  c.data.workers = 1;
-  c.model.encoder_widths = {4, 8, 16};
-  c.model.residual_blocks = 1;
-  c.model.pose_conv_width = 16;
-  c.model.pose_hidden = 8;
-  c.model.discriminator.base_width = 4;
-  c.model.discriminator.n_layers = 2;
+  CycleVoTrainConfig c = testing::TinyTrainConfig(SyntheticSequence());
   c.model.norm = "none";
   c.train.batch_size = batch_size;
   c.train.steps = steps;
@@ -76,8 +54,6 @@ fs::path WriteTinyConfig(const fs::path& dir, int batch_size, int64_t steps, dou
   c.train.val_every = 0;
   c.train.best_metric = "loss";
   c.train.distributed.timeout_s = timeout_s;
-  c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
   const fs::path file = dir / Str("tiny_b", batch_size, ".yaml");
   WriteFileAtomic(file, ToYaml(c, /*with_docs=*/false));
   return file;

@@ -15,48 +15,24 @@
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/sim/synth.h"
 #include "support/test_support.h"
+#include "support/tiny_training_data.h"
 
 namespace bodyslam::training {
 namespace {
 namespace fs = std::filesystem;
 
 // One small synthetic sequence shared by the tests of this file.
-const fs::path& SyntheticSequence() {
-  static const fs::path path = [] {
-    const fs::path dir = fs::temp_directory_path() /
-                         ("bodyslam_trainer_seq_" + std::to_string(::getpid()));
-    sim::SynthOptions o;
-    o.frames = 14;
-    o.width = 64;
-    o.height = 48;
-    o.fx = o.fy = 40;
-    o.seed = 3;
-    sim::RenderSynthetic(o, dir);
-    return dir;
-  }();
-  return path;
-}
+const fs::path& SyntheticSequence() { return testing::TinySyntheticSequence(14, /*seed=*/3); }
 
 CycleVoTrainConfig TinyConfig() {
-  CycleVoTrainConfig c;
-  c.data.train = {SyntheticSequence()};
+  CycleVoTrainConfig c = testing::TinyTrainConfig(SyntheticSequence());
   c.data.val = {SyntheticSequence()};
-  c.data.crop = 32;
-  c.data.workers = 1;
-  c.model.encoder_widths = {4, 8, 16};
-  c.model.residual_blocks = 1;
-  c.model.pose_conv_width = 16;
-  c.model.pose_hidden = 8;
-  c.model.discriminator.base_width = 4;
-  c.model.discriminator.n_layers = 2;
   c.train.batch_size = 2;
   c.train.steps = 6;
   c.train.pool_size = 4;
   c.train.sample_every = 3;
   c.train.checkpoint_every = 3;
   c.train.val_every = 3;
-  c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
   return c;
 }
 

@@ -20,69 +20,6 @@ namespace bodyslam::bench {
 namespace fs = std::filesystem;
 
 // ---------------------------------------------------------------------------------------------
-// Helpers shared by the stages
-
-std::optional<double> Speedup(double peer_time, double our_time) {
-  if (!(peer_time > 0) || !(our_time > 0)) return std::nullopt;
-  return peer_time / our_time;
-}
-
-Json PeerJson(const PeerRun& peer, const Json& figures) {
-  if (!peer.ran) return Json{{"absent", peer.absent_reason}};
-  Json j = figures;
-  j["seconds"] = peer.seconds;
-  return j;
-}
-
-Json PeakFraction(double flops, double seconds, double peak_gflops) {
-  if (!(peak_gflops > 0) || !(seconds > 0)) return nullptr;
-  return flops / seconds / 1e9 / peak_gflops;
-}
-
-std::vector<double> LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::vector<double> load(3, std::nan(""));
-  in >> load[0] >> load[1] >> load[2];
-  return load;
-}
-
-PeerRun RunPeer(const StageContext& context, const std::string& script,
-                const std::vector<std::string>& args, const std::string& json_name) {
-  PeerRun run;
-  if (!context.options.bench.peers) {
-    run.absent_reason = "peers off (bench.peers: false)";
-    return run;
-  }
-  const fs::path path = context.peer_dir / script;
-  if (!fs::exists(path)) {
-    run.absent_reason = Str("'", path.string(), "' does not exist");
-    return run;
-  }
-  if (!fs::exists(context.options.bench.python)) {
-    run.absent_reason = Str("bench.python '", context.options.bench.python.string(),
-                            "' does not exist");
-    return run;
-  }
-  const fs::path json = context.work_dir / json_name;
-  fs::remove(json);
-  std::vector<std::string> argv = {context.options.bench.python.string(), path.string()};
-  argv.insert(argv.end(), args.begin(), args.end());
-  argv.push_back("--json");
-  argv.push_back(json.string());
-  log::Info("bench: peer ", script, " (", context.threads, " thread(s))");
-  const ChildResult child = RunChild(argv, {Str("OMP_NUM_THREADS=", context.threads)});
-  if (child.exit_code != 0 || !fs::exists(json)) {
-    log::Err(child.output);
-    throw Error(Str("bench: peer '", path.string(), "' failed (exit ", child.exit_code, ")"));
-  }
-  run.ran = true;
-  run.result = Json::parse(ReadFileToString(json));
-  run.max_rss_mb = child.max_rss_mb;
-  run.seconds = child.seconds;
-  return run;
-}
-
-// ---------------------------------------------------------------------------------------------
 // The report
 
 namespace {
@@ -133,6 +70,7 @@ Json RunStage(const std::string& stage, StageContext& context) {
   if (stage == "depth") return RunDepthStage(context);
   if (stage == "tsdf") return RunTsdfStage(context);
   if (stage == "slam") return RunSlamStage(context);
+  if (stage == "ddp") return RunDdpStage(context);
   throw UsageError(Str("bench: unknown stage '", stage, "'"));
 }
 
@@ -140,7 +78,8 @@ void Collect(const Json& j, const std::string& path, Json& out) {
   if (!j.is_object()) return;
   for (const auto& [key, value] : j.items()) {
     const std::string p = path.empty() ? key : path + "." + key;
-    if ((key == "speedup" || key == "peak_fraction") && value.is_number()) {
+    if ((key == "speedup" || key == "peak_fraction" || key == "scaling_efficiency") &&
+        value.is_number()) {
       out[p] = value;
     } else if (value.is_object() && key != "peer" && key != "ours") {
       Collect(value, p, out);
@@ -213,6 +152,14 @@ std::string SummaryTable(const Json& report) {
     s << "slam full loop: " << median(sl["full"], "fps") << " fps; pose-only: "
       << median(sl["pose_only"], "fps") << " fps\n";
   }
+  if (stages.contains("ddp") && stages["ddp"].contains("runs")) {
+    const Json& d = stages["ddp"];
+    s << "ddp train (pairs/s):";
+    for (const auto& [key, run] : d["runs"].items())
+      s << " " << run["ranks"].get<int>() << "x" << run["threads_per_rank"].get<int>() << " "
+        << median(run, "pairs_per_s");
+    s << " (ranks x threads); scaling_efficiency " << d["scaling_efficiency"].get<double>() << "\n";
+  }
   for (const auto& [stage, value] : stages.items())
     if (value.contains("error"))
       s << stage << ": FAILED: " << value["error"].get<std::string>().substr(0, 300) << "\n";
@@ -226,7 +173,7 @@ Json RunBench(const BenchRequest& request) {
   for (const char* s : kStages) known = known || stage == s;
   if (!known)
     throw UsageError(Str("bodyslam bench: unknown stage '", stage,
-                         "' (peak, train, pose, depth, tsdf, slam or all)"));
+                         "' (peak, train, pose, depth, tsdf, slam, ddp or all)"));
   ApplyBenchRuntime(options.runtime);
 
   StageContext context;

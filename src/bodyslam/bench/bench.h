@@ -1,4 +1,4 @@
-// `bodyslam bench [peak|train|pose|depth|tsdf|slam|all] --json OUT`: times each stage of the
+// `bodyslam bench [peak|train|pose|depth|tsdf|slam|ddp|all] --json OUT`: times each stage of the
 // project next to its peer (bench/*.py) in one run and writes one JSON report (schema in
 // bench/README.md). Torch-free header.
 //
@@ -39,7 +39,7 @@ Json RunBench(const BenchRequest& request);
 // Applies runtime.threads to LibTorch and OpenCV (torch TU).
 void ApplyBenchRuntime(const RuntimeOptions& runtime);
 
-// Every "speedup" and "peak_fraction" in a report's stages, by dotted path
+// Every "speedup", "peak_fraction" and "scaling_efficiency" in a report's stages, by dotted path
 // ("pose.batch_1.speedup"), for the summary table.
 Json CollectSummary(const Json& stages);
 

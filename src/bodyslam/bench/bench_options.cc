@@ -129,6 +129,35 @@ void PeakBenchOptions::Check() const {
   CheckOption(repeats >= 1, "repeats", "must be >= 1");
 }
 
+void DdpBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("executable", executable, "bodyslam executable to launch (empty = this one).");
+  v.Field("ranks", ranks, "Ranks of the data-parallel run (compared with 1 rank).");
+  v.Field("crop", crop, "data.crop of the runs (paper: 128).");
+  v.Field("batch_size", batch_size, "Pairs per step per rank (train.batch_size).");
+  v.Field("pool_size", pool_size, "Image pool of the discriminators (per rank).");
+  v.Field("warmup", warmup, "Steps excluded from the rate.");
+  v.Field("steps", steps, "Timed steps after the warm-up.");
+  v.Field("repeats", repeats, "Rounds of the three runs.");
+  v.Field("frames", frames, "Rendered training frames.");
+  v.Field("width", width, "Rendered frame width (>= crop).");
+  v.Field("height", height, "Rendered frame height (>= crop).");
+  v.Field("seed", seed, "Scene seed of the rendered sequence.");
+  v.Field("timeout_s", timeout_s, "train.distributed.timeout_s of the runs.");
+}
+void DdpBenchOptions::Check() const {
+  CheckOption(ranks >= 2, "ranks", "must be >= 2");
+  CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
+  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
+  CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
+  CheckOption(warmup >= 1, "warmup", "must be >= 1 (the first step's time includes start-up)");
+  CheckOption(steps >= 1, "steps", "must be >= 1");
+  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CheckOption(width >= crop && height >= crop, "width", "width and height must be >= crop");
+  CheckOption(frames >= 2 * ranks * batch_size + 1, "frames",
+              "needs at least 2 x ranks x batch_size + 1 frames (one global batch of pairs)");
+  CheckOption(timeout_s > 0, "timeout_s", "must be > 0");
+}
+
 void BenchOptions::Visit(OptionVisitor& v) {
   v.Section("bench", bench, "Shared settings of every stage.");
   v.Section("model", model, "CycleVO architecture of the train and pose stages (paper).");
@@ -138,6 +167,7 @@ void BenchOptions::Visit(OptionVisitor& v) {
   v.Section("tsdf", tsdf, "TSDF integration + marching cubes vs Open3D (bench/tsdf_peer.py).");
   v.Section("slam", slam, "infer end to end and its cost-per-frame curves.");
   v.Section("peak", peak, "Dense matrix products: the measured limit.");
+  v.Section("ddp", ddp, "Data-parallel training pairs/s, 1 vs N ranks (bodyslam launch).");
   v.Section("runtime", runtime, "Threads (ours and the peers') and logging.");
 }
 
@@ -152,6 +182,7 @@ void BenchOptions::Check() const {
   CheckSection("tsdf", tsdf);
   CheckSection("slam", slam);
   CheckSection("peak", peak);
+  CheckSection("ddp", ddp);
   CheckSection("runtime", runtime);
 }
 

@@ -1,5 +1,5 @@
 // The config of `bodyslam bench` (sections bench, model, train, pose, depth, tsdf, slam, peak,
-// runtime). Defaults keep `bodyslam bench all` to a few minutes on 2 cores; the long runs (the
+// ddp, runtime). Defaults keep `bodyslam bench all` to a few minutes on 2 cores; the long runs (the
 // 500..5000-frame scaling curve, more repeats) are flags or --set overrides. Torch-free.
 #pragma once
 
@@ -43,6 +43,33 @@ struct TrainBenchOptions {
   int pool_size = 50;    // image pool of the discriminators (CycleGAN)
   int warmup = 1;        // untimed steps first
   int repeats = 3;       // timed steps
+
+  void Visit(OptionVisitor& v);
+  void Check() const;
+};
+
+// Section `ddp`: data-parallel training throughput (issue #7) through the real path, `bodyslam
+// launch --nproc R -- train --distributed` (TCPStore + Gloo on loopback), on a rendered
+// sequence. Three runs: 1 rank x 1 thread, `ranks` ranks x 1 thread (batch_size pairs per rank)
+// and 1 rank x `ranks` threads at the same global batch (ranks x batch_size). pairs/s comes from
+// rank 0's metrics.csv after `warmup` steps; scaling_efficiency = pairs/s(ranks x 1 thread) /
+// (ranks x pairs/s(1 x 1 thread)). The network is the `model` section (paper architecture) at
+// `crop`: the all-reduced gradients are the paper's size, the compute per pair (crop/128)^2 of it.
+struct DdpBenchOptions {
+  // The `bodyslam` executable to launch; empty = this executable (tests name the built one).
+  std::filesystem::path executable;
+  int ranks = 2;          // R (the machine has 2 cores)
+  int crop = 64;          // data.crop (paper: 128)
+  int batch_size = 2;     // train.batch_size: pairs per step per rank
+  int pool_size = 50;     // train.pool_size (per rank)
+  int warmup = 2;         // steps excluded from the rate (start-up, first allocations)
+  int steps = 6;          // timed steps after the warm-up
+  int repeats = 1;        // rounds; each round runs the three configurations in turn
+  int frames = 26;        // rendered frames (pairs = frames - 1)
+  int width = 96;         // rendered frame size (>= crop)
+  int height = 80;
+  int64_t seed = 7;       // scene seed
+  double timeout_s = 300; // train.distributed.timeout_s
 
   void Visit(OptionVisitor& v);
   void Check() const;
@@ -145,6 +172,7 @@ struct BenchOptions {
   TsdfBenchOptions tsdf;
   SlamBenchOptions slam;
   PeakBenchOptions peak;
+  DdpBenchOptions ddp;
   RuntimeOptions runtime;
 
   void Visit(OptionVisitor& v);

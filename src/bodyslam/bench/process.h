@@ -38,6 +38,8 @@ struct ChildResult {
   int exit_code = -1;     // the child's exit status; 128 + signal when killed
   double max_rss_mb = 0;  // ru_maxrss of the child (wait4)
   double seconds = 0;     // wall time
+  // User + system CPU time of the child and of the descendants it waited for (wait4).
+  double cpu_seconds = 0;
   std::string output;     // stdout and stderr together (last 64 KiB)
 };
 

@@ -18,7 +18,9 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
+#include "bodyslam/models/cyclevo/fast_layers.h"
 #include "bodyslam/training/image_pool.h"
+#include "bodyslam/training/train_step.h"
 
 namespace bodyslam::bench {
 namespace fs = std::filesystem;
@@ -69,12 +71,6 @@ std::vector<double> TimeCalls(int warmup, int repeats, int calls_per_sample, F&&
   return samples;
 }
 
-
-bool AllFinite(const std::vector<torch::Tensor>& params) {
-  for (const auto& p : params)
-    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
-  return true;
-}
 
 // E + P under the names PoseEstimator loads ("encoder.*", "pose_tail.*").
 struct PoseNetImpl : torch::nn::Module {
@@ -197,37 +193,20 @@ Json RunTrainStage(StageContext& context) {
     const auto adam = torch::optim::AdamOptions(2e-4).betas({0.5, 0.999});
     std::vector<torch::Tensor> g_params = g_ab->parameters();
     for (const auto& p : g_ba->parameters()) g_params.push_back(p);
-    std::vector<torch::Tensor> d_params = d_a->parameters();
-    for (const auto& p : d_b->parameters()) d_params.push_back(p);
     torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
         opt_d_b(d_b->parameters(), adam);
     training::ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
     const torch::Tensor f1 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
     const torch::Tensor f2 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
+    // The trainer's step itself (training/train_step.h): generators with the discriminators
+    // frozen, backward, discriminators on pooled detached fakes, backward, three Adam updates,
+    // the same finiteness checks.
+    training::TrainStep step_runner(g_ab, g_ba, d_a, d_b, opt_g, opt_d_a, opt_d_b, pool_a, pool_b,
+                                    loss);
     uint64_t step = 0;
-    // The trainer's step (training/trainer.cc): generators with the discriminators frozen,
-    // backward, discriminators on pooled detached fakes, backward, three Adam updates; the same
-    // finiteness checks.
     auto train_step = [&] {
-      opt_g.zero_grad();
-      const cyclevo::GeneratorLosses g =
-          cyclevo::ComputeGeneratorLosses(g_ab, g_ba, d_a, d_b, f1, f2, loss);
-      if (!std::isfinite(g.total.item<double>())) throw Error("bench train: non-finite loss");
-      g.total.backward();
-      AllFinite(g_params);
-      opt_d_a.zero_grad();
-      opt_d_b.zero_grad();
-      const torch::Tensor fake2 = pool_b.Query(g.fake2.detach(), 2 * step);
-      const torch::Tensor fake1 = pool_a.Query(g.fake1.detach(), 2 * step + 1);
-      const torch::Tensor loss_d =
-          cyclevo::DiscriminatorLoss(d_b->forward(f2), d_b->forward(fake2)) +
-          cyclevo::DiscriminatorLoss(d_a->forward(f1), d_a->forward(fake1));
-      if (!std::isfinite(loss_d.item<double>())) throw Error("bench train: non-finite D loss");
-      loss_d.backward();
-      AllFinite(d_params);
-      opt_g.step();
-      opt_d_a.step();
-      opt_d_b.step();
+      if (!step_runner.Run(f1, f2, 2 * step).finite)
+        throw Error("bench train: non-finite loss or gradient");
       ++step;
     };
     {
@@ -245,6 +224,7 @@ Json RunTrainStage(StageContext& context) {
     ours["peak_fraction"] = PeakFraction(flops, our_step_s, context.peak_gflops);
     ours["peak_rss_mb"] = rss.PeakMb();
     ours["peak_rss_method"] = rss.method();
+    ours["fast_layers"] = cyclevo::FastLayersEnabled();
     ours["params"] = {{"generator", CountParameters(*g_ab)},
                       {"discriminator", CountParameters(*d_a)},
                       {"pose_network", CountParameters(*g_ab->encoder) +
@@ -318,9 +298,14 @@ Json RunPoseStage(StageContext& context) {
   };
   double flops_per_pair = 0;
   {
+    // Counted on the modules' own forward: the timed inference path's prepacked convolutions
+    // are not aten::convolution calls, which is what the counter observes. Same arithmetic.
+    models::PoseInferenceOptions reference;
+    reference.module_forward = true;
+    models::PoseEstimator counted = models::PoseEstimator::Load(file, "cpu", reference);
     const auto prev = random_crops(1), cur = random_crops(1);
     FlopCounter counter;
-    estimator.EstimateCropped(prev.data(), cur.data(), 1);
+    counted.EstimateCropped(prev.data(), cur.data(), 1);
     flops_per_pair = static_cast<double>(counter.total());
   }
 
@@ -385,6 +370,7 @@ Json RunPoseStage(StageContext& context) {
   out["what"] = "pose inference (encoder + pose tail) from uint8 crops to SO(3)-projected poses";
   out["network"] = file.string();
   out["random_weights"] = o.checkpoint.empty();
+  out["path"] = estimator.path();  // which inference path PoseEstimator chose (the timed one)
   out["crop"] = crop;
   out["threads"] = context.threads;
   out["flops_per_pair"] = flops_per_pair;

@@ -37,7 +37,7 @@ struct StageContext {
 sim::SynthOptions BenchSynthOptions(int frames, int width, int height, int64_t seed);
 
 // The stage names, in the order `all` runs them.
-inline constexpr const char* kStages[] = {"peak", "train", "pose", "depth", "tsdf", "slam"};
+inline constexpr const char* kStages[] = {"peak", "train", "pose", "depth", "tsdf", "slam", "ddp"};
 
 Json RunPeakStage(StageContext& context);   // also sets context.peak_gflops
 Json RunTrainStage(StageContext& context);
@@ -45,6 +45,19 @@ Json RunPoseStage(StageContext& context);
 Json RunDepthStage(StageContext& context);
 Json RunTsdfStage(StageContext& context);
 Json RunSlamStage(StageContext& context);
+Json RunDdpStage(StageContext& context);
+
+// The training rate in a run's metrics.csv (the trainer's columns; `step` first, `seconds` =
+// rank 0's time since training started, last) after the first `warmup` steps: the steps logged
+// after step `warmup` and their durations (differences of `seconds`). Needs train.log_every: 1.
+// Error naming the file when it has no row for step `warmup` or no row after it.
+struct TrainRate {
+  std::vector<double> step_seconds;  // one per step after the warm-up
+  int64_t first_step = 0;            // the first timed step (warmup + 1)
+  int64_t last_step = 0;
+  double seconds = 0;                // from the end of step `warmup` to the end of `last_step`
+};
+TrainRate TrainRateAfterWarmup(const std::filesystem::path& metrics_csv, int warmup);
 
 // A peer script's run: its JSON, the child's peak RSS and wall time, or why it is absent.
 struct PeerRun {

@@ -1,4 +1,4 @@
-// bodyslam bench [peak|train|pose|depth|tsdf|slam|all] [--json OUT] [--config F] [--set k=v]...
+// bodyslam bench [peak|train|pose|depth|tsdf|slam|ddp|all] [--json OUT] [--config F] [--set k=v]...
 //                [--long] [--no-peers] [--print-config]
 #include <CLI/CLI.hpp>
 
@@ -63,8 +63,8 @@ void RegisterBench(CLI::App& app) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* cmd = app.add_subcommand(
       "bench", "Time each stage next to its peer (PyTorch Python, Open3D) and write a JSON report");
-  cmd->add_option("stage", args->stage, "peak, train, pose, depth, tsdf, slam or all (default)")
-      ->check(CLI::IsMember({"peak", "train", "pose", "depth", "tsdf", "slam", "all"}));
+  cmd->add_option("stage", args->stage, "peak, train, pose, depth, tsdf, slam, ddp or all (default)")
+      ->check(CLI::IsMember({"peak", "train", "pose", "depth", "tsdf", "slam", "ddp", "all"}));
   cmd->add_option("--json", args->json, "Write the report here (and config.yaml beside it)");
   cmd->add_flag("--long", args->long_run,
                 "The long runs: slam scaling curve over 500..5000 frames and 3 resolutions, more "

@@ -28,6 +28,7 @@
 #include "bodyslam/training/distributed.h"
 #include "bodyslam/training/image_pool.h"
 #include "bodyslam/training/pair_dataset.h"
+#include "bodyslam/training/train_step.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/validation.h"
 
@@ -228,18 +229,7 @@ void WriteSampleGrid(const fs::path& file, const torch::Tensor& f1, const torch:
   io::WriteImage(file, grid);
 }
 
-bool AllFinite(const std::vector<torch::Tensor>& params) {
-  for (const auto& p : params)
-    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
-  return true;
-}
-
 double Value(const torch::Tensor& t) { return t.defined() ? t.item<double>() : 0.0; }
-
-void SetLr(torch::optim::Adam& opt, double lr) {
-  for (auto& group : opt.param_groups())
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-}
 
 const char* kCsvHeader =
     "step,epoch,lr,loss_G,adv_ab,adv_ba,cycle_img,cycle_pose,pose_rot,pose_trans,identity,"
@@ -292,13 +282,6 @@ uint64_t HashTensors(const std::vector<torch::Tensor>& tensors) {
     }
   }
   return hash;
-}
-
-std::vector<torch::Tensor> DefinedGrads(const std::vector<torch::Tensor>& params) {
-  std::vector<torch::Tensor> grads;
-  for (const auto& p : params)
-    if (p.grad().defined()) grads.push_back(p.grad());
-  return grads;
 }
 
 // What a step logs: this rank's losses, or in a distributed run their mean over the ranks (which is
@@ -433,9 +416,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   }
 
   PairLoader loader(dataset, t.batch_size, static_cast<uint64_t>(t.seed), state.step, rank, world);
-  std::vector<torch::Tensor> g_params = state.opt_g->param_groups()[0].params();
-  std::vector<torch::Tensor> d_params = state.d_a->parameters();
-  for (const auto& p : state.d_b->parameters()) d_params.push_back(p);
+  TrainStep step_runner(state.g_ab, state.g_ba, state.d_a, state.d_b, *state.opt_g, *state.opt_d_a,
+                        *state.opt_d_b, state.pool_a, state.pool_b, config.loss);
 
   int64_t saves = 0;  // names each save's transfers (every rank saves at the same points)
   auto save = [&](bool periodic) {
@@ -518,37 +500,15 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
         t.decay_start >= 0 && state.step >= t.decay_start
             ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) / (t.steps - t.decay_start))
             : t.lr;
-    SetLr(*state.opt_g, lr);
-    SetLr(*state.opt_d_a, lr);
-    SetLr(*state.opt_d_b, lr);
+    step_runner.SetLearningRate(lr);
 
-    // Generators (discriminators frozen inside ComputeGeneratorLosses), then discriminators on
-    // detached (pooled) fakes: the step order of CycleGAN / dcgan.cpp.
-    state.opt_g->zero_grad();
-    g = cyclevo::ComputeGeneratorLosses(state.g_ab, state.g_ba, state.d_a, state.d_b, f1, f2,
-                                        config.loss);
-    bool finite = std::isfinite(Value(g.total));
-    if (finite) {
-      g.total.backward();
-      finite = AllFinite(g_params);
-    }
-    torch::Tensor loss_d_a, loss_d_b;
-    if (finite) {
-      state.opt_d_a->zero_grad();
-      state.opt_d_b->zero_grad();
-      // Each rank has its own pools; rank 0's draws are those of a single-process run.
-      const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
-      const torch::Tensor fake2 = state.pool_b.Query(g.fake2.detach(), pool_seed);
-      const torch::Tensor fake1 = state.pool_a.Query(g.fake1.detach(), pool_seed ^ 1);
-      loss_d_b = cyclevo::DiscriminatorLoss(state.d_b->forward(f2), state.d_b->forward(fake2));
-      loss_d_a = cyclevo::DiscriminatorLoss(state.d_a->forward(f1), state.d_a->forward(fake1));
-      const torch::Tensor loss_d = loss_d_a + loss_d_b;
-      finite = std::isfinite(Value(loss_d));
-      if (finite) {
-        loss_d.backward();
-        finite = AllFinite(d_params);
-      }
-    }
+    // Each rank has its own pools; rank 0's draws are those of a single-process run.
+    const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
+    StepOutcome outcome = step_runner.ComputeGradients(f1, f2, pool_seed);
+    g = outcome.generator;
+    bool finite = outcome.finite;
+    const torch::Tensor& loss_d_a = outcome.loss_d_a;
+    const torch::Tensor& loss_d_b = outcome.loss_d_b;
     StepLosses losses;
     if (finite)
       losses = {Value(g.total), Value(g.adversarial_ab), Value(g.adversarial_ba),
@@ -569,8 +529,7 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       losses = {r[2] / world, r[3] / world, r[4] / world,  r[5] / world,  r[6] / world,
                 r[7] / world, r[8] / world, r[9] / world, r[10] / world, r[11] / world};
       if (finite) {
-        std::vector<torch::Tensor> grads = DefinedGrads(g_params);
-        for (const auto& grad : DefinedGrads(d_params)) grads.push_back(grad);
+        std::vector<torch::Tensor> grads = step_runner.DefinedGradients();
         group->AllReduceMean(grads);
       }
     }
@@ -579,9 +538,7 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       ++summary.skipped_nonfinite_steps;
       log::Warn("step ", state.step, ": non-finite loss or gradient (loss_G ", Value(g.total),
                 "); step skipped (", nonfinite_in_a_row, " in a row)");
-      state.opt_g->zero_grad();
-      state.opt_d_a->zero_grad();
-      state.opt_d_b->zero_grad();
+      step_runner.Discard();
       if (nonfinite_in_a_row >= t.max_nonfinite_steps)
         throw Error(Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row,
                         " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
@@ -591,9 +548,7 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       continue;
     }
     nonfinite_in_a_row = 0;
-    state.opt_g->step();
-    state.opt_d_a->step();
-    state.opt_d_b->step();
+    step_runner.Apply();
     ++state.step;
 
     const double loss_g = losses.total;

@@ -16,6 +16,7 @@
 #include "bodyslam/models/zoe/zoe_config.h"
 #include "bodyslam/models/zoe/zoe_model.h"
 #include "support/test_support.h"
+#include "support/zoe_fixtures.h"
 
 namespace bodyslam::zoe {
 namespace {
@@ -25,57 +26,24 @@ using nlohmann::json;
 
 constexpr double kRelTolerance = 1e-4;
 
-json ReadJson(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(Str(path.string(), ": cannot open"));
-  json j;
-  in >> j;
-  return j;
-}
-
-// A raw little-endian float32 C-contiguous tensor with the shape of its meta.
-torch::Tensor ReadBin(const fs::path& path, const json& meta) {
-  const auto shape = meta.at("shape").get<std::vector<int64_t>>();
-  const std::string bytes = ReadFileToString(path);
-  auto t = torch::empty(shape, torch::kFloat);
-  if (static_cast<size_t>(t.numel()) * sizeof(float) != bytes.size()) {
-    throw Error(Str(path.string(), ": ", bytes.size(), " bytes for shape ", t.sizes()));
-  }
-  std::memcpy(t.data_ptr<float>(), bytes.data(), bytes.size());
-  return t;
-}
-
-std::optional<fs::path> FixtureRoot() {
-  if (const char* env = std::getenv("BODYSLAM_ZOE_FIXTURES"); env && *env) return fs::path(env);
-  const auto shared = testing::SharedDir();
-  if (!shared) return std::nullopt;
-  return *shared / "fixtures/zoe";
-}
-
-std::vector<fs::path> FixtureSets(const fs::path& root) {
-  std::vector<fs::path> sets;
-  if (!fs::is_directory(root)) return sets;
-  for (const auto& entry : fs::directory_iterator(root)) {
-    if (entry.is_directory() && fs::exists(entry.path() / "config.json"))
-      sets.push_back(entry.path());
-  }
-  std::sort(sets.begin(), sets.end());
-  return sets;
-}
+using testing::ReadBin;
+using testing::ReadJson;
+using testing::ZoeFixtureCheckpoint;
+using testing::ZoeFixtureRoot;
+using testing::ZoeFixtureSets;
 
 ZoeDepth BuildFromFixture(const fs::path& set) {
   const ZoeConfig config = ZoeConfigFromFixtureJson(set / "config.json");
   ZoeDepth model(config);
-  model->LoadCheckpoint(
-      set / ReadJson(set / "config.json").at("checkpoint").at("file").get<std::string>());
+  model->LoadCheckpoint(ZoeFixtureCheckpoint(set));
   model->eval();
   return model;
 }
 
 TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root) GTEST_SKIP() << "../shared is absent and BODYSLAM_ZOE_FIXTURES is unset";
-  const auto sets = FixtureSets(*root);
+  const auto sets = ZoeFixtureSets(*root);
   ASSERT_FALSE(sets.empty()) << "no fixture set (a folder with config.json) in " << *root;
   torch::NoGradGuard no_grad;
   for (const auto& set : sets) {
@@ -137,7 +105,7 @@ TEST(ZoeFixtures, EverySetReproducesEveryRecordedTensor) {
 // `attractor_alpha: 1000` is not what runs; the function default 300 is. Shows that the fixtures
 // tell the two apart (so the port's choice is tested, not assumed).
 TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   for (const char* name : {"tiny_ZoeD_N", "tiny_ZoeD_K"}) {
     if (!root || !fs::exists(*root / name / "config.json"))
       GTEST_SKIP() << "no " << name << " fixture";
@@ -172,7 +140,7 @@ TEST(ZoeFixtures, AttractorsUseTheFunctionDefaultAlphaNotTheConfiguredOne) {
 }
 
 TEST(ZoeFixtures, ResizeRuleMatchesTheOfficialGetSize) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root || !fs::exists(*root / "resize_cases.json")) GTEST_SKIP() << "no resize_cases.json";
   const json cases = ReadJson(*root / "resize_cases.json");
   int checked = 0;
@@ -200,7 +168,7 @@ TEST(ZoeFixtures, ResizeRuleMatchesTheOfficialGetSize) {
 
 // A batch gives each image what it gets alone (ZoeD_N/K; ZoeD_NK routes a batch as one).
 TEST(ZoeFixtures, BatchedInferenceMatchesSingleImages) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root || !fs::exists(*root / "tiny_ZoeD_K/config.json"))
     GTEST_SKIP() << "no tiny_ZoeD_K fixture";
   torch::NoGradGuard no_grad;
@@ -219,7 +187,7 @@ TEST(ZoeFixtures, BatchedInferenceMatchesSingleImages) {
 }
 
 TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root || !fs::exists(*root / "manifest_ZoeD_N.txt")) GTEST_SKIP() << "no full-size manifests";
   for (const Variant v : {Variant::kN, Variant::kK, Variant::kNK}) {
     const std::string name = VariantName(v);
@@ -267,7 +235,7 @@ TEST(ZoeFixtures, FullSizeManifestsAreExactlyWhatTheModulesExpect) {
 }
 
 TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json"))
     GTEST_SKIP() << "no tiny_ZoeD_N fixture";
   const fs::path n_set = *root / "tiny_ZoeD_N";
@@ -310,7 +278,7 @@ TEST(ZoeLoading, WrongCheckpointsAreRejectedWithTheKeysListed) {
 // torch::matmul compute: every recorded stage of a fixture input agrees between the two kernel
 // choices far inside the fixture tolerance (both are also checked against the references above).
 TEST(ZoeKernels, OneDnnGemmsMatchThePlainOps) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root || !fs::exists(*root / "tiny_ZoeD_N/config.json"))
     GTEST_SKIP() << "no tiny_ZoeD_N fixture";
   const fs::path set = *root / "tiny_ZoeD_N";
@@ -345,9 +313,9 @@ TEST(ZoeKernels, OneDnnGemmsMatchThePlainOps) {
 // The variant follows from the keys of every fixture checkpoint, and a state dict of another
 // network is refused by name.
 TEST(ZoeLoading, VariantIsDetectedFromTheCheckpointKeys) {
-  const auto root = FixtureRoot();
+  const auto root = ZoeFixtureRoot();
   if (!root) GTEST_SKIP() << "../shared is absent and BODYSLAM_ZOE_FIXTURES is unset";
-  const auto sets = FixtureSets(*root);
+  const auto sets = ZoeFixtureSets(*root);
   ASSERT_FALSE(sets.empty());
   for (const auto& set : sets) {
     SCOPED_TRACE(set.filename().string());

@@ -150,6 +150,10 @@ TEST(BoundedMemory, FramesWaitingForTheScaleAreCapped) {
   EXPECT_EQ(capped.measurements, 0);
   EXPECT_EQ(capped.peak_pending_frames, 8u);
   EXPECT_EQ(capped.trajectory.size(), 30u);
+  // Without a scale the poses are not metric: nothing is fused into the map (a map in the pose
+  // source's units is what filled gigabytes on a 5000-frame run).
+  EXPECT_EQ(capped.tsdf_blocks, 0u);
+  EXPECT_GT(capped.frames_not_fused_unscaled, 0u);
   o.scale_wait_frames = 0;  // wait for ever: the whole sequence is held
   const InferSummary unbounded = RunInfer(o, seq, dir / "unbounded");
   EXPECT_EQ(unbounded.peak_pending_frames, 30u);

@@ -1,5 +1,12 @@
 # cyclevo: the CycleVO networks (encoder, pose tail, conditioning, decoder, generator, PatchGAN)
 # and losses in LibTorch. options.h is torch-free (config, CLI and docs include it).
 bodyslam_add_library(cyclevo
-  SOURCES options.cc networks.cc losses.cc
+  SOURCES options.cc networks.cc losses.cc fast_layers.cc
   DEPS bodyslam::core bodyslam::geometry_torch TORCH)
+# fast_layers.cc runs at::parallel_for (OpenMP in LibTorch's headers) and `omp simd` loops: it
+# needs -fopenmp, which the shared precompiled header was not built with.
+set_source_files_properties(fast_layers.cc PROPERTIES COMPILE_OPTIONS "-fopenmp"
+                            SKIP_PRECOMPILE_HEADERS ON)
+# Link libgomp itself (LibTorch's own OpenMP runtime) without giving every file -fopenmp.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_link_libraries(bodyslam_cyclevo PRIVATE ${OpenMP_CXX_LIBRARIES})

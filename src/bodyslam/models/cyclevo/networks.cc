@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "bodyslam/geometry/torch_quaternion.h"
+#include "bodyslam/models/cyclevo/fast_layers.h"
 
 namespace bodyslam::cyclevo {
 namespace nn = torch::nn;
@@ -130,7 +131,9 @@ ResidualBlockImpl::ResidualBlockImpl(int channels, const std::string& norm) {
   register_module("block", block_);
 }
 
-torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) { return x + block_->forward(x); }
+torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
+  return x + ForwardLayers(block_, x);
+}
 
 EncoderImpl::EncoderImpl(const NetworkOptions& options) {
   options.Check();
@@ -151,7 +154,7 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
   CheckFrames(pair, 2 * kImageChannels, "Encoder");
-  return layers_->forward(pair);
+  return ForwardLayers(layers_, pair);
 }
 
 PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
@@ -217,7 +220,7 @@ DecoderImpl::DecoderImpl(const NetworkOptions& options) {
   register_module("layers", layers_);
 }
 
-torch::Tensor DecoderImpl::forward(const torch::Tensor& z) { return layers_->forward(z); }
+torch::Tensor DecoderImpl::forward(const torch::Tensor& z) { return ForwardLayers(layers_, z); }
 
 GeneratorImpl::GeneratorImpl(const NetworkOptions& options) : options_(options) {
   options.Check();
@@ -291,7 +294,7 @@ DiscriminatorImpl::DiscriminatorImpl(const NetworkOptions& options) {
 
 torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& image) {
   CheckFrames(image, kImageChannels, "Discriminator");
-  return layers_->forward(image);
+  return ForwardLayers(layers_, image);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -155,6 +155,8 @@ class FrameLoop {
   void PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, const Pose3& M,
                 const Eigen::Matrix3d& t_cov, double rotation_sigma);
   void FlushPending(double ratio);
+  // Whether the poses are metric: the scale came from a measurement (or needs none).
+  bool ScaleKnown() const;
   void Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
   void Optimize(const char* why);
   void Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
@@ -473,6 +475,7 @@ InferSummary FrameLoop::Run() {
                       {"reintegration_frames_peak", summary_.peak_stored_frames},
                       {"reintegration_mb", summary_.stored_mb},
                       {"scale_wait_frames_peak", summary_.peak_pending_frames},
+                      {"frames_not_fused_unscaled", summary_.frames_not_fused_unscaled},
                       {"keyframes", keyframe_frames_.size()},
                       {"loop_edges", summary_.loop_edges},
                       {"loop_candidates", summary_.loop_candidates}};
@@ -620,9 +623,7 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
   // position scales with them) and they go through keyframes, graph and map in order.
   // Without any measurement for scale_wait_frames frames, the loop stops waiting (bounded
   // memory: each held frame keeps its image and depth).
-  const bool ready = fusion_ == "network" || fusion_ == "feature" || scale_wait_over_ ||
-                     (fusion_ == "ukf" && filter_->state().scale_initialized) ||
-                     (fusion_ == "measurement" && have_measured_scale_);
+  const bool ready = scale_wait_over_ || ScaleKnown();
   if (k != first_) world_from_cam_[k] = geometry::Orthonormalize(world_from_cam_[prev_of_[k]] * M);
   if (!ready) {
     pending_.push_back({k, bgr, depth, M, t_cov, step_rotation_sigma_});
@@ -778,8 +779,23 @@ void FrameLoop::Optimize(const char* why) {
   }
 }
 
+bool FrameLoop::ScaleKnown() const {
+  return fusion_ == "network" || fusion_ == "feature" ||
+         (fusion_ == "ukf" && filter_->state().scale_initialized) ||
+         (fusion_ == "measurement" && have_measured_scale_);
+}
+
 void FrameLoop::Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
   if (map_full_) return;
+  if (!ScaleKnown()) {
+    // Past scale_wait_frames without a measurement the poses are in the pose source's units: a
+    // map fused with them would not be metric (and spreads over far more blocks than the scene).
+    if (summary_.frames_not_fused_unscaled++ == 0)
+      log::Warn(seq_.FrameName(k), ": not fused into the map: no scale measurement yet (the map "
+                "is fused only with metric poses; frames are fused again from the first "
+                "measurement on)");
+    return;
+  }
   StageTimer::Scoped t(timer_, "tsdf");
   const cv::Mat color = o_.map.tsdf.integrate_color ? bgr : cv::Mat();
   const int keep = o_.map.reintegrate_keep;

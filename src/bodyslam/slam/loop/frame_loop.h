@@ -74,6 +74,7 @@ struct InferSummary {
   size_t stored_frames = 0, peak_stored_frames = 0;  // kept for re-integration (map.reintegrate_keep)
   double stored_mb = 0;
   size_t peak_pending_frames = 0;  // held back waiting for the first scale (scale_wait_frames)
+  size_t frames_not_fused_unscaled = 0;  // map frames left out: no scale measurement yet
   size_t loop_candidates = 0;      // keyframes the loop detector keeps (graph.loops.store_closed)
   // Frame indices (old, new) of every loop edge added to the graph.
   std::vector<std::pair<size_t, size_t>> loop_frames;
