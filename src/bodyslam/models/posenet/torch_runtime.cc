@@ -14,6 +14,8 @@ void ApplyTorchRuntime(const RuntimeOptions& options) {
   const int threads = options.ResolvedThreads();
   torch::set_num_threads(threads);
   log::Debug("torch intra-op threads: ", torch::get_num_threads());
+  // Training and inference alike allocate and free activations of several MiB per call.
+  KeepFreedTensorMemory();
 }
 
 void KeepFreedTensorMemory() {

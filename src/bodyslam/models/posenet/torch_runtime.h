@@ -13,7 +13,7 @@ void ApplyTorchRuntime(const RuntimeOptions& options);
 // only above 1 GiB of free top) instead of returning each large tensor's pages to the kernel and
 // faulting them in again on the next allocation; the default's dynamic threshold re-faults
 // megabytes per network call, and a first-touch page fault costs tens of microseconds on this
-// VM. Idempotent; PoseEstimator::Load calls it.
+// VM. Idempotent; ApplyTorchRuntime and PoseEstimator::Load call it.
 void KeepFreedTensorMemory();
 // "cpu" or "cuda"; UsageError naming runtime.device when CUDA is requested but absent.
 torch::Device ResolveDevice(const std::string& device);
