@@ -15,26 +15,15 @@
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/models/posenet/torchscript_export.h"
+#include "pose_test_network.h"
 #include "support/test_support.h"
 
 namespace bodyslam::models {
 namespace {
 namespace fs = std::filesystem;
 
-struct Net : torch::nn::Module {
-  explicit Net(const cyclevo::NetworkOptions& o) {
-    encoder = register_module("encoder", cyclevo::Encoder(o));
-    pose_tail = register_module("pose_tail", cyclevo::PoseTail(o));
-  }
-  cyclevo::Encoder encoder{nullptr};
-  cyclevo::PoseTail pose_tail{nullptr};
-};
-
-struct NetworkDoc {
-  cyclevo::NetworkOptions model;
-  void Visit(OptionVisitor& v) { v.Section("model", model); }
-  void Check() const {}
-};
+using testing::Net;
+using testing::NetworkDoc;
 
 // A pose file with random weights (and random batch-norm statistics) for `norm`.
 fs::path MakePoseFile(const fs::path& dir, const std::string& norm) {
