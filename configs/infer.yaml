@@ -7,6 +7,7 @@ pose:
   # Exported pose file (bodyslam export) or a training checkpoint.
   checkpoint: ../checkpoints/cyclevo_synth.pt
   batch: 8               # frame pairs per network call
+  precision: fp32        # fp32 | bf16 (AVX512-BF16 CPUs: ~2.6x less CPU, poses within bf16 rounding)
 depth:
   # zoe | torchscript | sequence | none (none = pose-only mode: needs map.enabled: false).
   # `sequence` reads the sequence's own depth/ maps (oracle depth) until ZoeDepth is built;

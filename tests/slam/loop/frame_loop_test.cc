@@ -242,6 +242,49 @@ TEST_F(FrameLoopTest, PoseOnlyModeWithThePoseNetworkWritesATrajectoryAndNoMap) {
   }
 }
 
+TEST_F(FrameLoopTest, PosePrecisionBf16RunsTheNetworkInBfloat16) {
+  const fs::path pose_file = bodyslam::testing::TempDir("posefile_bf16") / "tiny_pose.pt";
+  testing::WriteTinyPoseFile(pose_file);
+  InferOptions o;
+  o.pose.source = "cyclevo";
+  o.pose.checkpoint = pose_file;
+  o.depth.backend = "none";
+  o.map.enabled = false;
+  const fs::path out32 = bodyslam::testing::TempDir("pose_fp32");
+  RunInfer(o, *sequence_, out32);
+  o.pose.precision = "bf16";
+  const fs::path out16 = bodyslam::testing::TempDir("pose_bf16");
+  try {
+    RunInfer(o, *sequence_, out16);
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.key(), "pose.precision") << e.what();
+    GTEST_SKIP() << "no AVX512-BF16 on this CPU: " << e.what();
+  }
+  EXPECT_NE(ReadFileToString(out16 / "log.txt").find("fast bf16"), std::string::npos);
+  const io::Trajectory fp32 = io::ReadTumTrajectory(out32 / "trajectory.txt");
+  const io::Trajectory bf16 = io::ReadTumTrajectory(out16 / "trajectory.txt");
+  ASSERT_EQ(bf16.size(), fp32.size());
+  double largest = 0;
+  for (size_t k = 1; k < fp32.size(); ++k) {
+    const geometry::Pose3 a = geometry::RelativePose(fp32[k - 1].world_from_cam, fp32[k].world_from_cam);
+    const geometry::Pose3 b = geometry::RelativePose(bf16[k - 1].world_from_cam, bf16[k].world_from_cam);
+    const double d = (a.translation() - b.translation()).norm() / (1e-6 + a.translation().norm());
+    largest = std::max(largest, d);
+    EXPECT_LT(d, 0.05) << "frame " << k;  // bf16 keeps 8 mantissa bits
+    EXPECT_LT(geometry::RotationDistance(a, b), 0.01) << "frame " << k;
+  }
+  EXPECT_GT(largest, 1e-7);  // the convolutions really ran in bf16
+
+  // Anything else is a ConfigError naming the key.
+  try {
+    LoadOptions<InferOptions>(ConfigSource::FromString(
+        "pose: {source: cyclevo, checkpoint: x.pt, precision: fp16}\n"));
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "pose.precision") << e.what();
+  }
+}
+
 TEST_F(FrameLoopTest, ACorruptFrameIsAnErrorNamingIt) {
   const fs::path copy = bodyslam::testing::TempDir("corrupt_seq");
   fs::copy(*sequence_, copy, fs::copy_options::recursive);

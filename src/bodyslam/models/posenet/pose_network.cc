@@ -18,6 +18,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// AVX512-BF16 (Cooper Lake, Sapphire Rapids, Zen 4 and later): oneDNN's bf16 convolutions.
+bool CpuHasBf16() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  return __builtin_cpu_supports("avx512bf16");
+#else
+  return false;
+#endif
+}
+
 // E + P with the same submodule names as a Generator, so state names match "G_AB.encoder.*".
 struct PoseNetImpl : torch::nn::Module {
   explicit PoseNetImpl(const cyclevo::NetworkOptions& options) {
@@ -67,6 +76,10 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
   if (inference.precision != "fp32" && inference.precision != "bf16")
     throw ConfigError("pose.precision",
                       Str("unknown precision '", inference.precision, "' (fp32 or bf16)"));
+  if (inference.precision == "bf16" && !CpuHasBf16())
+    throw ConfigError("pose.precision",
+                      "bf16 needs a CPU with AVX512-BF16 instructions and this one has none "
+                      "(use fp32)");
   auto archive = OpenArchive(file);
   const std::string format = HasKey(archive, "format") ? ReadString(archive, "format", file) : "";
   std::string prefix;

@@ -25,17 +25,24 @@ Eigen::Matrix3d RandomSmallRotation(std::mt19937_64& rng, double sigma_rad) {
 }
 
 class CycleVoPoseSource : public PoseSource {
+  static models::PoseInferenceOptions Inference(const PoseSourceOptions& options) {
+    models::PoseInferenceOptions inference;
+    inference.precision = options.precision;
+    return inference;
+  }
+
  public:
   CycleVoPoseSource(const PoseSourceOptions& options, const std::string& device)
       : file_(options.checkpoint.string()),
-        estimator_(models::PoseEstimator::Load(options.checkpoint, device)) {}
+        estimator_(models::PoseEstimator::Load(options.checkpoint, device, Inference(options))) {}
   std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&, const std::vector<size_t>&,
                                         const std::vector<cv::Mat>& prev,
                                         const std::vector<cv::Mat>& cur) override {
     return estimator_.Estimate(prev, cur);
   }
   std::string Describe() const override {
-    return Str("CycleVO pose network ", file_, " (crop ", estimator_.input().crop,
+    return Str("CycleVO pose network ", file_, " (", estimator_.path(), ", crop ",
+               estimator_.input().crop,
                estimator_.input().resize_shorter > 0
                    ? Str(", shorter side resized to ", estimator_.input().resize_shorter)
                    : std::string(),
