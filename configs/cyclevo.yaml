@@ -26,6 +26,7 @@ train:
   checkpoint_every: 1000
   val_every: 1000
   best_metric: ate
+  conv3x3: winograd  # winograd (oneDNN F(4x4,3x3), ~2x faster steps) | direct (as PyTorch)
 runtime:
   threads: 0         # 0 = all cores
   device: cpu

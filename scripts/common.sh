@@ -11,7 +11,7 @@ BODYSLAM_PACKAGES=(
   libeigen3-dev libceres-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libboost-math-dev
-  libarchive-dev libtinyxml2-dev libgloo-dev
+  libarchive-dev libtinyxml2-dev libgloo-dev libdnnl-dev
   python3-torch python3-open3d
 )
 

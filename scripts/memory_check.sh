@@ -3,10 +3,12 @@
 #   1. `bodyslam infer` pose-only (depth.backend none, --no-map),
 #   2. `bodyslam infer` with the map (depth from the sequence, TSDF fusion + mesh),
 #   3. `bodyslam train` on a tiny CycleVO for thousands of steps,
-# sampling each process's resident memory (VmRSS of /proc/PID/status) every 0.25 s together with
+# sampling each process's resident memory (VmRSS of /proc/PID/status) every INTERVAL s (0.1) with
 # its progress (frames or steps done, read from its progress bar through a pseudo-terminal). Prints
-# peak RSS and the slope of RSS per frame/step (least-squares line over the second half of the
-# run, when start-up allocations are over) and writes OUT/memory.json and OUT/<run>_rss.csv.
+# peak RSS, the slope of RSS per frame/step (least-squares line over the second half of the run,
+# when start-up allocations are over, up to the last frame/step: what comes after it, the final
+# mesh or checkpoint, is reported apart as the end phase's peak) and writes OUT/memory.json and
+# OUT/<run>_rss.csv.
 # For the infer runs it also prints what the loop held at the end (timing.json's "memory": TSDF
 # blocks and MB, frames kept for re-integration, loop edges and candidates, the most frames held
 # waiting for the scale) and the log's state lines (every 1000 frames).
@@ -17,6 +19,7 @@
 #   BODYSLAM=build-rel/bodyslam OUT=runs/memory scripts/memory_check.sh
 #   RUNS="train" scripts/memory_check.sh          only some of infer_pose infer_map train
 #   INFER_MAP_SET="scale.method=orb" scripts/memory_check.sh   --set overrides of the mapped run
+#   INFER_CONFIG=old/infer.yaml BODYSLAM=old/bodyslam scripts/memory_check.sh   another config
 # The mapped run measures scale with dense RGB-D odometry (INFER_MAP_SET default
 # "scale.method=rgbd"): at 64x48 ORB finds no usable features, so with configs/infer.yaml's orb no
 # scale measurement ever comes and the map is built in the pose network's units (hundreds of
@@ -36,8 +39,10 @@ WIDTH="${WIDTH:-64}"
 HEIGHT="${HEIGHT:-48}"
 STEPS="${STEPS:-3000}"
 THREADS="${THREADS:-1}"
+export INTERVAL="${INTERVAL:-0.1}"
 [ -x "$BODYSLAM" ] || { echo "no bodyslam binary at $BODYSLAM (set BODYSLAM=...)" >&2; exit 1; }
 mkdir -p "$OUT"
+OUT="$(cd "$OUT" && pwd)"  # absolute: train_tiny.yaml's data path resolves against its folder
 RENDERED="$OUT/seq_${RENDER}_${WIDTH}x${HEIGHT}"
 if [ ! -f "$RENDERED/intrinsics.yaml" ]; then
   echo "== rendering $RENDER frames at ${WIDTH}x${HEIGHT} -> $RENDERED"
@@ -108,7 +113,8 @@ EOF
 RUNS="${RUNS:-infer_pose infer_map train}"
 for run in $RUNS; do rm -rf "${OUT:?}/$run"; done
 
-/usr/bin/python3 - "$BODYSLAM" "$OUT" "$SEQ" "$ROOT/configs/infer.yaml" "$THREADS" "$RUNS" <<'PY'
+/usr/bin/python3 - "$BODYSLAM" "$OUT" "$SEQ" "${INFER_CONFIG:-$ROOT/configs/infer.yaml}" "$THREADS" \
+  "$RUNS" <<'PY'
 import json, os, pty, re, select, subprocess, sys, time
 
 exe, out, seq, infer_cfg, threads, selected = sys.argv[1:7]
@@ -155,7 +161,7 @@ for name, cmd in runs.items():
     csv = open(f"{out}/{name}_rss.csv", "w", buffering=1)  # streamed: readable while it runs
     csv.write("seconds,done,rss_kb\n")
     while True:
-        r, _, _ = select.select([master], [], [], 0.25)
+        r, _, _ = select.select([master], [], [], float(os.environ["INTERVAL"]))
         if r:
             try:
                 chunk = os.read(master, 65536)
@@ -189,21 +195,32 @@ for name, cmd in runs.items():
     csv.close()
     unit = "step" if name == "train" else "frame"
     moving = [s for s in samples if s[1] > 0]
-    half = [s for s in moving if s[1] >= (moving[-1][1] / 2 if moving else 0)]
+    # The slope is fitted while frames/steps still run (done < total): the end phase after the
+    # last one (infer: mesh + point cloud extraction and PLY writing; train: final checkpoint)
+    # allocates at a fixed count and would tilt the line; it is reported on its own.
+    running = [s for s in moving if not total or s[1] < total]
+    half = [s for s in running if s[1] >= (moving[-1][1] / 2 if moving else 0)]
     slope = fit([s[1] for s in half], [s[2] for s in half])
     peak = max((s[2] for s in samples), default=0)
-    first_half_peak = max((s[2] for s in moving if s not in half), default=0)
+    end = [s for s in moving if total and s[1] >= total]
     results[name] = {
         "exit_code": p.returncode, "seconds": round(seconds, 1), unit + "s": done, "total": total,
         "samples": len(samples), "peak_rss_mb": round(peak / 1024, 1),
         "rss_at_half_mb": round(half[0][2] / 1024, 1) if half else None,
+        f"rss_at_last_{unit}_mb": round(end[0][2] / 1024, 1) if end else None,
+        "end_phase_peak_rss_mb": round(max(s[2] for s in end) / 1024, 1) if end else None,
         "rss_at_end_mb": round(samples[-1][2] / 1024, 1) if samples else None,
         f"slope_kb_per_{unit}": round(slope, 3),
         f"slope_mb_per_1000_{unit}s": round(slope * 1000 / 1024, 2),
+        "slope_samples": len(half),
     }
     print(f"== {name}: exit {p.returncode}, {done}/{total} {unit}s in {seconds:.0f} s, "
           f"peak RSS {peak / 1024:.1f} MB, second-half slope {slope:.3f} kB/{unit} "
-          f"({slope * 1000 / 1024:.2f} MB per 1000 {unit}s), {len(samples)} samples", flush=True)
+          f"({slope * 1000 / 1024:.2f} MB per 1000 {unit}s, {len(half)} samples), "
+          f"{len(samples)} samples", flush=True)
+    if end:
+        print(f"   at the last {unit}: {end[0][2] / 1024:.1f} MB; after it (end phase) peak "
+              f"{max(s[2] for s in end) / 1024:.1f} MB", flush=True)
     timing = f"{out}/{name}/timing.json"
     if name.startswith("infer") and os.path.exists(timing):
         held = json.load(open(timing)).get("memory")
@@ -211,9 +228,19 @@ for name, cmd in runs.items():
             results[name]["held_at_end"] = held
             print("   held at the end: " + ", ".join(f"{k} {v:.1f}" if isinstance(v, float)
                                                      else f"{k} {v}" for k, v in held.items()))
+        state = []  # (frame, TSDF MB) of the state lines logged every 1000 frames
         for line in open(f"{out}/{name}/log.txt", errors="replace"):
             if "frames kept for re-integration" in line or "no scale measurement" in line:
                 print("   " + line.rstrip())
+            m = re.search(r"/(\d+)\.[a-z]+: .* map \d+ blocks \(([0-9.]+) MB\)", line)
+            if m:
+                state.append((int(m.group(1)) + 1, float(m.group(2))))
+        later = [s for s in state if s[0] > total / 2]
+        if len(later) >= 2:
+            tsdf_slope = fit([s[0] for s in later], [s[1] for s in later]) * 1000
+            results[name]["tsdf_slope_mb_per_1000_frames"] = round(tsdf_slope, 2)
+            print(f"   TSDF growth over frames {later[0][0]}..{later[-1][0]} (state lines): "
+                  f"{tsdf_slope:.2f} MB per 1000 frames")
     if p.returncode != 0:
         print(open(f"{out}/{name}.log", "rb").read()[-2000:].decode(errors="replace"))
 summary = {"runs": {}}

@@ -43,6 +43,7 @@ struct TrainBenchOptions {
   int pool_size = 50;    // image pool of the discriminators (CycleGAN)
   int warmup = 1;        // untimed steps first
   int repeats = 3;       // timed steps
+  std::string conv3x3 = "winograd";  // train.conv3x3 of ours: winograd | direct
 
   void Visit(OptionVisitor& v);
   void Check() const;

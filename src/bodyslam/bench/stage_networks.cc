@@ -19,6 +19,7 @@
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/models/cyclevo/fast_layers.h"
+#include "bodyslam/models/cyclevo/winograd_conv.h"
 #include "bodyslam/training/image_pool.h"
 #include "bodyslam/training/train_step.h"
 
@@ -188,6 +189,7 @@ Json RunTrainStage(StageContext& context) {
   double flops = 0;
   {
     torch::manual_seed(0);
+    cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
     cyclevo::Generator g_ab(net), g_ba(net);
     cyclevo::Discriminator d_a(net), d_b(net);
     const auto adam = torch::optim::AdamOptions(2e-4).betas({0.5, 0.999});
@@ -225,6 +227,9 @@ Json RunTrainStage(StageContext& context) {
     ours["peak_rss_mb"] = rss.PeakMb();
     ours["peak_rss_method"] = rss.method();
     ours["fast_layers"] = cyclevo::FastLayersEnabled();
+    ours["conv3x3"] = cyclevo::WinogradConvolutionsEnabled() && cyclevo::WinogradAvailable()
+                          ? "winograd"
+                          : "direct";
     ours["params"] = {{"generator", CountParameters(*g_ab)},
                       {"discriminator", CountParameters(*d_a)},
                       {"pose_network", CountParameters(*g_ab->encoder) +

@@ -67,6 +67,11 @@ struct TrainOptions {
   std::string best_metric = "ate";
   // Steps in a row with a non-finite loss or gradient (skipped, logged) before the run stops.
   int max_nonfinite_steps = 20;
+  // 3x3 stride-1 convolutions (residual blocks, decoder upsampling; ~94 % of a generator's
+  // multiply-adds) on the CPU: `winograd` (oneDNN's Winograd F(4x4, 3x3), about 2.6-3x faster per
+  // layer; rounds differently from direct by ~1e-6 relative) or `direct` (LibTorch's own, as
+  // PyTorch). Other layers, CUDA and CPUs without AVX-512 always run direct.
+  std::string conv3x3 = "winograd";
   // Data-parallel settings (used by `train --distributed` only).
   DistributedOptions distributed;
 
@@ -88,6 +93,9 @@ struct TrainOptions {
              "Criterion for best.pt (lower is better).");
     v.Field("max_nonfinite_steps", max_nonfinite_steps,
             "Non-finite steps in a row (skipped) before stopping.");
+    v.Choice("conv3x3", conv3x3, {"winograd", "direct"},
+             "3x3 stride-1 convolutions on the CPU: winograd (oneDNN Winograd F(4x4,3x3), faster) "
+             "or direct (LibTorch's, as PyTorch).");
     v.Section("distributed", distributed, "Data-parallel training (train --distributed).");
   }
   void Check() const {
@@ -105,6 +113,8 @@ struct TrainOptions {
     CheckOption(keep_checkpoints >= 0, "keep_checkpoints", "must be >= 0");
     CheckOption(val_every >= 0, "val_every", "must be >= 0");
     CheckOption(max_nonfinite_steps >= 1, "max_nonfinite_steps", "must be >= 1");
+    CheckOption(conv3x3 == "winograd" || conv3x3 == "direct", "conv3x3",
+                "must be winograd or direct");
     CheckSection("distributed", distributed);
   }
 };

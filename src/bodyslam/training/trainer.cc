@@ -22,6 +22,7 @@
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/models/cyclevo/losses.h"
 #include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/cyclevo/winograd_conv.h"
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
@@ -305,6 +306,7 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   models::ApplyTorchRuntime(config.runtime);
   const torch::Device device = models::ResolveDevice(config.runtime.device);
   const TrainOptions& t = config.train;
+  cyclevo::SetWinogradConvolutions(t.conv3x3 == "winograd");
 
   // Data-parallel: `group` is null in a single-process run, whose path below is unchanged.
   std::unique_ptr<ProcessGroup> group;

@@ -2,12 +2,17 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <opencv2/core/utility.hpp>
+#include <string>
 #include <tuple>
+#include <vector>
 
 #include "bodyslam/core/error.h"
+#include "bodyslam/slam/map/marching_cubes.h"
 #include "map_test_util.h"
 
 namespace bodyslam::slam {
@@ -249,6 +254,192 @@ TEST(TsdfVolume, SameMeshForAnyThreadCount) {
   EXPECT_EQ(meshes[0].vertices, meshes[1].vertices);
   EXPECT_EQ(meshes[0].colors, meshes[1].colors);
   EXPECT_EQ(meshes[0].triangles, meshes[1].triangles);
+}
+
+// ExtractMesh / ExtractPointCloud built a different way, from the public voxel API only: a map
+// of every observed voxel (ForEachVoxel, which walks the blocks in storage order and each block's
+// voxels in z, y, x order, the order the extraction documents), its crossing edges in that order
+// (+x, +y, +z per voxel), marching cubes cell by cell in the same order, then the unreferenced
+// vertices dropped. The float expressions are the extraction's, so the result must agree bit for
+// bit: any change to the mesh (values, order, triangles) fails SameMeshAsAPlainReference.
+struct RefVoxel {
+  float tsdf, weight;
+  Eigen::Vector3f bgr;
+};
+using VoxelKey = std::tuple<int, int, int>;
+
+io::Mesh ReferenceMesh(const TsdfVolume& volume, bool triangles) {
+  const int B = volume.options().block_size;
+  const float voxel = float(volume.options().voxel_size);
+  const bool color = volume.options().integrate_color;
+  std::map<VoxelKey, RefVoxel> grid;
+  std::vector<Eigen::Vector3i> order;  // observed voxels, in ForEachVoxel's order
+  volume.ForEachVoxel([&](const Eigen::Vector3i& v, float tsdf, float w, const Eigen::Vector3f& c) {
+    grid[{v.x(), v.y(), v.z()}] = {tsdf, w, c};
+    order.push_back(v);
+  });
+  auto find = [&](const Eigen::Vector3i& v) -> const RefVoxel* {
+    const auto it = grid.find({v.x(), v.y(), v.z()});
+    return it == grid.end() || it->second.weight <= 0 ? nullptr : &it->second;
+  };
+  auto gradient = [&](const Eigen::Vector3i& v, float center) {
+    Eigen::Vector3f g;
+    for (int a = 0; a < 3; ++a) {
+      const RefVoxel* lo = find(v - Eigen::Vector3i::Unit(a));
+      const RefVoxel* hi = find(v + Eigen::Vector3i::Unit(a));
+      if (lo && hi) {
+        g[a] = 0.5f * (hi->tsdf - lo->tsdf);
+      } else if (hi) {
+        g[a] = hi->tsdf - center;
+      } else if (lo) {
+        g[a] = center - lo->tsdf;
+      } else {
+        g[a] = 0;
+      }
+    }
+    return g;
+  };
+  io::Mesh all;
+  std::map<std::tuple<int, int, int, int>, int> edge_vertex;  // (voxel, axis) -> vertex
+  for (const Eigen::Vector3i& v : order) {
+    const RefVoxel& p0 = grid.at({v.x(), v.y(), v.z()});
+    if (p0.weight <= 0) continue;
+    const float f0 = p0.tsdf;
+    for (int a = 0; a < 3; ++a) {
+      const Eigen::Vector3i vn = v + Eigen::Vector3i::Unit(a);
+      const RefVoxel* p1 = find(vn);
+      if (!p1 || (f0 < 0) == (p1->tsdf < 0)) continue;
+      const float f1 = p1->tsdf;
+      const float s = f0 / (f0 - f1);
+      Eigen::Vector3f pos = v.cast<float>();
+      pos[a] += s;
+      const Eigen::Vector3f g0 = gradient(v, f0), g1 = gradient(vn, f1);
+      Eigen::Vector3f n = (1 - s) * g0 + s * g1;
+      const float len = n.norm();
+      n = len > 0 ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
+      edge_vertex[{v.x(), v.y(), v.z(), a}] = int(all.vertices.size());
+      all.vertices.push_back(pos * voxel);
+      all.normals.push_back(n);
+      if (color) {
+        Eigen::Matrix<uint8_t, 3, 1> rgb;
+        for (int k = 0; k < 3; ++k) {
+          const float c = (1 - s) * p0.bgr[2 - k] + s * p1->bgr[2 - k];
+          rgb[k] = uint8_t(std::clamp(std::lround(c), 0L, 255L));
+        }
+        all.colors.push_back(rgb);
+      }
+    }
+  }
+  if (!triangles) return all;
+  // Cells by block (in the order the blocks first appear), then z, y, x inside the block.
+  std::vector<Eigen::Vector3i> blocks;
+  std::map<VoxelKey, int> seen;
+  auto block_of = [B](int i) { return int(std::floor(double(i) / B)); };
+  for (const Eigen::Vector3i& v : order) {
+    const VoxelKey b{block_of(v.x()), block_of(v.y()), block_of(v.z())};
+    if (seen.emplace(b, int(blocks.size())).second) {
+      blocks.emplace_back(std::get<0>(b), std::get<1>(b), std::get<2>(b));
+    }
+  }
+  const MarchingCubesTables& mc = GetMarchingCubesTables();
+  for (const Eigen::Vector3i& b : blocks) {
+    for (int z = 0; z < B; ++z) {
+      for (int y = 0; y < B; ++y) {
+        for (int x = 0; x < B; ++x) {
+          const Eigen::Vector3i cell = b * B + Eigen::Vector3i(x, y, z);
+          int cube = 0;
+          bool ok = true;
+          for (int c = 0; c < 8 && ok; ++c) {
+            const RefVoxel* p = find(cell + Eigen::Vector3i(c & 1, (c >> 1) & 1, (c >> 2) & 1));
+            ok = p != nullptr;
+            if (ok && p->tsdf < 0) cube |= 1 << c;
+          }
+          if (!ok || cube == 0 || cube == 255) continue;
+          const auto& row = mc.triangles[cube];
+          for (int k = 0; row[k] >= 0; k += 3) {
+            Eigen::Vector3i tri;
+            for (int j = 0; j < 3; ++j) {
+              const int e = row[k + j], c0 = EdgeCorner(e, 0);
+              const Eigen::Vector3i corner =
+                  cell + Eigen::Vector3i(c0 & 1, (c0 >> 1) & 1, (c0 >> 2) & 1);
+              tri[j] = edge_vertex.at({corner.x(), corner.y(), corner.z(), e / 4});
+            }
+            all.triangles.push_back(tri);
+          }
+        }
+      }
+    }
+  }
+  std::vector<int> remap(all.vertices.size(), -1);
+  for (const auto& tri : all.triangles) {
+    for (int j = 0; j < 3; ++j) remap[size_t(tri[j])] = 0;
+  }
+  io::Mesh mesh;
+  for (size_t i = 0; i < remap.size(); ++i) {
+    if (remap[i] < 0) continue;
+    remap[i] = int(mesh.vertices.size());
+    mesh.vertices.push_back(all.vertices[i]);
+    mesh.normals.push_back(all.normals[i]);
+    if (color) mesh.colors.push_back(all.colors[i]);
+  }
+  for (const auto& tri : all.triangles) {
+    mesh.triangles.emplace_back(remap[size_t(tri[0])], remap[size_t(tri[1])],
+                                remap[size_t(tri[2])]);
+  }
+  return mesh;
+}
+
+// Bit-exact comparison (vertex by vertex, memcmp of the floats' bits).
+void ExpectBitIdentical(const io::Mesh& a, const io::Mesh& b, const std::string& what) {
+  ASSERT_EQ(a.vertices.size(), b.vertices.size()) << what;
+  ASSERT_EQ(a.normals.size(), b.normals.size()) << what;
+  ASSERT_EQ(a.colors.size(), b.colors.size()) << what;
+  ASSERT_EQ(a.triangles.size(), b.triangles.size()) << what;
+  auto same_bits = [](const Eigen::Vector3f& p, const Eigen::Vector3f& q) {
+    return std::memcmp(p.data(), q.data(), sizeof(float) * 3) == 0;
+  };
+  int64_t bad_v = 0, bad_n = 0, bad_c = 0, bad_t = 0;
+  for (size_t i = 0; i < a.vertices.size(); ++i) bad_v += !same_bits(a.vertices[i], b.vertices[i]);
+  for (size_t i = 0; i < a.normals.size(); ++i) bad_n += !same_bits(a.normals[i], b.normals[i]);
+  for (size_t i = 0; i < a.colors.size(); ++i) bad_c += a.colors[i] != b.colors[i];
+  for (size_t i = 0; i < a.triangles.size(); ++i) bad_t += a.triangles[i] != b.triangles[i];
+  EXPECT_EQ(bad_v, 0) << what << ": vertices differ";
+  EXPECT_EQ(bad_n, 0) << what << ": normals differ";
+  EXPECT_EQ(bad_c, 0) << what << ": colours differ";
+  EXPECT_EQ(bad_t, 0) << what << ": triangles differ";
+}
+
+// A partly observed sphere (five views: boundaries, so some crossing edges belong to no complete
+// cell and are dropped) with random colours, across negative and positive block coordinates, for
+// 8^3 blocks with colour, 4^3 blocks without, and 2^3 blocks (cells spanning three blocks).
+TEST(TsdfVolume, SameMeshAsAPlainReference) {
+  const io::Intrinsics K = MakeIntrinsics(64, 64, 66);
+  const auto views = SphereViews(5, 0.05);
+  cv::RNG rng(7);
+  cv::Mat bgr(K.height, K.width, CV_8UC3);
+  rng.fill(bgr, cv::RNG::UNIFORM, 0, 256);
+  struct Case {
+    int block_size;
+    bool color;
+  };
+  for (const Case& c : {Case{8, true}, Case{4, false}, Case{2, true}}) {
+    TsdfOptions o;
+    o.block_size = c.block_size;
+    o.integrate_color = c.color;
+    TsdfVolume volume(o);
+    for (const auto& pose : views) {
+      volume.Integrate(RenderSphereDepth(K, pose, Eigen::Vector3d(0.0013, -0.0007, 0.0004), 0.012),
+                       bgr, K, pose);
+    }
+    const std::string what = "block_size " + std::to_string(c.block_size);
+    const io::Mesh mesh = volume.ExtractMesh(), cloud = volume.ExtractPointCloud();
+    ASSERT_GT(mesh.triangles.size(), 1000u) << what;
+    ASSERT_GT(cloud.vertices.size(), mesh.vertices.size()) << what << ": nothing dropped";
+    EXPECT_EQ(mesh.colors.empty(), !c.color);
+    ExpectBitIdentical(mesh, ReferenceMesh(volume, true), what + " mesh");
+    ExpectBitIdentical(cloud, ReferenceMesh(volume, false), what + " point cloud");
+    EXPECT_TRUE(cloud.triangles.empty());
+  }
 }
 
 TEST(TsdfVolume, IgnoresDepthOutsideRangeAndBehindTheSurface) {

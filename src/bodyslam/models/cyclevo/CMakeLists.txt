@@ -1,7 +1,7 @@
 # cyclevo: the CycleVO networks (encoder, pose tail, conditioning, decoder, generator, PatchGAN)
 # and losses in LibTorch. options.h is torch-free (config, CLI and docs include it).
 bodyslam_add_library(cyclevo
-  SOURCES options.cc networks.cc losses.cc fast_layers.cc
+  SOURCES options.cc networks.cc losses.cc fast_layers.cc winograd_conv.cc
   DEPS bodyslam::core bodyslam::geometry_torch TORCH)
 # fast_layers.cc runs at::parallel_for (OpenMP in LibTorch's headers) and `omp simd` loops: it
 # needs -fopenmp, which the shared precompiled header was not built with.
@@ -10,3 +10,7 @@ set_source_files_properties(fast_layers.cc PROPERTIES COMPILE_OPTIONS "-fopenmp"
 # Link libgomp itself (LibTorch's own OpenMP runtime) without giving every file -fopenmp.
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_link_libraries(bodyslam_cyclevo PRIVATE ${OpenMP_CXX_LIBRARIES})
+# winograd_conv.cc asks oneDNN (Debian's libdnnl, the library LibTorch's CPU convolutions run on)
+# for its Winograd convolution primitives.
+find_package(dnnl CONFIG REQUIRED)
+target_link_libraries(bodyslam_cyclevo PRIVATE DNNL::dnnl)

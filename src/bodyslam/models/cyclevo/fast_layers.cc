@@ -1,5 +1,7 @@
 #include "bodyslam/models/cyclevo/fast_layers.h"
 
+#include "bodyslam/models/cyclevo/winograd_conv.h"
+
 #include <ATen/Parallel.h>
 
 #include <algorithm>
@@ -212,6 +214,20 @@ struct ReflectionPadFn : torch::autograd::Function<ReflectionPadFn> {
   }
 };
 
+// A 3x3, stride-1 convolution with equal zero padding, no dilation, one group: Conv3x3's case.
+bool Winograd3x3(const nn::Conv2dImpl& conv, int64_t* padding) {
+  const auto& o = conv.options;
+  const auto* pad = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
+  if (pad == nullptr || (*pad)->at(0) != (*pad)->at(1)) return false;
+  if (o.kernel_size()->at(0) != 3 || o.kernel_size()->at(1) != 3 || o.stride()->at(0) != 1 ||
+      o.stride()->at(1) != 1 || o.dilation()->at(0) != 1 || o.dilation()->at(1) != 1 ||
+      o.groups() != 1 || !c10::get_if<torch::enumtype::kZeros>(&o.padding_mode()) ||
+      o.transposed())
+    return false;
+  *padding = (*pad)->at(0);
+  return true;
+}
+
 bool NeedsGraph(const torch::Tensor& x) {
   return torch::GradMode::is_enabled() && x.requires_grad();
 }
@@ -285,6 +301,13 @@ torch::Tensor ForwardLayers(nn::Sequential& seq, torch::Tensor x) {
         }
         x = InstanceNormActivation(x, norm->options.eps(), act, slope);
         it = act == Activation::kNone ? next : std::next(next);
+        continue;
+      }
+    } else if (auto* conv = dynamic_cast<nn::Conv2dImpl*>(module)) {
+      int64_t padding = -1;
+      if (Winograd3x3(*conv, &padding)) {
+        x = Conv3x3(x, conv->weight, conv->bias, padding);
+        ++it;
         continue;
       }
     }

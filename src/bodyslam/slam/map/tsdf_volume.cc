@@ -457,170 +457,271 @@ struct TsdfVolume::Impl {
     }
   };
 
-  // Crossing-edge vertices of every block: per block, edge -> vertex index (local to the block,
-  // -1 = none) for the three edges leaving each voxel in +x, +y, +z, and the vertices.
-  struct BlockVertices {
-    std::vector<int32_t> edge_vertex;  // [N * 3]
-    std::vector<Eigen::Vector3f> positions, normals;
-    std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;
+  // Mesh extraction, in four parallel passes over the blocks with serial prefix sums between
+  // them, writing straight into the output arrays, each sized exactly once:
+  //   A. per block: its crossing edges (the three edges leaving each voxel in +x, +y, +z, edge
+  //      key 3 i + a, both voxels observed, signs differ) and, for a mesh, its active cells
+  //      (all eight corners observed, mixed signs) with their triangle count;
+  //   B. the triangles, with vertex indices into the list of all crossing edges (blocks in
+  //      storage order, edge keys ascending: the order of the point cloud);
+  //   C. the vertices some triangle uses, marked in one bit per crossing edge, renumbered in
+  //      order (unreferenced ones dropped) and the triangles' indices rewritten;
+  //   D. position, normal and colour of each used vertex, written at its final index.
+  // Only the values of used vertices are computed. Beyond the mesh itself the passes hold, per
+  // block with a crossing, a bit per edge plus a 32-bit count per 64 edges (3 N / 8 + 3 N / 16
+  // bytes: 288 bytes for 8^3 blocks), per block with active cells 4 bytes per active cell (freed
+  // after pass B), and one bit per crossing edge; no per-block vertex or triangle copies.
+  static constexpr int kMaxBlockVoxels = 32 * 32 * 32;  // TsdfOptions::Check's block_size <= 32
+  // Crossing counts per block (<= 3 N) in uint32_t; active cells as offset << 8 | case.
+  static_assert(3ull * kMaxBlockVoxels <= std::numeric_limits<uint32_t>::max(), "edge count");
+  static_assert((uint64_t(kMaxBlockVoxels) << 8) <= std::numeric_limits<uint32_t>::max(),
+                "active cell packing");
+
+  struct BlockEdges {
+    // Allocated only for blocks with a crossing edge: bit k of word k / 64 set when edge k
+    // crosses; rank[w] = crossings in words 0..w-1, so edge k's vertex is the block's
+    // rank[k / 64] + popcount(bits[k / 64] below bit k)-th.
+    std::unique_ptr<uint64_t[]> bits;
+    std::unique_ptr<uint32_t[]> rank;
+    uint32_t crossings = 0;
+    uint32_t triangles = 0;
+    std::vector<uint32_t> cells;  // active cells, offset << 8 | marching-cubes case
+    uint32_t Rank(int key) const {
+      const int w = key >> 6;
+      return rank[w] + uint32_t(__builtin_popcountll(bits[w] & ((uint64_t(1) << (key & 63)) - 1)));
+    }
   };
 
-  std::vector<BlockVertices> ExtractVertices() const {
-    std::vector<BlockVertices> out(blocks.size());
-    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
-      for (int bi = range.start; bi < range.end; ++bi) {
-        const Block& b = blocks[bi];
-        const Neighborhood nbh(this, b);
-        BlockVertices& bv = out[bi];
-        bv.edge_vertex.assign(size_t(N) * 3, -1);
-        const float* T = b.data.get();
-        const float* Wt = T + N;
-        const Eigen::Vector3i base = b.coord * B;
-        int i = 0;
-        for (int z = 0; z < B; ++z) {
-          for (int y = 0; y < B; ++y) {
-            for (int x = 0; x < B; ++x, ++i) {
-              if (Wt[i] <= 0) continue;
-              const float f0 = T[i];
-              for (int a = 0; a < 3; ++a) {
-                const int xn = x + (a == 0), yn = y + (a == 1), zn = z + (a == 2);
-                int off;
-                const Block* nb = nbh.Locate(xn, yn, zn, &off);
-                if (!nb || nb->data[N + off] <= 0) continue;
-                const float f1 = nb->data[off];
-                if ((f0 < 0) == (f1 < 0)) continue;
-                const float s = f0 / (f0 - f1);  // in [0, 1]
-                Eigen::Vector3f pos = (base + Eigen::Vector3i(x, y, z)).cast<float>();
-                pos[a] += s;
-                const Eigen::Vector3f g0 = nbh.Gradient(x, y, z, f0);
-                const Eigen::Vector3f g1 = nbh.Gradient(xn, yn, zn, f1);
-                Eigen::Vector3f n = (1 - s) * g0 + s * g1;
-                const float len = n.norm();
-                n = len > 0 ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
-                bv.edge_vertex[size_t(i) * 3 + a] = int32_t(bv.positions.size());
-                bv.positions.push_back(pos * voxel);
-                bv.normals.push_back(n);
-                if (color) {
-                  const float* c0 = T + 2 * N + 3 * i;
-                  const float* c1 = nb->data.get() + 2 * N + 3 * off;
-                  Eigen::Matrix<uint8_t, 3, 1> rgb;
-                  for (int k = 0; k < 3; ++k) {  // stored BGR -> RGB
-                    const float c = (1 - s) * c0[2 - k] + s * c1[2 - k];
-                    rgb[k] = uint8_t(std::clamp(std::lround(c), 0L, 255L));
-                  }
-                  bv.colors.push_back(rgb);
-                }
-              }
-            }
+  int EdgeWords() const { return (3 * N + 63) / 64; }
+
+  // This block and its +x/+y/+z neighbours (index c = dx | dy << 1 | dz << 2), the blocks that
+  // the cells and the +x/+y/+z edges of the block's voxels reach.
+  void UpperNeighbours(int32_t bi, const Block* nb[8], int32_t nb_index[8]) const {
+    const Block& b = blocks[bi];
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3i d(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+      nb_index[c] = c == 0 ? bi : FindBlock(b.coord + d);
+      nb[c] = nb_index[c] == BlockHash::kNone ? nullptr : &blocks[nb_index[c]];
+    }
+  }
+
+  // Pass A for one block; `scratch` holds EdgeWords() words, `cells` is reused.
+  // tri_count[case] = triangles of a marching-cubes case.
+  void ClassifyBlock(int32_t bi, bool triangles, const std::vector<uint8_t>& tri_count,
+                     uint64_t* scratch, std::vector<uint32_t>* cells, BlockEdges* out) const {
+    const Block* nb[8];
+    int32_t nb_index[8];
+    UpperNeighbours(bi, nb, nb_index);
+    const int words = EdgeWords(), m = B - 1;
+    std::fill(scratch, scratch + words, uint64_t(0));
+    const float* T = blocks[bi].data.get();
+    const float* Wt = T + N;
+    uint32_t crossings = 0;
+    int i = 0;
+    for (int z = 0; z < B; ++z) {
+      for (int y = 0; y < B; ++y) {
+        for (int x = 0; x < B; ++x, ++i) {
+          if (Wt[i] <= 0) continue;
+          const bool neg0 = T[i] < 0;
+          for (int a = 0; a < 3; ++a) {
+            const int xn = x + (a == 0), yn = y + (a == 1), zn = z + (a == 2);
+            const Block* blk = nb[(xn > m) | ((yn > m) << 1) | ((zn > m) << 2)];
+            const int off = ((zn & m) * B + (yn & m)) * B + (xn & m);
+            if (!blk || blk->data[N + off] <= 0 || (blk->data[off] < 0) == neg0) continue;
+            const int key = 3 * i + a;
+            scratch[key >> 6] |= uint64_t(1) << (key & 63);
+            ++crossings;
           }
         }
       }
-    });
-    return out;
+    }
+    if (crossings > 0) {
+      out->bits.reset(new uint64_t[size_t(words)]);
+      out->rank.reset(new uint32_t[size_t(words)]);
+      uint32_t r = 0;
+      for (int w = 0; w < words; ++w) {
+        out->bits[w] = scratch[w];
+        out->rank[w] = r;
+        r += uint32_t(__builtin_popcountll(scratch[w]));
+      }
+    }
+    out->crossings = crossings;
+    if (!triangles) return;
+    cells->clear();
+    uint32_t n_tris = 0;
+    i = 0;
+    for (int z = 0; z < B; ++z) {
+      for (int y = 0; y < B; ++y) {
+        for (int x = 0; x < B; ++x, ++i) {
+          if (Wt[i] <= 0) continue;
+          int cube = T[i] < 0 ? 1 : 0;
+          bool ok = true;
+          for (int c = 1; c < 8; ++c) {
+            const int cx = x + (c & 1), cy = y + ((c >> 1) & 1), cz = z + ((c >> 2) & 1);
+            const Block* blk = nb[(cx > m) | ((cy > m) << 1) | ((cz > m) << 2)];
+            const int off = ((cz & m) * B + (cy & m)) * B + (cx & m);
+            if (!blk || blk->data[N + off] <= 0) {
+              ok = false;
+              break;
+            }
+            if (blk->data[off] < 0) cube |= 1 << c;
+          }
+          if (!ok || cube == 0 || cube == 255) continue;
+          cells->push_back(uint32_t(i) << 8 | uint32_t(cube));
+          n_tris += tri_count[size_t(cube)];
+        }
+      }
+    }
+    out->cells.assign(cells->begin(), cells->end());  // exact size
+    out->triangles = n_tris;
   }
 
   io::Mesh Mesh(bool triangles) const {
-    std::vector<BlockVertices> verts = ExtractVertices();
-    std::vector<int64_t> offset(blocks.size() + 1, 0);
-    for (size_t bi = 0; bi < blocks.size(); ++bi) {
-      offset[bi + 1] = offset[bi] + int64_t(verts[bi].positions.size());
-    }
-    const int64_t total = offset.back();
     io::Mesh mesh;
-    mesh.vertices.resize(size_t(total));
-    mesh.normals.resize(size_t(total));
-    if (color) mesh.colors.resize(size_t(total));
-    for (size_t bi = 0; bi < blocks.size(); ++bi) {
-      std::copy(verts[bi].positions.begin(), verts[bi].positions.end(),
-                mesh.vertices.begin() + offset[bi]);
-      std::copy(verts[bi].normals.begin(), verts[bi].normals.end(),
-                mesh.normals.begin() + offset[bi]);
-      if (color) {
-        std::copy(verts[bi].colors.begin(), verts[bi].colors.end(),
-                  mesh.colors.begin() + offset[bi]);
-      }
-    }
-    if (!triangles) return mesh;
-
+    const int n_blocks = int(blocks.size());
+    if (n_blocks == 0) return mesh;
     const MarchingCubesTables& mc = GetMarchingCubesTables();
-    std::vector<std::vector<Eigen::Vector3i>> block_tris(blocks.size());
-    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
+    std::vector<uint8_t> tri_count(256, 0);
+    for (int c = 0; c < 256; ++c) {
+      while (mc.triangles[size_t(c)][size_t(3 * tri_count[size_t(c)])] >= 0) ++tri_count[size_t(c)];
+    }
+
+    // A.
+    std::vector<BlockEdges> edges(static_cast<size_t>(n_blocks));
+    cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
+      std::vector<uint64_t> scratch(static_cast<size_t>(EdgeWords()));
+      std::vector<uint32_t> cells;
       for (int bi = range.start; bi < range.end; ++bi) {
-        const Block& b = blocks[bi];
-        // This block and its +x/+y/+z neighbours (the cells' corners reach one voxel out).
-        const Block* nb[8];
-        int32_t nb_index[8];
-        for (int c = 0; c < 8; ++c) {
-          const Eigen::Vector3i d(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-          nb_index[c] = c == 0 ? bi : FindBlock(b.coord + d);
-          nb[c] = nb_index[c] == BlockHash::kNone ? nullptr : &blocks[nb_index[c]];
-        }
-        auto& tris = block_tris[bi];
+        ClassifyBlock(bi, triangles, tri_count, scratch.data(), &cells, &edges[size_t(bi)]);
+      }
+    });
+    std::vector<int64_t> vertex_offset(size_t(n_blocks) + 1, 0), tri_offset(vertex_offset);
+    for (size_t bi = 0; bi < size_t(n_blocks); ++bi) {
+      vertex_offset[bi + 1] = vertex_offset[bi] + edges[bi].crossings;
+      tri_offset[bi + 1] = tri_offset[bi] + edges[bi].triangles;
+    }
+    const int64_t total = vertex_offset.back();
+    if (total > int64_t(std::numeric_limits<int32_t>::max())) {
+      throw Error(
+          Str("TSDF mesh: ", total, " crossing edges, more than 32-bit vertex indices hold"));
+    }
+
+    // B.
+    const int64_t n_tris = tri_offset.back();
+    mesh.triangles.resize(size_t(n_tris));
+    if (triangles) {
+      cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
         const int m = B - 1;
-        for (int z = 0; z < B; ++z) {
-          for (int y = 0; y < B; ++y) {
-            for (int x = 0; x < B; ++x) {
-              int cube = 0;
-              bool ok = true;
-              int corner_block[8], corner_off[8];
-              for (int c = 0; c < 8 && ok; ++c) {
-                const int cx = x + (c & 1), cy = y + ((c >> 1) & 1), cz = z + ((c >> 2) & 1);
+        for (int bi = range.start; bi < range.end; ++bi) {
+          BlockEdges& be = edges[size_t(bi)];
+          if (be.cells.empty()) continue;
+          const Block* nb[8];
+          int32_t nb_index[8];
+          UpperNeighbours(bi, nb, nb_index);
+          Eigen::Vector3i* tri = mesh.triangles.data() + tri_offset[size_t(bi)];
+          for (const uint32_t cell : be.cells) {
+            const int i = int(cell >> 8), cube = int(cell & 255);
+            const int x = i & m, y = (i >> shift) & m, z = i >> (2 * shift);
+            const auto& row = mc.triangles[size_t(cube)];
+            for (int k = 0; row[size_t(k)] >= 0; k += 3, ++tri) {
+              for (int j = 0; j < 3; ++j) {
+                const int e = row[size_t(k + j)];
+                const int c0 = EdgeCorner(e, 0);
+                const int cx = x + (c0 & 1), cy = y + ((c0 >> 1) & 1), cz = z + ((c0 >> 2) & 1);
                 const int which = (cx > m) | ((cy > m) << 1) | ((cz > m) << 2);
-                const Block* blk = nb[which];
                 const int off = ((cz & m) * B + (cy & m)) * B + (cx & m);
-                if (!blk || blk->data[N + off] <= 0) {
-                  ok = false;
-                  break;
-                }
-                corner_block[c] = which;
-                corner_off[c] = off;
-                if (blk->data[off] < 0) cube |= 1 << c;
-              }
-              if (!ok || cube == 0 || cube == 255) continue;
-              const auto& row = mc.triangles[cube];
-              for (int k = 0; row[k] >= 0; k += 3) {
-                Eigen::Vector3i tri;
-                for (int j = 0; j < 3; ++j) {
-                  const int e = row[k + j];
-                  const int c0 = EdgeCorner(e, 0);
-                  const int which = corner_block[c0];
-                  const int32_t vi =
-                      verts[nb_index[which]].edge_vertex[size_t(corner_off[c0]) * 3 + e / 4];
-                  tri[j] = int(offset[nb_index[which]] + vi);
-                }
-                tris.push_back(tri);
+                const int32_t owner = nb_index[which];
+                (*tri)[j] =
+                    int(vertex_offset[size_t(owner)] + edges[size_t(owner)].Rank(3 * off + e / 4));
               }
             }
           }
+          be.cells = {};  // release
         }
+      });
+    }
+
+    // C. used[g] for every crossing edge g; new index = used ones before it.
+    std::vector<uint64_t> used(size_t((total + 63) / 64), triangles ? 0 : ~uint64_t(0));
+    if (triangles) {
+      for (const Eigen::Vector3i& tri : mesh.triangles) {
+        for (int j = 0; j < 3; ++j) used[size_t(tri[j]) >> 6] |= uint64_t(1) << (tri[j] & 63);
+      }
+    } else if (total % 64 != 0) {
+      used.back() = (uint64_t(1) << (total % 64)) - 1;
+    }
+    std::vector<int32_t> used_rank(used.size());
+    int32_t n_used = 0;
+    for (size_t w = 0; w < used.size(); ++w) {
+      used_rank[w] = n_used;
+      n_used += __builtin_popcountll(used[w]);
+    }
+    auto new_index = [&](int64_t g) {
+      const size_t w = size_t(g >> 6);
+      return used_rank[w] + __builtin_popcountll(used[w] & ((uint64_t(1) << (g & 63)) - 1));
+    };
+    if (triangles) {
+      cv::parallel_for_(cv::Range(0, int((n_tris + 4095) / 4096)), [&](const cv::Range& range) {
+        const int64_t end = std::min(n_tris, int64_t(range.end) * 4096);
+        for (int64_t t = int64_t(range.start) * 4096; t < end; ++t) {
+          Eigen::Vector3i& tri = mesh.triangles[size_t(t)];
+          for (int j = 0; j < 3; ++j) tri[j] = new_index(tri[j]);
+        }
+      });
+    }
+
+    // D.
+    mesh.vertices.resize(size_t(n_used));
+    mesh.normals.resize(size_t(n_used));
+    if (color) mesh.colors.resize(size_t(n_used));
+    cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
+      for (int bi = range.start; bi < range.end; ++bi) {
+        BlockEdges& be = edges[size_t(bi)];
+        if (be.crossings == 0) continue;
+        const Block& b = blocks[size_t(bi)];
+        const Neighborhood nbh(this, b);
+        const float* T = b.data.get();
+        const Eigen::Vector3i base = b.coord * B;
+        const int64_t first = vertex_offset[size_t(bi)];
+        int32_t out = new_index(first);
+        int64_t g = first;
+        for (int w = 0; w < EdgeWords(); ++w) {
+          for (uint64_t word = be.bits[size_t(w)]; word != 0; word &= word - 1, ++g) {
+            if (!((used[size_t(g >> 6)] >> (g & 63)) & 1)) continue;
+            const int key = 64 * w + __builtin_ctzll(word);
+            const int i = key / 3, a = key - 3 * i;
+            const int x = i & (B - 1), y = (i >> shift) & (B - 1), z = i >> (2 * shift);
+            const int xn = x + (a == 0), yn = y + (a == 1), zn = z + (a == 2);
+            int off;
+            const Block* nb = nbh.Locate(xn, yn, zn, &off);
+            const float f0 = T[i], f1 = nb->data[off];
+            const float s = f0 / (f0 - f1);  // in [0, 1]
+            Eigen::Vector3f pos = (base + Eigen::Vector3i(x, y, z)).cast<float>();
+            pos[a] += s;
+            const Eigen::Vector3f g0 = nbh.Gradient(x, y, z, f0);
+            const Eigen::Vector3f g1 = nbh.Gradient(xn, yn, zn, f1);
+            Eigen::Vector3f n = (1 - s) * g0 + s * g1;
+            const float len = n.norm();
+            n = len > 0 ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
+            mesh.vertices[size_t(out)] = pos * voxel;
+            mesh.normals[size_t(out)] = n;
+            if (color) {
+              const float* c0 = T + 2 * N + 3 * i;
+              const float* c1 = nb->data.get() + 2 * N + 3 * off;
+              Eigen::Matrix<uint8_t, 3, 1> rgb;
+              for (int k = 0; k < 3; ++k) {  // stored BGR -> RGB
+                const float c = (1 - s) * c0[2 - k] + s * c1[2 - k];
+                rgb[k] = uint8_t(std::clamp(std::lround(c), 0L, 255L));
+              }
+              mesh.colors[size_t(out)] = rgb;
+            }
+            ++out;
+          }
+        }
+        be.bits.reset();  // release
+        be.rank.reset();
       }
     });
-    size_t n_tris = 0;
-    for (const auto& t : block_tris) n_tris += t.size();
-    mesh.triangles.reserve(n_tris);
-    for (const auto& t : block_tris)
-      mesh.triangles.insert(mesh.triangles.end(), t.begin(), t.end());
-
-    // Drop vertices no triangle uses (crossing edges of cells with an unobserved corner).
-    std::vector<int32_t> remap(size_t(total), -1);
-    for (const auto& tri : mesh.triangles) {
-      for (int j = 0; j < 3; ++j) remap[size_t(tri[j])] = 0;
-    }
-    int32_t next = 0;
-    for (int64_t i = 0; i < total; ++i) {
-      if (remap[size_t(i)] < 0) continue;
-      remap[size_t(i)] = next;
-      mesh.vertices[size_t(next)] = mesh.vertices[size_t(i)];
-      mesh.normals[size_t(next)] = mesh.normals[size_t(i)];
-      if (color) mesh.colors[size_t(next)] = mesh.colors[size_t(i)];
-      ++next;
-    }
-    mesh.vertices.resize(size_t(next));
-    mesh.normals.resize(size_t(next));
-    if (color) mesh.colors.resize(size_t(next));
-    for (auto& tri : mesh.triangles) {
-      for (int j = 0; j < 3; ++j) tri[j] = remap[size_t(tri[j])];
-    }
     return mesh;
   }
 };

@@ -140,7 +140,9 @@ class TsdfVolume {
   // using it: the mesh is seamless across blocks and closed where the surface is), triangles
   // counter-clockwise seen from free space, vertex colours (RGB) interpolated along the edge
   // when colour is fused, unit normals from the TSDF's central-difference gradient, pointing
-  // towards free space (the camera). Unreferenced vertices are dropped.
+  // towards free space (the camera). Unreferenced vertices are dropped. Memory beyond the
+  // returned mesh: 288 bytes per 8^3 block with a crossing edge (3 bits per voxel), 4 bytes per
+  // active cell while the triangles are written, one bit per crossing edge.
   io::Mesh ExtractMesh() const;
   // The same surface points (every crossing edge) with normals and colours, no triangles.
   io::Mesh ExtractPointCloud() const;
