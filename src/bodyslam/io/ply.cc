@@ -132,38 +132,49 @@ void WritePly(const std::filesystem::path& path, const Mesh& mesh, PlyFormat for
     out += "property list uchar int vertex_indices\n";
   }
   out += "end_header\n";
-  out.reserve(out.size() + n * 27 + mesh.triangles.size() * 13);
-  for (size_t i = 0; i < n; ++i) {
-    if (binary) {
-      for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.vertices[i][k]);
-      if (normals)
-        for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.normals[i][k]);
-      if (colors)
-        for (int k = 0; k < 3; ++k) AppendBinary<uint8_t>(out, mesh.colors[i][k]);
-    } else {
-      for (int k = 0; k < 3; ++k) {
-        if (k) out += ' ';
-        AppendFloat(out, mesh.vertices[i][k]);
+  // Streamed through a 1 MiB buffer: a map of millions of vertices is not held twice in memory.
+  constexpr size_t kFlushBytes = size_t{1} << 20;
+  WriteFileAtomic(path, [&](std::ostream& os) {
+    const auto flush = [&](bool always) {
+      if (always || out.size() >= kFlushBytes) {
+        os.write(out.data(), static_cast<std::streamsize>(out.size()));
+        out.clear();
       }
-      if (normals)
+    };
+    for (size_t i = 0; i < n; ++i) {
+      if (binary) {
+        for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.vertices[i][k]);
+        if (normals)
+          for (int k = 0; k < 3; ++k) AppendBinary<float>(out, mesh.normals[i][k]);
+        if (colors)
+          for (int k = 0; k < 3; ++k) AppendBinary<uint8_t>(out, mesh.colors[i][k]);
+      } else {
         for (int k = 0; k < 3; ++k) {
-          out += ' ';
-          AppendFloat(out, mesh.normals[i][k]);
+          if (k) out += ' ';
+          AppendFloat(out, mesh.vertices[i][k]);
         }
-      if (colors)
-        for (int k = 0; k < 3; ++k) out += Str(' ', static_cast<int>(mesh.colors[i][k]));
-      out += '\n';
+        if (normals)
+          for (int k = 0; k < 3; ++k) {
+            out += ' ';
+            AppendFloat(out, mesh.normals[i][k]);
+          }
+        if (colors)
+          for (int k = 0; k < 3; ++k) out += Str(' ', static_cast<int>(mesh.colors[i][k]));
+        out += '\n';
+      }
+      flush(false);
     }
-  }
-  for (const Eigen::Vector3i& t : mesh.triangles) {
-    if (binary) {
-      AppendBinary<uint8_t>(out, 3);
-      for (int k = 0; k < 3; ++k) AppendBinary<int32_t>(out, t[k]);
-    } else {
-      out += Str("3 ", t[0], ' ', t[1], ' ', t[2], '\n');
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      if (binary) {
+        AppendBinary<uint8_t>(out, 3);
+        for (int k = 0; k < 3; ++k) AppendBinary<int32_t>(out, t[k]);
+      } else {
+        out += Str("3 ", t[0], ' ', t[1], ' ', t[2], '\n');
+      }
+      flush(false);
     }
-  }
-  WriteFileAtomic(path, out);
+    flush(true);
+  });
 }
 
 Mesh ReadPly(const std::filesystem::path& path) {

@@ -426,17 +426,29 @@ InferSummary FrameLoop::Run() {
 
   // Map outputs.
   if (tsdf_) {
-    io::Mesh mesh, cloud;
+    // The point cloud is extracted after the mesh is written, and each PLY is streamed: the map's
+    // outputs are never all in memory at once.
+    io::Mesh mesh;
     {
       StageTimer::Scoped t(timer_, "mesh");
       mesh = tsdf_->ExtractMesh();
-      if (o_.output.write_cloud) cloud = tsdf_->ExtractPointCloud();
     }
     summary_.mesh_vertices = mesh.vertices.size();
     summary_.mesh_triangles = mesh.triangles.size();
+    {
+      StageTimer::Scoped t(timer_, "io");
+      io::WritePly(out_ / "mesh.ply", mesh);
+    }
+    if (o_.output.write_cloud) {
+      io::Mesh cloud;
+      {
+        StageTimer::Scoped t(timer_, "mesh");
+        cloud = tsdf_->ExtractPointCloud();
+      }
+      StageTimer::Scoped t(timer_, "io");
+      io::WritePly(out_ / "cloud.ply", cloud);
+    }
     StageTimer::Scoped t(timer_, "io");
-    io::WritePly(out_ / "mesh.ply", mesh);
-    if (o_.output.write_cloud) io::WritePly(out_ / "cloud.ply", cloud);
     if (o_.map.preview_width > 0) {
       PreviewOptions preview;
       preview.width = o_.map.preview_width;
