@@ -426,18 +426,26 @@ InferSummary FrameLoop::Run() {
 
   // Map outputs.
   if (tsdf_) {
-    // The point cloud is extracted after the mesh is written, and each PLY is streamed: the map's
-    // outputs are never all in memory at once.
-    io::Mesh mesh;
+    // One output in memory at a time: the mesh is written and previewed and released before the
+    // point cloud is extracted, and each PLY is streamed.
     {
-      StageTimer::Scoped t(timer_, "mesh");
-      mesh = tsdf_->ExtractMesh();
-    }
-    summary_.mesh_vertices = mesh.vertices.size();
-    summary_.mesh_triangles = mesh.triangles.size();
-    {
+      io::Mesh mesh;
+      {
+        StageTimer::Scoped t(timer_, "mesh");
+        mesh = tsdf_->ExtractMesh();
+      }
+      summary_.mesh_vertices = mesh.vertices.size();
+      summary_.mesh_triangles = mesh.triangles.size();
       StageTimer::Scoped t(timer_, "io");
       io::WritePly(out_ / "mesh.ply", mesh);
+      if (o_.map.preview_width > 0) {
+        PreviewOptions preview;
+        preview.width = o_.map.preview_width;
+        io::WriteImage(out_ / "preview.png", RenderPreview(mesh, preview));
+      }
+      if (mesh.triangles.empty()) log::Warn("the map is empty: mesh.ply has no triangles");
+      log::Info("map: ", tsdf_->num_blocks(), " blocks, mesh ", mesh.vertices.size(),
+                " vertices, ", mesh.triangles.size(), " triangles");
     }
     if (o_.output.write_cloud) {
       io::Mesh cloud;
@@ -448,15 +456,6 @@ InferSummary FrameLoop::Run() {
       StageTimer::Scoped t(timer_, "io");
       io::WritePly(out_ / "cloud.ply", cloud);
     }
-    StageTimer::Scoped t(timer_, "io");
-    if (o_.map.preview_width > 0) {
-      PreviewOptions preview;
-      preview.width = o_.map.preview_width;
-      io::WriteImage(out_ / "preview.png", RenderPreview(mesh, preview));
-    }
-    if (mesh.triangles.empty()) log::Warn("the map is empty: mesh.ply has no triangles");
-    log::Info("map: ", tsdf_->num_blocks(), " blocks, mesh ", mesh.vertices.size(), " vertices, ",
-              mesh.triangles.size(), " triangles");
   }
 
   summary_.seconds = total.Seconds();
