@@ -212,9 +212,15 @@ Json RunTrainStage(StageContext& context) {
       ++step;
     };
     {
-      FlopCounter counter;  // one untimed step, counted
+      // One untimed step, counted on the direct convolutions: the counter observes
+      // aten::convolution, which the Winograd path does not call. The figure is the network's
+      // arithmetic; Winograd does fewer multiplications for it, so peak_fraction is the effective
+      // fraction (it can exceed what the direct algorithm could reach).
+      cyclevo::SetWinogradConvolutions(false);
+      FlopCounter counter;
       train_step();
       flops = static_cast<double>(counter.total());
+      cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
     }
     const PeakRssScope rss;
     const auto seconds = TimeCalls(std::max(0, o.warmup - 1), o.repeats, 1, train_step);
