@@ -12,5 +12,9 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_link_libraries(bodyslam_cyclevo PRIVATE ${OpenMP_CXX_LIBRARIES})
 # winograd_conv.cc asks oneDNN (Debian's libdnnl, the library LibTorch's CPU convolutions run on)
 # for its Winograd convolution primitives.
-find_package(dnnl CONFIG REQUIRED)
-target_link_libraries(bodyslam_cyclevo PRIVATE DNNL::dnnl)
+# Found by header and library, not through dnnl-config.cmake: that one requires OpenCL's
+# development files (Debian's build has a GPU runtime we do not use; dnnl.hpp does not need them).
+find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.hpp REQUIRED)
+find_library(DNNL_LIBRARY NAMES dnnl REQUIRED)
+target_include_directories(bodyslam_cyclevo SYSTEM PRIVATE ${DNNL_INCLUDE_DIR})
+target_link_libraries(bodyslam_cyclevo PRIVATE ${DNNL_LIBRARY})
