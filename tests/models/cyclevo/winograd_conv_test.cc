@@ -81,6 +81,20 @@ TEST(WinogradConv, OnlyTheWeightGradientWhenTheInputNeedsNone) {
   EXPECT_FALSE(x.grad().defined());
 }
 
+TEST(WinogradConv, TheSameShapeAtAnotherThreadCountGetsItsOwnPrimitives) {
+  if (!WinogradAvailable()) GTEST_SKIP() << "oneDNN has no Winograd kernels on this CPU";
+  WinogradScope on(true);
+  torch::manual_seed(7);
+  const int before = torch::get_num_threads();
+  const torch::Tensor x = torch::randn({4, 32, 20, 20}), w = torch::randn({32, 32, 3, 3}) * 0.1;
+  const torch::Tensor want = torch::conv2d(x, w, {}, 1, 1);
+  for (const int threads : {1, 2, 1}) {
+    torch::set_num_threads(threads);
+    EXPECT_LT(RelDiff(Conv3x3(x, w, torch::Tensor(), 1), want), 1e-5) << threads << " threads";
+  }
+  torch::set_num_threads(before);
+}
+
 TEST(WinogradConv, OtherShapesAndTheSwitchTakeConv2dExactly) {
   torch::manual_seed(5);
   // Padding 2 is not the networks' case: at::conv2d.

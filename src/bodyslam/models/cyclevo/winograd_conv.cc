@@ -1,5 +1,6 @@
 #include "bodyslam/models/cyclevo/winograd_conv.h"
 
+#include <ATen/Parallel.h>
 #include <oneapi/dnnl/dnnl.hpp>
 
 #include <atomic>
@@ -66,8 +67,12 @@ void Copy(const dnnl::reorder& reorder, memory from, memory to) {
 struct Shape {
   int64_t n, c, h, w, k, pad;
   bool bias;
+  // OpenMP threads the primitives are built for: oneDNN sizes their scratchpads and work split by
+  // it, so a plan is only reused at the same count (runtime.threads may differ between calls).
+  int threads;
   bool operator<(const Shape& o) const {
-    return std::tie(n, c, h, w, k, pad, bias) < std::tie(o.n, o.c, o.h, o.w, o.k, o.pad, o.bias);
+    return std::tie(n, c, h, w, k, pad, bias, threads) <
+           std::tie(o.n, o.c, o.h, o.w, o.k, o.pad, o.bias, o.threads);
   }
 };
 
@@ -328,7 +333,8 @@ bool WinogradConvolutionsEnabled() {
 void SetWinogradConvolutions(bool enabled) { g_enabled.store(enabled, std::memory_order_relaxed); }
 
 bool WinogradAvailable() {
-  static const bool available = GetPlan(Shape{1, 16, 8, 8, 16, 1, false}) != nullptr;
+  static const bool available =
+      GetPlan(Shape{1, 16, 8, 8, 16, 1, false, at::get_num_threads()}) != nullptr;
   return available;
 }
 
@@ -343,7 +349,7 @@ torch::Tensor Conv3x3(const torch::Tensor& x, const torch::Tensor& weight,
                        x.size(2) + 2 * padding >= 3 && x.size(3) + 2 * padding >= 3 &&
                        x.numel() > 0;
   Plan* plan = applies ? GetPlan(Shape{x.size(0), x.size(1), x.size(2), x.size(3), weight.size(0),
-                                       padding, bias.defined()})
+                                       padding, bias.defined(), at::get_num_threads()})
                        : nullptr;
   if (plan == nullptr) return torch::conv2d(x, weight, bias, 1, padding);
   const torch::Tensor xc = x.contiguous(), wc = weight.contiguous();
