@@ -70,6 +70,8 @@ struct Shape {
   // OpenMP threads the primitives are built for: oneDNN sizes their scratchpads and work split by
   // it, so a plan is only reused at the same count (runtime.threads may differ between calls).
   int threads;
+  int64_t out_h() const { return h + 2 * pad - 2; }
+  int64_t out_w() const { return w + 2 * pad - 2; }
   bool operator<(const Shape& o) const {
     return std::tie(n, c, h, w, k, pad, bias, threads) <
            std::tie(o.n, o.c, o.h, o.w, o.k, o.pad, o.bias, o.threads);
@@ -100,21 +102,29 @@ struct Plan {
 
 memory::dims Dims4(int64_t a, int64_t b, int64_t c, int64_t d) { return {a, b, c, d}; }
 
+// Input, weight and output descriptors with the layouts left to oneDNN (tag::any).
+struct AnyDescs {
+  memory::desc x, w, y;
+  memory::dims stride{1, 1}, pad;
+};
+
+AnyDescs Any(const Shape& s) {
+  return {memory::desc(Dims4(s.n, s.c, s.h, s.w), dt::f32, tag::any),
+          memory::desc(Dims4(s.k, s.c, 3, 3), dt::f32, tag::any),
+          memory::desc(Dims4(s.n, s.k, s.out_h(), s.out_w()), dt::f32, tag::any),
+          {1, 1},
+          {s.pad, s.pad}};
+}
+
 dnnl::convolution_forward::desc ForwardDesc(const Shape& s) {
-  const int64_t ho = s.h + 2 * s.pad - 2, wo = s.w + 2 * s.pad - 2;
-  const memory::desc x(Dims4(s.n, s.c, s.h, s.w), dt::f32, tag::any);
-  const memory::desc w(Dims4(s.k, s.c, 3, 3), dt::f32, tag::any);
-  const memory::desc y(Dims4(s.n, s.k, ho, wo), dt::f32, tag::any);
-  const memory::dims stride{1, 1}, pad{s.pad, s.pad};
+  const AnyDescs d = Any(s);
+  const auto prop = dnnl::prop_kind::forward_training;
+  const auto alg = dnnl::algorithm::convolution_winograd;
   if (s.bias) {
     const memory::desc b({s.k}, dt::f32, tag::x);
-    return dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training,
-                                           dnnl::algorithm::convolution_winograd, x, w, b, y,
-                                           stride, pad, pad);
+    return dnnl::convolution_forward::desc(prop, alg, d.x, d.w, b, d.y, d.stride, d.pad, d.pad);
   }
-  return dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training,
-                                         dnnl::algorithm::convolution_winograd, x, w, y, stride,
-                                         pad, pad);
+  return dnnl::convolution_forward::desc(prop, alg, d.x, d.w, d.y, d.stride, d.pad, d.pad);
 }
 
 // nullptr: oneDNN has no Winograd kernel for this shape on this CPU (e.g. channels that are not a
@@ -131,11 +141,10 @@ Plan* GetPlan(const Shape& s) {
     auto p = std::make_unique<Plan>(s, ForwardDesc(s));
     p->fwd_pd = dnnl::convolution_forward::primitive_desc(p->fwd_desc, UserScratchpad(), Engine());
     p->fwd = dnnl::convolution_forward(p->fwd_pd);
-    const int64_t ho = s.h + 2 * s.pad - 2, wo = s.w + 2 * s.pad - 2;
     p->x_plain = memory::desc(Dims4(s.n, s.c, s.h, s.w), dt::f32, tag::nchw);
     p->w_plain = memory::desc(Dims4(s.k, s.c, 3, 3), dt::f32, tag::oihw);
     p->b_plain = memory::desc({s.k}, dt::f32, tag::x);
-    p->y_plain = memory::desc(Dims4(s.n, s.k, ho, wo), dt::f32, tag::nchw);
+    p->y_plain = memory::desc(Dims4(s.n, s.k, s.out_h(), s.out_w()), dt::f32, tag::nchw);
     p->x_in = Reorder(p->x_plain, p->fwd_pd.src_desc());
     p->w_in = Reorder(p->w_plain, p->fwd_pd.weights_desc());
     p->y_out = Reorder(p->fwd_pd.dst_desc(), p->y_plain);
@@ -152,19 +161,17 @@ Plan* GetPlan(const Shape& s) {
 void EnsureBackward(Plan& p) {
   std::call_once(p.backward_once, [&p] {
     const Shape& s = p.shape;
-    const int64_t ho = s.h + 2 * s.pad - 2, wo = s.w + 2 * s.pad - 2;
-    const memory::desc x(Dims4(s.n, s.c, s.h, s.w), dt::f32, tag::any);
-    const memory::desc w(Dims4(s.k, s.c, 3, 3), dt::f32, tag::any);
-    const memory::desc y(Dims4(s.n, s.k, ho, wo), dt::f32, tag::any);
-    const memory::dims stride{1, 1}, pad{s.pad, s.pad};
+    const AnyDescs d = Any(s);
     const auto alg = dnnl::algorithm::convolution_winograd;
     p.bd_pd = dnnl::convolution_backward_data::primitive_desc(
-        dnnl::convolution_backward_data::desc(alg, x, w, y, stride, pad, pad), UserScratchpad(),
-        Engine(), p.fwd_pd);
+        dnnl::convolution_backward_data::desc(alg, d.x, d.w, d.y, d.stride, d.pad, d.pad),
+        UserScratchpad(), Engine(), p.fwd_pd);
     p.bd = dnnl::convolution_backward_data(p.bd_pd);
     const auto bw_desc =
-        s.bias ? dnnl::convolution_backward_weights::desc(alg, x, w, p.b_plain, y, stride, pad, pad)
-               : dnnl::convolution_backward_weights::desc(alg, x, w, y, stride, pad, pad);
+        s.bias ? dnnl::convolution_backward_weights::desc(alg, d.x, d.w, p.b_plain, d.y, d.stride,
+                                                          d.pad, d.pad)
+               : dnnl::convolution_backward_weights::desc(alg, d.x, d.w, d.y, d.stride, d.pad,
+                                                          d.pad);
     p.bw_pd = dnnl::convolution_backward_weights::primitive_desc(bw_desc, UserScratchpad(),
                                                                  Engine(), p.fwd_pd);
     p.bw = dnnl::convolution_backward_weights(p.bw_pd);
@@ -233,7 +240,7 @@ Forwarded RunForward(Plan& p, const torch::Tensor& x, const torch::Tensor& w,
                                        {DNNL_ARG_SCRATCHPAD, Scratchpad(p.fwd_pd.scratchpad_desc())}};
   if (s.bias) args.emplace(DNNL_ARG_BIAS, Mem(p.b_plain, b));
   p.fwd.execute(stream, args);
-  out.y = torch::empty({s.n, s.k, s.h + 2 * s.pad - 2, s.w + 2 * s.pad - 2}, x.options());
+  out.y = torch::empty({s.n, s.k, s.out_h(), s.out_w()}, x.options());
   Copy(p.y_out, ybm, Mem(p.y_plain, out.y));
   stream.wait();
   return out;
