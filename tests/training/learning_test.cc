@@ -2,7 +2,6 @@
 // sequence, scored on another it never saw, against the trivial baseline that repeats the first
 // ground-truth step (issue #4's acceptance; checkpoints/README.md has the longer runs).
 #include <torch/torch.h>
-
 #include <unistd.h>
 
 #include "bodyslam/models/posenet/pose_network.h"
@@ -78,7 +77,8 @@ TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
   std::vector<std::string> lines;
   const ValidationScore net =
       ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
-  const ValidationSet set({val}, models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
+  const ValidationSet set({val},
+                          models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
   const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
   for (const auto& line : lines) std::printf("%s\n", line.c_str());
   // The acceptance point (issue #4) is the ATE. The RTE is only close to the baseline's: float
@@ -87,6 +87,79 @@ TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
   // mm), so it is held to "not more than 5 % worse", not to "better".
   EXPECT_LT(net.ate, first_step.ate);
   EXPECT_LT(net.rte, 1.05 * first_step.rte);
+}
+
+// The view-synthesis preset (configs/cyclevo_vs.yaml's objective) at test size: sequences with
+// strong rotation (sim.wobble_deg 20, period 20: 2-6 degrees per frame), 80x64 at fx 45, crop 48.
+fs::path RenderRotating(const fs::path& dir, int64_t seed, int frames) {
+  sim::SynthOptions o;
+  o.frames = frames;
+  o.width = 80;
+  o.height = 64;
+  o.fx = o.fy = 45;
+  o.seed = seed;
+  o.wobble_deg = 20;
+  o.wobble_period = 20;
+  o.gain_drift = 0.2;
+  sim::RenderSynthetic(o, dir);
+  return dir;
+}
+
+CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path& val) {
+  CycleVoTrainConfig c;
+  c.data.train = {train};
+  c.data.val = {val};
+  c.data.crop = 48;
+  c.data.depth = "sequence";
+  c.data.augment = true;
+  c.data.workers = 1;
+  c.model.encoder_widths = {16, 32, 64};
+  c.model.pose_conv_width = 64;
+  c.model.pose_hidden = 64;
+  c.model.translate = "depth";
+  c.model.translation_unit_m = 0.01;
+  c.loss.lambda1 = 0;
+  c.loss.lambda2 = 0;
+  c.loss.adversarial_weight = 0;
+  c.loss.photometric_weight = 1;
+  c.train.batch_size = 4;
+  c.train.steps = 400;
+  c.train.seed = 0;
+  c.train.lr = 1e-4;
+  c.train.beta1 = 0.9;
+  c.train.sample_every = 0;
+  c.train.checkpoint_every = 400;
+  c.train.val_every = 0;
+  c.runtime.threads = 1;
+  c.runtime.log_level = "warning";
+  return c;
+}
+
+// Fails if rotation stops being learned: the rotation error of the chained network poses on an
+// unseen rotating sequence must be well below that of predicting no rotation at all (the
+// straight-line baseline has none), which is what the previous objectives scored (RRE within
+// 3 % of no rotation, issue #16).
+TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
+  torch::manual_seed(0);
+  const fs::path dir = bodyslam::testing::TempDir();
+  const fs::path train = RenderRotating(dir / "train", 301, 160);
+  const fs::path val = RenderRotating(dir / "val", 302, 80);
+  const CycleVoTrainConfig config = TinyViewSynthesisConfig(train, val);
+  TrainRequest request;
+  request.run_dir = dir / "run";
+  const TrainSummary summary = TrainCycleVo(config, request);
+  ASSERT_EQ(summary.final_step, config.train.steps);
+
+  std::vector<std::string> lines;
+  const ValidationScore net =
+      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
+  const ValidationSet set({val},
+                          models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
+  const ValidationScore no_rotation = set.ScoreBaseline("straight_line", &lines);
+  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
+  for (const auto& line : lines) std::printf("%s\n", line.c_str());
+  EXPECT_LT(net.rre_deg, 0.5 * no_rotation.rre_deg);
+  EXPECT_LT(net.ate, 0.5 * first_step.ate);
 }
 
 }  // namespace

@@ -1,9 +1,8 @@
 #include "bodyslam/training/pair_dataset.h"
 
 #include <fstream>
-#include <set>
-
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 
 #include "bodyslam/io/sequence.h"
 #include "bodyslam/io/video.h"
@@ -105,7 +104,8 @@ TEST(PairLoader, DeterministicAndResumable) {
       EXPECT_EQ(batch.step, s);
       EXPECT_EQ(batch.epoch, s / 6);
       for (int k = 0; k < 4; ++k)
-        EXPECT_EQ(FrameOf(batch.prev.data() + k * 32 * 32 * 3), dataset.pair(batch.pair_ids[k]).prev);
+        EXPECT_EQ(FrameOf(batch.prev.data() + k * 32 * 32 * 3),
+                  dataset.pair(batch.pair_ids[k]).prev);
       full.push_back(batch.pair_ids);
     }
   }
@@ -175,6 +175,98 @@ TEST(PairLoader, AugmentationIsSeededAndSharedByThePair) {
     differs = a1 != a2;
   }
   EXPECT_TRUE(differs);
+}
+
+}  // namespace
+}  // namespace bodyslam::training
+
+namespace bodyslam::training {
+namespace {
+
+// Frames whose depth is 0.01 * (1 + x + 100 * frame) at column x (a ramp that tells the frame and
+// the column), 0 in the first column (no depth), at 80x60 with an off-centre principal point.
+fs::path MakeDepthSequence(const fs::path& dir, int frames) {
+  io::Intrinsics intr;
+  intr.width = 80;
+  intr.height = 60;
+  intr.fx = 60;
+  intr.fy = 55;
+  intr.cx = 41.0;
+  intr.cy = 28.0;
+  intr.depth_unit_m = 1e-5;
+  io::SequenceWriter writer(dir, intr);
+  for (int i = 0; i < frames; ++i) {
+    cv::Mat bgr(60, 80, CV_8UC3, cv::Scalar(10, i, 200));
+    cv::Mat depth(60, 80, CV_32FC1);
+    for (int y = 0; y < 60; ++y)
+      for (int x = 0; x < 80; ++x)
+        depth.at<float>(y, x) = x == 0 ? 0.f : 0.01f * (1 + x + 100 * i) / 100.f;
+    writer.Add(bgr, depth, i / 30.0, std::nullopt);
+  }
+  writer.Finish();
+  return dir;
+}
+
+TEST(PairDataset, DepthAndIntrinsicsOfTheCrops) {
+  const fs::path seq = MakeDepthSequence(testing::TempDir() / "seq", 4);
+  DataOptions o = Small();
+  o.depth = "sequence";
+  o.crop = 40;
+  o.resize_shorter = 0;
+  PairDataset dataset({seq}, o);
+  std::vector<uint8_t> a(40 * 40 * 3), b(40 * 40 * 3);
+  std::vector<float> da(40 * 40), db(40 * 40), k(4);
+  dataset.Load(1, 0, a.data(), b.data(), {da.data(), db.data(), k.data()});
+  // The crop starts at x 20, y 10: the principal point shifts by that, the focal lengths stay.
+  EXPECT_FLOAT_EQ(k[0], 60.f);
+  EXPECT_FLOAT_EQ(k[1], 55.f);
+  EXPECT_FLOAT_EQ(k[2], 21.f);
+  EXPECT_FLOAT_EQ(k[3], 18.f);
+  // Depth of frame 1 (prev) and 2 (cur) at crop column 3 = frame column 23 (1e-5 m PNG units).
+  EXPECT_NEAR(da[5 * 40 + 3], 0.01 * (24 + 100) / 100.0, 2e-5);
+  EXPECT_NEAR(db[5 * 40 + 3], 0.01 * (24 + 200) / 100.0, 2e-5);
+
+  // Resized to half (shorter side 30): fx, fy halve, c -> (c + 0.5) / 2 - 0.5 - offset, and the
+  // depth is the area average of 2x2 pixels (column 0 has none: its block has no depth).
+  o.resize_shorter = 30;
+  o.crop = 30;
+  PairDataset half({seq}, o);
+  std::vector<float> hda(30 * 30), hdb(30 * 30), hk(4);
+  std::vector<uint8_t> ha(30 * 30 * 3), hb(30 * 30 * 3);
+  half.Load(0, 0, ha.data(), hb.data(), {hda.data(), hdb.data(), hk.data()});
+  EXPECT_FLOAT_EQ(hk[0], 30.f);
+  EXPECT_FLOAT_EQ(hk[1], 27.5f);
+  EXPECT_FLOAT_EQ(hk[2], (41.0f + 0.5f) / 2 - 0.5f - 5);  // 40x30 frame, crop at x 5
+  EXPECT_FLOAT_EQ(hk[3], (28.0f + 0.5f) / 2 - 0.5f);
+  // Crop column 1 = resized column 6 = frame columns 12 and 13.
+  EXPECT_NEAR(hda[4 * 30 + 1], 0.01 * (12.5 + 1) / 100.0, 2e-5);
+
+  // A flip mirrors the depth and the principal point with the frames.
+  o.resize_shorter = 0;
+  o.crop = 40;
+  o.augment = true;
+  PairDataset flipped({seq}, o);
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    flipped.Load(1, seed, a.data(), b.data(), {da.data(), db.data(), k.data()});
+    if (k[2] == 21.f) continue;  // not flipped with this seed
+    EXPECT_FLOAT_EQ(k[2], 39.f - 21.f);
+    EXPECT_NEAR(da[5 * 40 + 36], 0.01 * (24 + 100) / 100.0, 2e-5);  // column 3 mirrored
+    return;
+  }
+  ADD_FAILURE() << "no seed of 8 flipped the pair";
+}
+
+TEST(PairDataset, DepthWithoutDepthMapsIsAConfigError) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 4);
+  DataOptions o = Small();
+  o.depth = "sequence";
+  try {
+    PairDataset dataset({seq}, o);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "data.depth");
+    EXPECT_NE(std::string(e.what()).find("depth/"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -18,6 +18,7 @@ struct CameraState {
   double s = 0;     // arc length of the centreline point the camera flies past
   double time = 0;  // seconds (frame / fps): the wall's deformation phase
   geometry::Pose3 scene_from_cam = geometry::Pose3::Identity();  // OpenCV camera axes
+  double gain = 1.0;  // light gain of the frame (SynthOptions::gain_*)
 };
 
 // One camera per frame: on (or offset from) the centreline at s0 + k * speed, looking along the

@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
+#include <sstream>
 #include <vector>
 
 #include "bodyslam/core/error.h"
@@ -76,6 +78,12 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
           "Shading-only micro relief of the mucosa (0..1; breaks highlights into glints).");
   v.Field("vignetting", vignetting, "Brightness lost in the image corners (0..1).");
   v.Field("noise_sigma", noise_sigma, "Gaussian sensor noise, fraction of full scale.");
+  v.Field("gain_drift", gain_drift,
+          "Slow light-gain drift: the gain varies as exp(+-gain_drift) (0 = constant light).");
+  v.Field("gain_period", gain_period, "Typical period of the gain drift, frames.");
+  v.Field("gain_jumps", gain_jumps,
+          "Auto-exposure-like jumps of the light gain (each a factor exp(+-gain_jump), 3 frames).");
+  v.Field("gain_jump", gain_jump, "Log size of each gain jump.");
   v.Field("gamma", gamma, "Display gamma of the 8-bit images.");
   v.Field("max_depth", max_depth,
           "Rays stop at this z-depth, m; beyond it depth is 0 (invalid) and the pixel black.");
@@ -135,6 +143,10 @@ void SynthOptions::Check() const {
   CheckOption(vignetting >= 0 && vignetting <= 1, "vignetting", "must be in [0, 1]");
   CheckOption(noise_sigma >= 0 && noise_sigma <= 0.5, "noise_sigma", "must be in [0, 0.5]");
   CheckOption(gamma > 0, "gamma", "must be > 0");
+  CheckOption(gain_drift >= 0 && gain_drift <= 1.5, "gain_drift", "must be in [0, 1.5]");
+  CheckOption(gain_period > 0, "gain_period", "must be > 0 frames");
+  CheckOption(gain_jumps >= 0 && gain_jumps <= 100, "gain_jumps", "must be in [0, 100]");
+  CheckOption(gain_jump >= 0 && gain_jump <= 1.5, "gain_jump", "must be in [0, 1.5]");
   CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
   CheckOption(max_depth > 0, "max_depth", "must be > 0");
   CheckOption(max_depth <= 65535 * depth_unit_m, "max_depth",
@@ -235,6 +247,21 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
       throw Error(Str("sim: the camera of frame ", k,
                       " would be (nearly) outside the lumen; lower sim.camera_offset or "
                       "sim.fold_amplitude"));
+    }
+  }
+  // The light gain, drawn after everything above so that the defaults render as before.
+  if (o.gain_drift > 0) {
+    const auto gain_waves = make_waves(3, o.gain_period);
+    for (int k = 0; k < o.frames; ++k) cams[k].gain = std::exp(o.gain_drift * eval(gain_waves, k));
+  }
+  if (o.gain_jumps > 0 && o.frames > 4) {
+    SplitMix64 jump_rng(MixSeed(static_cast<uint64_t>(o.seed), 7));
+    constexpr int kRamp = 3;  // frames over which a jump takes effect
+    for (int j = 0; j < o.gain_jumps; ++j) {
+      const int at = static_cast<int>(jump_rng.Uniform(1, o.frames - kRamp));
+      const double size = (jump_rng.Uniform(0, 1) < 0.5 ? -1 : 1) * o.gain_jump;
+      for (int k = at; k < o.frames; ++k)
+        cams[k].gain *= std::exp(size * std::min(1.0, (k - at + 1) / static_cast<double>(kRamp)));
     }
   }
   return cams;
@@ -393,7 +420,7 @@ RenderedFrame RenderFrame(const TubeScene& scene, const SynthOptions& o, const C
           // A soft shoulder reaching white at kWhitePoint (saturated highlights as in real
           // endoscopy), then display gamma and noise.
           const double exposed =
-              std::min(1.0, (1.0 - std::exp(-rp[u][c] * vignette)) * shoulder_scale);
+              std::min(1.0, (1.0 - std::exp(-rp[u][c] * vignette * cam.gain)) * shoulder_scale);
           const double y =
               std::clamp(std::pow(exposed, inv_gamma) + o.noise_sigma * rng.Gaussian(), 0.0, 1.0);
           px[u][2 - c] = static_cast<uint8_t>(std::lround(255.0 * y));  // BGR
@@ -527,6 +554,14 @@ SynthSummary RenderSynthetic(const SynthOptions& options, const std::filesystem:
   if (!(s_hi > s_lo)) {  // nothing hit at all (e.g. a tiny max_depth): mesh around the path
     s_lo = cams.front().s;
     s_hi = cams.back().s;
+  }
+  {
+    // The per-frame light gain, in colon_eval's format.
+    std::ostringstream gains;
+    gains << "# index timestamp gain\n";
+    for (int k = 0; k < o.frames; ++k)
+      gains << k << " " << k / o.fps << " " << std::setprecision(9) << cams[k].gain << "\n";
+    WriteFileAtomic(out / "light_gain.txt", gains.str());
   }
   const io::Mesh mesh = BuildMesh(scene, o, s_lo, s_hi, world_from_scene);
   io::WritePly(out / "mesh.ply", mesh);

@@ -76,7 +76,15 @@ struct SynthOptions {
   double bump_strength = 0.7;      // shading-only micro relief (breaks highlights into glints)
   double vignetting = 0.5;         // brightness lost in the image corners (0..1)
   double noise_sigma = 0.006;      // Gaussian sensor noise, fraction of full scale
-  double gamma = 2.2;              // display gamma
+  // Per-frame light gain (auto-exposure, the light's output), a factor on the exposure written to
+  // light_gain.txt: gain_k = exp(gain_drift * slow_k) * prod of the jumps before k. slow_k is a
+  // seeded sum of sines in [-1, 1] with period gain_period frames; each of gain_jumps jumps
+  // multiplies the gain by exp(+-gain_jump) (sign and frame seeded), ramped over 3 frames.
+  double gain_drift = 0.0;
+  double gain_period = 80.0;
+  int gain_jumps = 0;
+  double gain_jump = 0.3;
+  double gamma = 2.2;  // display gamma
 
   // --- Outputs ---
   double max_depth = 0.3;          // rays stop here; no surface within it = depth 0, black

@@ -4,7 +4,8 @@ bodyslam_add_library(training_data
   DEPS bodyslam::io bodyslam::posenet_input bodyslam::core ${OpenCV_LIBS} Threads::Threads)
 bodyslam_add_library(training
   SOURCES train_options.cc trainer.cc train_step.cc image_pool.cc validation.cc ablation.cc distributed.cc
-  DEPS bodyslam::training_data bodyslam::posenet bodyslam::cyclevo bodyslam::eval TORCH)
+  DEPS bodyslam::training_data bodyslam::posenet bodyslam::cyclevo bodyslam::eval
+       bodyslam::source_commit yaml-cpp TORCH)
 # Distributed training uses LibTorch's c10d (ProcessGroupGloo, TCPStore); its Gloo headers come
 # from Debian's libgloo-dev, the library libtorch_cpu itself links (libgloo.so.0).
 find_path(BODYSLAM_GLOO_INCLUDE gloo/algorithm.h)

@@ -33,6 +33,11 @@ struct DataOptions {
   // A frame that cannot be read: `fail` stops with the frame's file, `skip` logs it, uses the
   // next pair instead and records it in the run's skipped_frames.txt.
   std::string bad_frames = "fail";
+  // Depth of the training frames, for model.translate: depth (view synthesis). `none`: no
+  // depth is loaded. `sequence`: each source's own depth/ maps (synthetic data, or RGB-D
+  // sequences), brought to the crop like the frames (area resize, pixels without depth stay 0).
+  // For a plain video, write the depth maps of a depth network into the sequence first.
+  std::string depth = "none";
 
   void Visit(OptionVisitor& v) {
     v.Field("train", train, "Training sources: sequence folders or video files (any mix).");
@@ -41,12 +46,16 @@ struct DataOptions {
     v.Field("resize_shorter", resize_shorter,
             "Resize the shorter side to this before cropping (0 = crop the original frame).");
     v.Field("step", step, "Pair step: frame i with frame i + step.");
-    v.Field("augment", augment, "Random flip and brightness/contrast jitter (same for both frames).");
+    v.Field("augment", augment,
+            "Random flip and brightness/contrast jitter (same for both frames).");
     v.Field("workers", workers, "Background decode/crop threads (0 = in the training thread).");
     v.Field("prefetch", prefetch, "Batches prepared ahead.");
     v.Field("cache_mb", cache_mb, "MiB of cropped frames cached after first decode (0 = none).");
     v.Choice("bad_frames", bad_frames, {"fail", "skip"},
              "Unreadable frame: fail naming it, or skip it and record it.");
+    v.Choice("depth", depth, {"none", "sequence"},
+             "Depth of the training frames for model.translate: depth: none, or each source's "
+             "depth/ maps.");
   }
   void Check() const {
     CheckOption(crop >= 8, "crop", Str("must be >= 8, got ", crop));

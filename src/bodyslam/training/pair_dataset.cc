@@ -7,10 +7,9 @@
 #include <map>
 #include <mutex>
 #include <numeric>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <thread>
-
-#include <opencv2/imgproc.hpp>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
@@ -28,8 +27,12 @@ struct PairDataset::Impl {
   std::mutex pool_mutex;
   std::vector<std::unique_ptr<ReaderSet>> pool;
 
+  struct CachedFrame {
+    std::vector<uint8_t> rgb;
+    std::vector<float> depth;  // empty unless data.depth: sequence
+  };
   std::mutex cache_mutex;
-  std::map<std::pair<int, int>, std::vector<uint8_t>> cache;
+  std::map<std::pair<int, int>, CachedFrame> cache;
   size_t cache_bytes = 0, cache_budget = 0;
 
   std::mutex skipped_mutex;
@@ -66,8 +69,18 @@ PairDataset::PairDataset(const std::vector<fs::path>& sources, const DataOptions
                         Str("crop ", options.crop, " is larger than the frames of '",
                             sources_[s].string(), "' (", size.width, "x", size.height,
                             options.resize_shorter > 0 ? " after resize_shorter" : "", ")"));
+    if (options.depth == "sequence" && !sequence->has_depth())
+      throw ConfigError(
+          "data.depth",
+          Str("'", sources_[s].string(), "' has no depth/ maps (data.depth: sequence reads them)"));
+    const models::CropIntrinsics k =
+        models::CropFrameIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.cx, intr.cy,
+                                    {options.crop, options.resize_shorter});
+    crop_intrinsics_.push_back({static_cast<float>(k.fx), static_cast<float>(k.fy),
+                                static_cast<float>(k.cx), static_cast<float>(k.cy)});
     const int n = static_cast<int>(sequence->size());
-    for (int i = 0; i + options.step < n; ++i) pairs_.push_back({static_cast<int>(s), i, i + options.step});
+    for (int i = 0; i + options.step < n; ++i)
+      pairs_.push_back({static_cast<int>(s), i, i + options.step});
     (*readers)[s] = std::move(sequence);
   }
   impl_->Return(std::move(readers));
@@ -92,7 +105,15 @@ void PrepareFrame(io::Sequence& sequence, int frame, const DataOptions& o, uint8
                     " is smaller than data.crop ", o.crop));
 }
 
-void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b) {
+void PrepareDepth(io::Sequence& sequence, int frame, const DataOptions& o, float* out) {
+  if (!models::CropDepth(sequence.Depth(static_cast<size_t>(frame)), {o.crop, o.resize_shorter},
+                         out))
+    throw Error(
+        Str(sequence.FrameName(frame), ": its depth map is smaller than data.crop ", o.crop));
+}
+
+// Random flip (frames, depth and principal point together) and a brightness/contrast jitter.
+void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b, const PairGeometry& geometry) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> contrast(0.9f, 1.1f), brightness(-20.f, 20.f);
   const bool flip = (rng() & 1u) != 0;
@@ -105,12 +126,22 @@ void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b) {
     if (flip) cv::flip(m, m, 1);
     for (size_t k = 0; k < static_cast<size_t>(crop) * crop * 3; ++k) img[k] = lut[img[k]];
   }
+  if (flip && geometry.intrinsics) {
+    for (float* depth : {geometry.prev_depth, geometry.cur_depth}) {
+      cv::Mat m(crop, crop, CV_32FC1, depth);
+      cv::flip(m, m, 1);
+    }
+    geometry.intrinsics[2] = static_cast<float>(crop - 1) - geometry.intrinsics[2];
+  }
 }
 
 }  // namespace
 
-void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb) const {
+void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb,
+                       const PairGeometry& geometry) const {
   const size_t frame_bytes = static_cast<size_t>(options_.crop) * options_.crop * 3;
+  const size_t depth_count = static_cast<size_t>(options_.crop) * options_.crop;
+  const bool with_depth = loads_depth() && geometry.intrinsics != nullptr;
   auto readers = impl_->Borrow(sources_.size());
   struct ReturnGuard {
     Impl* impl;
@@ -118,23 +149,28 @@ void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* 
     ~ReturnGuard() { impl->Return(std::move(*set)); }
   } guard{impl_.get(), &readers};
 
-  auto fetch = [&](int source, int frame, uint8_t* out) {
+  // Frame (and, with depth, its depth crop) from the cache or decoded and cached.
+  auto fetch = [&](int source, int frame, uint8_t* out, float* depth_out) {
     {
       std::lock_guard<std::mutex> lock(impl_->cache_mutex);
       auto it = impl_->cache.find({source, frame});
-      if (it != impl_->cache.end()) {
-        std::memcpy(out, it->second.data(), frame_bytes);
+      if (it != impl_->cache.end() && (!depth_out || !it->second.depth.empty())) {
+        std::memcpy(out, it->second.rgb.data(), frame_bytes);
+        if (depth_out) std::memcpy(depth_out, it->second.depth.data(), depth_count * sizeof(float));
         return;
       }
     }
     auto& reader = (*readers)[source];
     if (!reader) reader = std::make_unique<io::Sequence>(io::Sequence::Open(sources_[source]));
     PrepareFrame(*reader, frame, options_, out);
+    if (depth_out) PrepareDepth(*reader, frame, options_, depth_out);
+    const size_t bytes = frame_bytes + (depth_out ? depth_count * sizeof(float) : 0);
     std::lock_guard<std::mutex> lock(impl_->cache_mutex);
-    if (impl_->cache_bytes + frame_bytes <= impl_->cache_budget &&
-        !impl_->cache.count({source, frame})) {
-      impl_->cache.emplace(std::make_pair(source, frame), std::vector<uint8_t>(out, out + frame_bytes));
-      impl_->cache_bytes += frame_bytes;
+    if (impl_->cache_bytes + bytes <= impl_->cache_budget && !impl_->cache.count({source, frame})) {
+      Impl::CachedFrame cached{std::vector<uint8_t>(out, out + frame_bytes), {}};
+      if (depth_out) cached.depth.assign(depth_out, depth_out + depth_count);
+      impl_->cache.emplace(std::make_pair(source, frame), std::move(cached));
+      impl_->cache_bytes += bytes;
     }
   };
 
@@ -143,9 +179,13 @@ void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* 
   for (size_t a = 0; a < attempts; ++a) {
     const PairRef& p = pairs_[(i + a) % pairs_.size()];
     try {
-      fetch(p.source, p.prev, prev_rgb);
-      fetch(p.source, p.cur, cur_rgb);
-      if (options_.augment) Augment(aug_seed, options_.crop, prev_rgb, cur_rgb);
+      fetch(p.source, p.prev, prev_rgb, with_depth ? geometry.prev_depth : nullptr);
+      fetch(p.source, p.cur, cur_rgb, with_depth ? geometry.cur_depth : nullptr);
+      if (with_depth)
+        std::copy(crop_intrinsics_[p.source].begin(), crop_intrinsics_[p.source].end(),
+                  geometry.intrinsics);
+      if (options_.augment)
+        Augment(aug_seed, options_.crop, prev_rgb, cur_rgb, with_depth ? geometry : PairGeometry{});
       return;
     } catch (const Error& e) {
       if (options_.bad_frames != "skip") throw;
@@ -180,8 +220,8 @@ struct PairLoader::Impl {
 
   std::mutex mutex;
   std::condition_variable cv;
-  int64_t next_claim;     // next step a worker may start
-  int64_t next_consume;   // step Next() returns next
+  int64_t next_claim;    // next step a worker may start
+  int64_t next_consume;  // step Next() returns next
   std::map<int64_t, PairBatch> ready;
   std::exception_ptr error;
   bool stop = false;
@@ -192,7 +232,12 @@ struct PairLoader::Impl {
   std::shared_ptr<const std::vector<int64_t>> order;
 
   Impl(const PairDataset& d, int b, uint64_t s, int64_t start, int r, int w)
-      : dataset(d), batch_size(b), rank(r), world_size(w), seed(s), next_claim(start),
+      : dataset(d),
+        batch_size(b),
+        rank(r),
+        world_size(w),
+        seed(s),
+        next_claim(start),
         next_consume(start) {
     batches_per_epoch = static_cast<int64_t>(d.size()) / (static_cast<int64_t>(b) * w);
   }
@@ -217,13 +262,24 @@ struct PairLoader::Impl {
     const size_t frame_bytes = static_cast<size_t>(crop) * crop * 3;
     batch.prev.resize(frame_bytes * batch_size);
     batch.cur.resize(frame_bytes * batch_size);
+    const size_t depth_count = static_cast<size_t>(crop) * crop;
+    if (dataset.loads_depth()) {
+      batch.prev_depth.resize(depth_count * batch_size);
+      batch.cur_depth.resize(depth_count * batch_size);
+      batch.intrinsics.resize(4 * static_cast<size_t>(batch_size));
+    }
     const auto epoch_order = Order(batch.epoch);
     for (int k = 0; k < batch_size; ++k) {
       const int64_t slot = (in_epoch * world_size + rank) * batch_size + k;
       const int64_t pair = (*epoch_order)[static_cast<size_t>(slot)];
       batch.pair_ids.push_back(pair);
+      PairGeometry geometry;
+      if (batch.has_depth())
+        geometry = {batch.prev_depth.data() + k * depth_count,
+                    batch.cur_depth.data() + k * depth_count, batch.intrinsics.data() + 4 * k};
       dataset.Load(static_cast<size_t>(pair), MixSeed(seed, batch.epoch, pair),
-                   batch.prev.data() + k * frame_bytes, batch.cur.data() + k * frame_bytes);
+                   batch.prev.data() + k * frame_bytes, batch.cur.data() + k * frame_bytes,
+                   geometry);
     }
     return batch;
   }

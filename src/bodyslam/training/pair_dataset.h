@@ -8,6 +8,7 @@
 // batches an uninterrupted run would have seen, whatever the number of worker threads.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -19,12 +20,24 @@
 namespace bodyslam::training {
 
 // One batch: `prev` and `cur` hold batch_size crops each, RGB uint8, row-major N x H x W x 3.
+// With data.depth: sequence also the crops' z-depth (metres, 0 = none, N x H x W) and their
+// intrinsics (fx, fy, cx, cy per sample, in crop pixels); empty otherwise.
 struct PairBatch {
   int64_t step = 0;
   int64_t epoch = 0;
   int batch_size = 0, height = 0, width = 0;
   std::vector<uint8_t> prev, cur;
+  std::vector<float> prev_depth, cur_depth;
+  std::vector<float> intrinsics;
   std::vector<int64_t> pair_ids;  // dataset pair index of each sample
+  bool has_depth() const { return !prev_depth.empty(); }
+};
+
+// Where Load writes a pair's depth and intrinsics (data.depth: sequence).
+struct PairGeometry {
+  float* prev_depth = nullptr;  // crop * crop floats each
+  float* cur_depth = nullptr;
+  float* intrinsics = nullptr;  // 4 floats: fx, fy, cx, cy of the crops
 };
 
 class PairDataset {
@@ -47,7 +60,14 @@ class PairDataset {
 
   // Loads pair `i` into two crop x crop x 3 RGB buffers, augmented with `aug_seed` when enabled.
   // Thread-safe (each thread reads through its own frame readers). Throws Error naming the frame.
-  void Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb) const;
+  void Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb) const {
+    Load(i, aug_seed, prev_rgb, cur_rgb, PairGeometry{});
+  }
+  // The same, and with data.depth: sequence the depth and intrinsics into `geometry` (flipped
+  // with the frames when augmented). Error naming the frame when its depth cannot be read.
+  void Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb,
+            const PairGeometry& geometry) const;
+  bool loads_depth() const { return options_.depth == "sequence"; }
 
   // Frames skipped under `bad_frames: skip` so far, as "source: frame" lines.
   std::vector<std::string> skipped() const;
@@ -58,6 +78,7 @@ class PairDataset {
   std::vector<std::filesystem::path> sources_;
   DataOptions options_;
   std::vector<PairRef> pairs_;
+  std::vector<std::array<float, 4>> crop_intrinsics_;  // per source: fx, fy, cx, cy of the crops
   std::unique_ptr<Impl> impl_;
 };
 

@@ -131,8 +131,16 @@ TrainStep::TrainStep(cyclevo::Generator& g_ab, cyclevo::Generator& g_ba,
                      torch::optim::Adam& opt_g, torch::optim::Adam& opt_d_a,
                      torch::optim::Adam& opt_d_b, ImagePool& pool_a, ImagePool& pool_b,
                      const cyclevo::LossOptions& loss)
-    : g_ab_(g_ab), g_ba_(g_ba), d_a_(d_a), d_b_(d_b), opt_g_(opt_g), opt_d_a_(opt_d_a),
-      opt_d_b_(opt_d_b), pool_a_(pool_a), pool_b_(pool_b), loss_(loss) {
+    : g_ab_(g_ab),
+      g_ba_(g_ba),
+      d_a_(d_a),
+      d_b_(d_b),
+      opt_g_(opt_g),
+      opt_d_a_(opt_d_a),
+      opt_d_b_(opt_d_b),
+      pool_a_(pool_a),
+      pool_b_(pool_b),
+      loss_(loss) {
   for (const auto& group : opt_g_.param_groups())
     for (const auto& p : group.params()) g_params_.push_back(p);
   for (auto* opt : {&opt_d_a_, &opt_d_b_})
@@ -141,18 +149,19 @@ TrainStep::TrainStep(cyclevo::Generator& g_ab, cyclevo::Generator& g_ba,
 }
 
 StepOutcome TrainStep::ComputeGradients(const torch::Tensor& f1, const torch::Tensor& f2,
-                                        uint64_t pool_seed) {
+                                        uint64_t pool_seed, const cyclevo::ViewGeometry& geometry) {
   StepOutcome out;
   // Generators (discriminators frozen inside ComputeGeneratorLosses), then discriminators on
   // detached (pooled) fakes.
   ZeroGrad(opt_g_);
-  out.generator = cyclevo::ComputeGeneratorLosses(g_ab_, g_ba_, d_a_, d_b_, f1, f2, loss_);
+  out.generator =
+      cyclevo::ComputeGeneratorLosses(g_ab_, g_ba_, d_a_, d_b_, f1, f2, loss_, geometry);
   out.finite = std::isfinite(Value(out.generator.total));
   if (out.finite) {
     out.generator.total.backward();
     out.finite = AllGradientsFinite(g_params_);
   }
-  if (!out.finite) return out;
+  if (!out.finite || loss_.adversarial_weight == 0) return out;
   ZeroGrad(opt_d_a_);
   ZeroGrad(opt_d_b_);
   const torch::Tensor fake2 = pool_b_.Query(out.generator.fake2.detach(), pool_seed);
@@ -180,8 +189,9 @@ void TrainStep::Discard() {
   ZeroGrad(opt_d_b_);
 }
 
-StepOutcome TrainStep::Run(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed) {
-  StepOutcome out = ComputeGradients(f1, f2, pool_seed);
+StepOutcome TrainStep::Run(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed,
+                           const cyclevo::ViewGeometry& geometry) {
+  StepOutcome out = ComputeGradients(f1, f2, pool_seed, geometry);
   if (out.finite) {
     Apply();
   } else {

@@ -51,13 +51,17 @@ class TrainStep {
   // The gradients of both updates for one batch (f1 previous, f2 current frames, [B, 3, H, W] in
   // [-1, 1]); the generated frames pass the pools with seeds `pool_seed` (D_B's) and
   // `pool_seed ^ 1` (D_A's). Does not step the optimisers.
-  StepOutcome ComputeGradients(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed);
+  // With `geometry` (model.translate: depth) the frames are warped with the data's depth. With
+  // loss.adversarial_weight 0 the discriminators take no part: no loss, no gradient, no update.
+  StepOutcome ComputeGradients(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed,
+                               const cyclevo::ViewGeometry& geometry = {});
   // The three Adam updates from the current gradients.
   void Apply();
   // Clears every gradient (a skipped step).
   void Discard();
   // ComputeGradients, then Apply() when finite, Discard() otherwise.
-  StepOutcome Run(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed);
+  StepOutcome Run(const torch::Tensor& f1, const torch::Tensor& f2, uint64_t pool_seed,
+                  const cyclevo::ViewGeometry& geometry = {});
 
   // Sets the learning rate of all three optimisers.
   void SetLearningRate(double lr);

@@ -1,23 +1,24 @@
 #include "bodyslam/training/trainer.h"
 
-#include <torch/torch.h>
 #include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <random>
 #include <regex>
 #include <sstream>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/file_util.h"
 #include "bodyslam/core/log.h"
 #include "bodyslam/core/seed.h"
+#include "bodyslam/core/source_commit.h"
 #include "bodyslam/core/timer.h"
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/models/cyclevo/losses.h"
@@ -26,11 +27,11 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/distributed.h"
 #include "bodyslam/training/image_pool.h"
 #include "bodyslam/training/pair_dataset.h"
 #include "bodyslam/training/train_step.h"
-#include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/training/validation.h"
 
 namespace bodyslam::training {
@@ -40,17 +41,21 @@ using cyclevo::Generator;
 
 namespace {
 
-
 // Everything a checkpoint holds.
 struct TrainState {
   TrainState(const CycleVoTrainConfig& c, const torch::Device& d)
-      : config(c), device(d), network(c.model), pool_a(c.train.pool_size), pool_b(c.train.pool_size) {
+      : config(c),
+        device(d),
+        network(c.model),
+        pool_a(c.train.pool_size),
+        pool_b(c.train.pool_size) {
     network.crop = c.data.crop;
     g_ab = Generator(network);
     g_ba = Generator(network);
     d_a = Discriminator(network);
     d_b = Discriminator(network);
-    for (torch::nn::Module* m : std::vector<torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
+    for (torch::nn::Module* m :
+         std::vector<torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
       m->to(device);
     auto adam = [&] {
       return torch::optim::AdamOptions(c.train.lr).betas({c.train.beta1, c.train.beta2});
@@ -110,6 +115,36 @@ struct TrainState {
     return ToYaml(doc, /*with_docs=*/false);
   }
 
+  // What made these weights, in a few lines of YAML (`export` copies it into the pose file, and
+  // `export` and `infer` print it): the source commit, the step, the objective's weights and the
+  // data. The whole resolved config is stored beside it ("config").
+  std::string Provenance() const {
+    YAML::Emitter out;
+    out << YAML::BeginMap;
+    out << YAML::Key << "source_commit" << YAML::Value << SourceCommit();
+    out << YAML::Key << "step" << YAML::Value << step;
+    out << YAML::Key << "world_size" << YAML::Value << world_size;
+    out << YAML::Key << "objective" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "translate" << YAML::Value << config.model.translate;
+    out << YAML::Key << "photometric_weight" << YAML::Value << config.loss.photometric_weight;
+    out << YAML::Key << "lambda1" << YAML::Value << config.loss.lambda1;
+    out << YAML::Key << "lambda2" << YAML::Value << config.loss.lambda2;
+    out << YAML::Key << "adversarial_weight" << YAML::Value << config.loss.adversarial_weight;
+    out << YAML::Key << "pair_weight" << YAML::Value << config.loss.pair_weight;
+    out << YAML::Key << "identity_weight" << YAML::Value << config.loss.identity_weight;
+    out << YAML::EndMap;
+    out << YAML::Key << "crop" << YAML::Value << config.data.crop;
+    out << YAML::Key << "resize_shorter" << YAML::Value << config.data.resize_shorter;
+    out << YAML::Key << "train" << YAML::Value << YAML::BeginSeq;
+    for (const auto& source : config.data.train) out << source.string();
+    out << YAML::EndSeq;
+    out << YAML::Key << "val" << YAML::Value << YAML::BeginSeq;
+    for (const auto& source : config.data.val) out << source.string();
+    out << YAML::EndSeq;
+    out << YAML::EndMap;
+    return out.c_str();
+  }
+
   // `rank_pools[r - 1]` holds rank r's PoolBytes() in a distributed run.
   void Save(const fs::path& file, const std::vector<std::string>& rank_pools = {}) const {
     torch::serialize::OutputArchive archive;
@@ -122,12 +157,15 @@ struct TrainState {
     archive.write("step", c10::IValue(step));
     archive.write("best_value", c10::IValue(best_value));
     archive.write("best_step", c10::IValue(best_step));
+    archive.write("provenance", c10::IValue(Provenance()));
     models::SaveModuleState(archive, "G_AB.", *g_ab);
     models::SaveModuleState(archive, "G_BA.", *g_ba);
     models::SaveModuleState(archive, "D_A.", *d_a);
     models::SaveModuleState(archive, "D_B.", *d_b);
-    for (const auto& [key, opt] : {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
-                                   {"opt_D_A", opt_d_a.get()}, {"opt_D_B", opt_d_b.get()}}) {
+    for (const auto& [key, opt] :
+         {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
+          {"opt_D_A", opt_d_a.get()},
+          {"opt_D_B", opt_d_b.get()}}) {
       torch::serialize::OutputArchive sub;
       opt->save(sub);
       archive.write(key, sub);
@@ -163,8 +201,10 @@ struct TrainState {
     models::LoadModuleState(archive, "G_BA.", *g_ba, file);
     models::LoadModuleState(archive, "D_A.", *d_a, file);
     models::LoadModuleState(archive, "D_B.", *d_b, file);
-    for (const auto& [key, opt] : {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
-                                   {"opt_D_A", opt_d_a.get()}, {"opt_D_B", opt_d_b.get()}}) {
+    for (const auto& [key, opt] :
+         {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
+          {"opt_D_A", opt_d_a.get()},
+          {"opt_D_B", opt_d_b.get()}}) {
       torch::serialize::InputArchive sub;
       if (!archive.try_read(key, sub))
         throw Error(Str("'", file.string(), "' has no optimiser state '", key, "'"));
@@ -196,7 +236,6 @@ struct TrainState {
     }
   }
 };
-
 
 // [3, H, W] in [-1, 1] -> BGR CV_8UC3.
 cv::Mat ToBgr(const torch::Tensor& image) {
@@ -234,7 +273,7 @@ double Value(const torch::Tensor& t) { return t.defined() ? t.item<double>() : 0
 
 const char* kCsvHeader =
     "step,epoch,lr,loss_G,adv_ab,adv_ba,cycle_img,cycle_pose,pose_rot,pose_trans,identity,"
-    "loss_D_A,loss_D_B,pairs_per_s,seconds";
+    "loss_D_A,loss_D_B,photometric,pairs_per_s,seconds";
 
 // Keeps the header and the rows of steps <= `step` (a resumed run rewrites what came after).
 void TruncateCsv(const fs::path& file, int64_t step) {
@@ -289,10 +328,10 @@ uint64_t HashTensors(const std::vector<torch::Tensor>& tensors) {
 // the loss of the global batch, every term being a mean over equal per-rank batches).
 struct StepLosses {
   double total = 0, adv_ab = 0, adv_ba = 0, image_cycle = 0, pose_cycle = 0, pose_rotation = 0,
-         pose_translation = 0, identity = 0, d_a = 0, d_b = 0;
+         pose_translation = 0, identity = 0, d_a = 0, d_b = 0, photometric = 0;
   std::vector<double> Values() const {
-    return {total, adv_ab, adv_ba, image_cycle, pose_cycle, pose_rotation, pose_translation,
-            identity, d_a, d_b};
+    return {total,    adv_ab, adv_ba, image_cycle, pose_cycle, pose_rotation, pose_translation,
+            identity, d_a,    d_b,    photometric};
   }
 };
 
@@ -310,7 +349,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
 
   // Data-parallel: `group` is null in a single-process run, whose path below is unchanged.
   std::unique_ptr<ProcessGroup> group;
-  if (request.distributed) group = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t.distributed);
+  if (request.distributed)
+    group = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t.distributed);
   const int rank = group ? group->rank() : 0;
   const int world = group ? group->world_size() : 1;
   const bool is_main = rank == 0;
@@ -348,10 +388,10 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
           state.Load(last);
           resumed = true;
           if (state.world_size != world)
-            throw Error(Str("'", last.string(), "' was written by a run of ", state.world_size,
-                            " rank(s); resume it with the same number of ranks (WORLD_SIZE=",
-                            state.world_size, "), not ", world,
-                            ": the pair shards and image pools depend on it"));
+            throw Error(Str(
+                "'", last.string(), "' was written by a run of ", state.world_size,
+                " rank(s); resume it with the same number of ranks (WORLD_SIZE=", state.world_size,
+                "), not ", world, ": the pair shards and image pools depend on it"));
           log::Info("resuming from '", last.string(), "' at step ", state.step);
           if (group) checkpoint_bytes = ReadFileToString(last);
         } else {
@@ -372,7 +412,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     const std::string status = group->BroadcastBytes(setup_error ? "failed" : "ok");
     if (setup_error) std::rethrow_exception(setup_error);
     if (status != "ok")
-      throw Error(Str("distributed: rank ", rank, ": rank 0 failed while setting up the run (its "
+      throw Error(Str("distributed: rank ", rank,
+                      ": rank 0 failed while setting up the run (its "
                       "error names the cause); stopping"));
     checkpoint_bytes = group->BroadcastBytes(checkpoint_bytes);
     if (!is_main && !checkpoint_bytes.empty()) {
@@ -392,8 +433,8 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   const models::PoseInputSpec spec{config.data.crop, config.data.resize_shorter};
   const ValidationSet validation(is_main ? config.data.val : std::vector<fs::path>{}, spec);
   if (is_main && validation.empty() && t.best_metric != "loss")
-    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ",
-              t.best_metric, " needs validation sequences)");
+    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ", t.best_metric,
+              " needs validation sequences)");
   const std::string criterion = validation.empty() ? "loss" : t.best_metric;
   log::Info("training CycleVO on ", dataset.size(), " pairs from ", dataset.num_sources(),
             " source(s); batch ", t.batch_size, ", crop ", config.data.crop, ", ", t.steps,
@@ -451,17 +492,18 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       value = loss_sum_since_val / loss_count_since_val;
     } else {
       torch::NoGradGuard no_grad;
-      const ValidationScore score = validation.Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
-        const torch::Tensor a = models::CropsToTensor(prev, n, spec.crop, spec.crop, device);
-        const torch::Tensor b = models::CropsToTensor(cur, n, spec.crop, spec.crop, device);
-        return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
-      });
+      const ValidationScore score =
+          validation.Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
+            const torch::Tensor a = models::CropsToTensor(prev, n, spec.crop, spec.crop, device);
+            const torch::Tensor b = models::CropsToTensor(cur, n, spec.crop, spec.crop, device);
+            return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
+          });
       summary.has_validation = true;
       summary.last_validation = score;
       val_metrics << state.step << "," << score.ate << "," << score.rte << "," << score.rre_deg
                   << "," << score.sequences << std::endl;
-      log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte,
-                " RRE ", score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences,
+      log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte, " RRE ",
+                score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences,
                 " sequence(s))");
       value = criterion == "ate" ? score.ate : criterion == "rte" ? score.rte : score.rre_deg;
       if (value < state.best_value) summary.best_validation = score;
@@ -481,9 +523,9 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   Stopwatch watch;
   bool stop_all = false;  // distributed: some rank was asked to stop (all stop at the same step)
   int64_t nonfinite_in_a_row = 0;
-  const int64_t end_step =
-      request.max_steps_this_run >= 0 ? std::min(t.steps, state.step + request.max_steps_this_run)
-                                      : t.steps;
+  const int64_t end_step = request.max_steps_this_run >= 0
+                               ? std::min(t.steps, state.step + request.max_steps_this_run)
+                               : t.steps;
   cyclevo::GeneratorLosses g;
   torch::Tensor f1, f2;
   // Norm layers with running statistics (model.norm: batch) follow rank 0's, as PyTorch's DDP
@@ -496,26 +538,53 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       break;
     }
     const PairBatch batch = loader.Next();
-    f1 = models::CropsToTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width, device);
-    f2 = models::CropsToTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width, device);
-    const double lr =
-        t.decay_start >= 0 && state.step >= t.decay_start
-            ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) / (t.steps - t.decay_start))
-            : t.lr;
+    f1 = models::CropsToTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width,
+                               device);
+    f2 = models::CropsToTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width,
+                               device);
+    cyclevo::ViewGeometry geometry;
+    if (batch.has_depth()) {
+      const double unit = config.model.translation_unit_m;
+      const auto depth = [&](const std::vector<float>& d) {
+        return (torch::from_blob(const_cast<float*>(d.data()),
+                                 {batch.batch_size, 1, batch.height, batch.width}, torch::kFloat)
+                    .to(device) /
+                unit)
+            .contiguous();
+      };
+      geometry.depth1 = depth(batch.prev_depth);
+      geometry.depth2 = depth(batch.cur_depth);
+      geometry.intrinsics = torch::from_blob(const_cast<float*>(batch.intrinsics.data()),
+                                             {batch.batch_size, 4}, torch::kFloat)
+                                .to(device, /*non_blocking=*/false, /*copy=*/true);
+    }
+    const double lr = t.decay_start >= 0 && state.step >= t.decay_start
+                          ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) /
+                                              (t.steps - t.decay_start))
+                          : t.lr;
     step_runner.SetLearningRate(lr);
 
     // Each rank has its own pools; rank 0's draws are those of a single-process run.
-    const uint64_t pool_seed = MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
-    StepOutcome outcome = step_runner.ComputeGradients(f1, f2, pool_seed);
+    const uint64_t pool_seed =
+        MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
+    StepOutcome outcome = step_runner.ComputeGradients(f1, f2, pool_seed, geometry);
     g = outcome.generator;
     bool finite = outcome.finite;
     const torch::Tensor& loss_d_a = outcome.loss_d_a;
     const torch::Tensor& loss_d_b = outcome.loss_d_b;
     StepLosses losses;
     if (finite)
-      losses = {Value(g.total), Value(g.adversarial_ab), Value(g.adversarial_ba),
-                Value(g.image_cycle), Value(g.pose_cycle), Value(g.pose_rotation),
-                Value(g.pose_translation), Value(g.identity), Value(loss_d_a), Value(loss_d_b)};
+      losses = {Value(g.total),
+                Value(g.adversarial_ab),
+                Value(g.adversarial_ba),
+                Value(g.image_cycle),
+                Value(g.pose_cycle),
+                Value(g.pose_rotation),
+                Value(g.pose_translation),
+                Value(g.identity),
+                Value(loss_d_a),
+                Value(loss_d_b),
+                Value(g.photometric)};
     if (group) {
       // One small all-reduce agrees on the step's outcome (skip it if any rank saw a non-finite
       // value; stop if any rank was signalled) and averages the logged losses; then the gradients
@@ -528,8 +597,9 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
       const auto r = reduced.accessor<double, 1>();
       finite = r[0] == 0;
       stop_all = r[1] > 0;
-      losses = {r[2] / world, r[3] / world, r[4] / world,  r[5] / world,  r[6] / world,
-                r[7] / world, r[8] / world, r[9] / world, r[10] / world, r[11] / world};
+      losses = {r[2] / world,  r[3] / world,  r[4] / world, r[5] / world,
+                r[6] / world,  r[7] / world,  r[8] / world, r[9] / world,
+                r[10] / world, r[11] / world, r[12] / world};
       if (finite) {
         std::vector<torch::Tensor> grads = step_runner.DefinedGradients();
         group->AllReduceMean(grads);
@@ -542,10 +612,11 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
                 "); step skipped (", nonfinite_in_a_row, " in a row)");
       step_runner.Discard();
       if (nonfinite_in_a_row >= t.max_nonfinite_steps)
-        throw Error(Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row,
-                        " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
-                        "the last good checkpoint is '", last.string(),
-                        "'. Lower train.lr or check the data."));
+        throw Error(
+            Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row,
+                " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
+                "the last good checkpoint is '",
+                last.string(), "'. Lower train.lr or check the data."));
       ++state.step;  // the batch is consumed, so the loader and the step count stay in step
       continue;
     }
@@ -559,21 +630,21 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
     ++loss_count_since_val;
     const double seconds = watch.Seconds();
     const int64_t pairs_per_step = static_cast<int64_t>(t.batch_size) * world;
-    const double pairs_per_s =
-        seconds > 0 ? static_cast<double>(state.step - summary.start_step) * pairs_per_step / seconds : 0;
+    const double pairs_per_s = seconds > 0 ? static_cast<double>(state.step - summary.start_step) *
+                                                 pairs_per_step / seconds
+                                           : 0;
     if (is_main && (state.step % t.log_every == 0 || state.step == end_step)) {
       metrics << state.step << "," << batch.epoch << "," << lr << "," << loss_g << ","
               << losses.adv_ab << "," << losses.adv_ba << "," << losses.image_cycle << ","
-              << losses.pose_cycle << "," << losses.pose_rotation << ","
-              << losses.pose_translation << "," << losses.identity << "," << losses.d_a << ","
-              << losses.d_b << "," << pairs_per_s << "," << seconds << "\n";
+              << losses.pose_cycle << "," << losses.pose_rotation << "," << losses.pose_translation
+              << "," << losses.identity << "," << losses.d_a << "," << losses.d_b << ","
+              << losses.photometric << "," << pairs_per_s << "," << seconds << "\n";
       metrics.flush();
     }
     if (progress)
-      progress->Update(state.step,
-                       Str("G ", loss_g, " D ", losses.d_a + losses.d_b, " cyc ",
-                           losses.image_cycle, " pose ", losses.pose_cycle, " | ", pairs_per_s,
-                           " pairs/s"));
+      progress->Update(
+          state.step, Str("G ", loss_g, " D ", losses.d_a + losses.d_b, " cyc ", losses.image_cycle,
+                          " pose ", losses.pose_cycle, " | ", pairs_per_s, " pairs/s"));
     if (is_main && t.sample_every > 0 && state.step % t.sample_every == 0)
       WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
     if (state.step % t.checkpoint_every == 0) save(/*periodic=*/true);
@@ -582,10 +653,10 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
   if (progress) progress->Finish();
   summary.seconds = watch.Seconds();
   summary.final_step = state.step;
-  summary.pairs_per_second =
-      summary.seconds > 0
-          ? (state.step - summary.start_step) * static_cast<double>(t.batch_size) * world / summary.seconds
-          : 0;
+  summary.pairs_per_second = summary.seconds > 0
+                                 ? (state.step - summary.start_step) *
+                                       static_cast<double>(t.batch_size) * world / summary.seconds
+                                 : 0;
   const bool finished = state.step >= t.steps;
   // (resumed implies last.pt exists; a fresh run that has not written it yet writes it now)
   if (state.step > summary.start_step || (group ? !resumed : !fs::exists(last))) {

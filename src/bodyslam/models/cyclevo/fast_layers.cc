@@ -1,7 +1,5 @@
 #include "bodyslam/models/cyclevo/fast_layers.h"
 
-#include "bodyslam/models/cyclevo/winograd_conv.h"
-
 #include <ATen/Parallel.h>
 
 #include <algorithm>
@@ -11,6 +9,8 @@
 #include <cstring>
 #include <iterator>
 #include <string>
+
+#include "bodyslam/models/cyclevo/winograd_conv.h"
 
 // Compiled with -fopenmp (src/bodyslam/models/cyclevo/CMakeLists.txt) so at::parallel_for runs on
 // LibTorch's OpenMP threads and `omp simd` reductions vectorise.
@@ -30,7 +30,9 @@ bool Applies(const torch::Tensor& x) {
 }
 
 // Planes per parallel task: about 32k floats each.
-int64_t Grain(int64_t plane_size) { return std::max<int64_t>(1, 32768 / std::max<int64_t>(plane_size, 1)); }
+int64_t Grain(int64_t plane_size) {
+  return std::max<int64_t>(1, 32768 / std::max<int64_t>(plane_size, 1));
+}
 
 // ---- instance norm + activation -------------------------------------------------------------
 
@@ -142,8 +144,9 @@ struct InstanceNormActivationFn : torch::autograd::Function<InstanceNormActivati
     const torch::Tensor dy = grad_outputs[0].contiguous();
     const int64_t planes = x.size(0) * x.size(1), size = x.size(2) * x.size(3);
     torch::Tensor dx = torch::empty_like(x, torch::MemoryFormat::Contiguous);
-    InstanceNormBackwardKernel(x.data_ptr<float>(), dy.data_ptr<float>(), stats[0].data_ptr<float>(),
-                               stats[1].data_ptr<float>(), dx.data_ptr<float>(), planes, size,
+    InstanceNormBackwardKernel(x.data_ptr<float>(), dy.data_ptr<float>(),
+                               stats[0].data_ptr<float>(), stats[1].data_ptr<float>(),
+                               dx.data_ptr<float>(), planes, size,
                                static_cast<Activation>(ctx->saved_data["act"].toInt()),
                                static_cast<float>(ctx->saved_data["slope"].toDouble()));
     return {dx, torch::Tensor(), torch::Tensor(), torch::Tensor()};
@@ -221,8 +224,7 @@ bool Winograd3x3(const nn::Conv2dImpl& conv, int64_t* padding) {
   if (pad == nullptr || (*pad)->at(0) != (*pad)->at(1)) return false;
   if (o.kernel_size()->at(0) != 3 || o.kernel_size()->at(1) != 3 || o.stride()->at(0) != 1 ||
       o.stride()->at(1) != 1 || o.dilation()->at(0) != 1 || o.dilation()->at(1) != 1 ||
-      o.groups() != 1 || !c10::get_if<torch::enumtype::kZeros>(&o.padding_mode()) ||
-      o.transposed())
+      o.groups() != 1 || !c10::get_if<torch::enumtype::kZeros>(&o.padding_mode()) || o.transposed())
     return false;
   *padding = (*pad)->at(0);
   return true;
@@ -248,7 +250,8 @@ void SetFastLayers(bool enabled) { g_fast.store(enabled ? 1 : 0, std::memory_ord
 
 torch::Tensor InstanceNormActivation(const torch::Tensor& x, double eps, Activation activation,
                                      double slope) {
-  TORCH_CHECK(x.dim() == 4, "cyclevo: InstanceNormActivation expects [B, C, H, W], got ", x.sizes());
+  TORCH_CHECK(x.dim() == 4, "cyclevo: InstanceNormActivation expects [B, C, H, W], got ",
+              x.sizes());
   if (!Applies(x) || x.size(2) * x.size(3) == 0) {
     torch::Tensor y = torch::instance_norm(x, {}, {}, {}, {}, /*use_input_stats=*/true,
                                            /*momentum=*/0.1, eps, /*cudnn_enabled=*/false);
@@ -266,8 +269,7 @@ torch::Tensor ReflectionPad(const torch::Tensor& x, int64_t pad) {
   TORCH_CHECK(x.dim() == 4, "cyclevo: ReflectionPad expects [B, C, H, W], got ", x.sizes());
   TORCH_CHECK(pad >= 0 && pad < x.size(2) && pad < x.size(3), "cyclevo: ReflectionPad ", pad,
               " needs a larger input than ", x.sizes());
-  if (!Applies(x) || pad == 0)
-    return torch::reflection_pad2d(x, {pad, pad, pad, pad});
+  if (!Applies(x) || pad == 0) return torch::reflection_pad2d(x, {pad, pad, pad, pad});
   if (NeedsGraph(x)) return ReflectionPadFn::apply(x, pad);
   AutogradContext unused;
   return ReflectionPadFn::forward(&unused, x, pad);

@@ -60,6 +60,104 @@ torch::Tensor TranslationMseCosine(const torch::Tensor& t, const torch::Tensor& 
   return (mse + (1.0 - cosine)).mean();
 }
 
+torch::Tensor Ssim(const torch::Tensor& a, const torch::Tensor& b) {
+  CheckSameShape(a, b, "Ssim");
+  namespace F = torch::nn::functional;
+  constexpr double kC1 = 0.01 * 0.01, kC2 = 0.03 * 0.03;
+  const auto pad = [](const torch::Tensor& x) {
+    return F::pad(x, F::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReflect));
+  };
+  const auto pool = [](const torch::Tensor& x) {
+    return F::avg_pool2d(x, F::AvgPool2dFuncOptions(3).stride(1));
+  };
+  const torch::Tensor pa = pad(a), pb = pad(b);
+  const torch::Tensor mu_a = pool(pa), mu_b = pool(pb);
+  const torch::Tensor var_a = pool(pa * pa) - mu_a * mu_a;
+  const torch::Tensor var_b = pool(pb * pb) - mu_b * mu_b;
+  const torch::Tensor cov = pool(pa * pb) - mu_a * mu_b;
+  const torch::Tensor num = (2 * mu_a * mu_b + kC1) * (2 * cov + kC2);
+  const torch::Tensor den = (mu_a * mu_a + mu_b * mu_b + kC1) * (var_a + var_b + kC2);
+  return (num / den).clamp(-1, 1);
+}
+
+torch::Tensor PhotometricError(const torch::Tensor& a, const torch::Tensor& b, double ssim_weight) {
+  CheckSameShape(a, b, "PhotometricError");
+  const torch::Tensor l1 = (a - b).abs().mean(1, /*keepdim=*/true);
+  if (ssim_weight == 0) return l1;
+  const torch::Tensor dssim = ((1 - Ssim(a, b)) / 2).mean(1, /*keepdim=*/true);
+  return ssim_weight * dssim + (1 - ssim_weight) * l1;
+}
+
+namespace {
+
+// x [B, C, H, W] averaged over 2^s x 2^s blocks.
+torch::Tensor Downscale(const torch::Tensor& x, int s) {
+  if (s == 0) return x;
+  const int64_t f = int64_t{1} << s;
+  return torch::nn::functional::avg_pool2d(x, torch::nn::functional::AvgPool2dFuncOptions(f));
+}
+
+// Per sample and channel, sum(target * mask) / sum(image * mask): the brightness ratio.
+torch::Tensor GainRatio(const torch::Tensor& image, const torch::Tensor& target,
+                        const torch::Tensor& mask) {
+  const torch::Tensor num = (target * mask).sum({2, 3}, true);
+  const torch::Tensor den = (image * mask).sum({2, 3}, true);
+  return torch::where(den > 1e-6, num / den.clamp_min(1e-6), torch::ones_like(den));
+}
+
+}  // namespace
+
+ViewSynthesis ViewSynthesisLoss(const torch::Tensor& source, const torch::Tensor& target,
+                                const torch::Tensor& target_depth, const torch::Tensor& pose7,
+                                const torch::Tensor& intrinsics, const LossOptions& options) {
+  CheckSameShape(source, target, "ViewSynthesisLoss");
+  const torch::Tensor src01 = (source + 1) / 2, tgt01 = (target + 1) / 2;
+  ViewSynthesis out;
+  torch::Tensor total = torch::zeros({}, source.options());
+  for (int s = 0; s < options.photometric_scales; ++s) {
+    const double f = static_cast<double>(int64_t{1} << s);
+    const torch::Tensor src = Downscale(src01, s), tgt = Downscale(tgt01, s);
+    torch::Tensor depth = target_depth, k = intrinsics;
+    if (s > 0) {
+      torch::NoGradGuard no_grad;
+      // Depth averaged over the pixels that have one; a block with a hole has none.
+      const torch::Tensor has = (target_depth > 0).to(target_depth.dtype());
+      const torch::Tensor covered = Downscale(has, s);
+      depth =
+          torch::where(covered > 0.999, Downscale(target_depth * has, s) / covered.clamp_min(1e-6),
+                       torch::zeros_like(covered));
+      // Pixel centres: (c + 0.5) / f - 0.5.
+      k = torch::cat({intrinsics.slice(1, 0, 2) / f, (intrinsics.slice(1, 2, 4) + 0.5) / f - 0.5},
+                     1);
+    }
+    WarpedView view = WarpWithIntrinsics(src, depth, pose7, k);
+    if (s == 0) out.warped = view.image * 2 - 1;
+    torch::Tensor warped = view.image, unwarped = src;
+    if (options.gain_compensation) {
+      torch::Tensor ratio, ratio_id;
+      {
+        torch::NoGradGuard no_grad;  // the ratio itself is not differentiated
+        ratio = GainRatio(view.image, tgt, view.valid);
+        ratio_id = GainRatio(src, tgt, torch::ones_like(view.valid));
+      }
+      warped = view.image * ratio;
+      unwarped = src * ratio_id;
+    }
+    torch::Tensor error = PhotometricError(warped, tgt, options.ssim_weight);
+    if (options.automask) {
+      torch::NoGradGuard no_grad;
+      const torch::Tensor identity = PhotometricError(unwarped, tgt, options.ssim_weight);
+      // Pixels the warp explains no better than no motion at all (static with the camera, the
+      // light's own pattern) are left out, as monodepth2's per-pixel minimum does.
+      view.valid = view.valid * (error < identity).to(error.dtype());
+    }
+    const torch::Tensor count = view.valid.sum();
+    total = total + (error * view.valid).sum() / count.clamp_min(1.0);
+  }
+  out.loss = total / options.photometric_scales;
+  return out;
+}
+
 PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recovered,
                              const LossOptions& options) {
   const RelativePose target = options.detach_targets ? real.Detached() : real;
@@ -77,7 +175,8 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
 
 GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discriminator& d_a,
                                        Discriminator& d_b, const torch::Tensor& f1,
-                                       const torch::Tensor& f2, const LossOptions& options) {
+                                       const torch::Tensor& f2, const LossOptions& options,
+                                       const ViewGeometry& geometry) {
   TORCH_CHECK(f1.sizes() == f2.sizes(), "cyclevo: frame batches differ in shape: ", f1.sizes(),
               " and ", f2.sizes());
   // D_A and D_B only judge here; their own step comes with the detached fakes.
@@ -86,13 +185,35 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   GeneratorLosses out;
   out.pose12 = g_ab->Pose(f1, f2);  // prev_from_cur
   out.pose21 = g_ba->Pose(f2, f1);  // cur_from_prev
-  out.fake2 = g_ab->Translate(f1, out.pose12);
-  out.fake1 = g_ba->Translate(f2, out.pose21);
-  out.rec1 = g_ba->Translate(out.fake2, out.pose21);
-  out.rec2 = g_ab->Translate(out.fake1, out.pose12);
+  if (geometry.defined()) {
+    // Translate `depth`: G is the warp with the data's depth (view synthesis of the real frame).
+    const auto warp = [&](const torch::Tensor& source, const torch::Tensor& target_depth,
+                          const RelativePose& pose) {
+      return WarpWithIntrinsics(source, target_depth, pose.Vector7(), geometry.intrinsics).image;
+    };
+    const ViewSynthesis vs2 = ViewSynthesisLoss(f1, f2, geometry.depth2, out.pose12.Vector7(),
+                                                geometry.intrinsics, options);
+    const ViewSynthesis vs1 = ViewSynthesisLoss(f2, f1, geometry.depth1, out.pose21.Vector7(),
+                                                geometry.intrinsics, options);
+    out.photometric = vs2.loss + vs1.loss;
+    out.fake2 = vs2.warped;
+    out.fake1 = vs1.warped;
+    out.rec1 = warp(out.fake2, geometry.depth1, out.pose21);
+    out.rec2 = warp(out.fake1, geometry.depth2, out.pose12);
+  } else {
+    out.fake2 = g_ab->Translate(f1, out.pose12);
+    out.fake1 = g_ba->Translate(f2, out.pose21);
+    out.rec1 = g_ba->Translate(out.fake2, out.pose21);
+    out.rec2 = g_ab->Translate(out.fake1, out.pose12);
+    out.photometric = torch::zeros({}, f1.options());
+  }
 
-  out.adversarial_ab = LsganLoss(d_b->forward(out.fake2), true);
-  out.adversarial_ba = LsganLoss(d_a->forward(out.fake1), true);
+  if (options.adversarial_weight > 0) {
+    out.adversarial_ab = LsganLoss(d_b->forward(out.fake2), true);
+    out.adversarial_ba = LsganLoss(d_a->forward(out.fake1), true);
+  } else {
+    out.adversarial_ab = out.adversarial_ba = torch::zeros({}, f1.options());
+  }
   out.image_cycle = ImageL1(out.rec1, f1) + ImageL1(out.rec2, f2);
   out.pair = ImageL1(out.fake2, f2) + ImageL1(out.fake1, f1);
 
@@ -122,6 +243,8 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   if (options.lambda2 > 0) out.total = out.total + options.lambda2 * out.pose_cycle;
   if (options.identity_weight > 0) out.total = out.total + options.identity_weight * out.identity;
   if (options.pair_weight > 0) out.total = out.total + options.pair_weight * out.pair;
+  if (options.photometric_weight > 0)
+    out.total = out.total + options.photometric_weight * out.photometric;
   return out;
 }
 

@@ -38,6 +38,26 @@ torch::Tensor QuaternionDistance(const torch::Tensor& q, const torch::Tensor& q_
 // (cosine with eps 1e-8), mean over the batch.
 torch::Tensor TranslationMseCosine(const torch::Tensor& t, const torch::Tensor& t_hat);
 
+// Images in [-1, 1] brought to [0, 1], the range SSIM's constants assume.
+// SSIM over 3x3 windows (reflection padding; C1 = 0.01^2, C2 = 0.03^2, as monodepth2), per pixel
+// and channel, of images in [0, 1]: [B, C, H, W].
+torch::Tensor Ssim(const torch::Tensor& a, const torch::Tensor& b);
+// The photometric error per pixel [B, 1, H, W] of images in [0, 1]: ssim_weight * (1 - SSIM) / 2
+// + (1 - ssim_weight) * |a - b|, mean over channels.
+torch::Tensor PhotometricError(const torch::Tensor& a, const torch::Tensor& b, double ssim_weight);
+
+// The view-synthesis loss of one direction (LossOptions::photometric_weight): `source` warped into
+// the view of `target` by source_from_target `pose7` with the target's z-depth and intrinsics
+// [B, 4], compared photometrically at options.photometric_scales scales, auto-masked, averaged
+// over the valid pixels. `warped` is the full-size warped source (the translated frame).
+struct ViewSynthesis {
+  torch::Tensor loss;
+  torch::Tensor warped;
+};
+ViewSynthesis ViewSynthesisLoss(const torch::Tensor& source, const torch::Tensor& target,
+                                const torch::Tensor& target_depth, const torch::Tensor& pose7,
+                                const torch::Tensor& intrinsics, const LossOptions& options);
+
 // One direction of the pose cycle: rotation and translation terms between the pose of the real
 // pair (`real`) and the pose from the recovered frame (`recovered`), per options.rotation_loss /
 // translation_loss. `real` is detached first when options.detach_targets.
@@ -53,11 +73,16 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
 //   M12 = P_AB(f1, f2), M21 = P_BA(f2, f1); fake2 = G_AB(f1, M12), fake1 = G_BA(f2, M21);
 //   rec1 = G_BA(fake2, M21), rec2 = G_AB(fake1, M12); M12_hat = P_AB(rec1, f2),
 //   M21_hat = P_BA(rec2, f1).
+// With model.translate: depth (`geometry` given) G is the warp with the data's depth instead:
+//   fake2 = warp(f1, depth2, M12), fake1 = warp(f2, depth1, M21), rec1 = warp(fake2, depth1, M21),
+//   rec2 = warp(fake1, depth2, M12), and w_photo * (VS(f1 -> f2) + VS(f2 -> f1)) is added.
 //   total = w_adv * (LSGAN(D_B(fake2), 1) + LSGAN(D_A(fake1), 1))
 //         + lambda1 * (L1(rec1, f1) + L1(rec2, f2))
 //         + lambda2 * (rot(R12, R12_hat) + trans(t12, t12_hat) + rot(R21, R21_hat) + trans(...))
 //         + w_idt * (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2
-//         + w_pair * (L1(fake2, f2) + L1(fake1, f1))   (not in the paper; 0 by default).
+//         + w_pair * (L1(fake2, f2) + L1(fake1, f1))   (not in the paper; 0 by default)
+//         + w_photo * photometric                       (not in the paper; 0 by default).
+// The adversarial terms are evaluated only when adversarial_weight > 0 (zero otherwise).
 // The discriminators' parameters are frozen while their graph is built, so total.backward()
 // leaves their gradients untouched. Terms with weight 0 are still evaluated for logging where
 // cheap: the pose cycle without autograd (pose tails only), the identity loss not at all (zero).
@@ -69,8 +94,9 @@ struct GeneratorLosses {
   torch::Tensor pose_cycle;      // pose_rotation + pose_translation
   torch::Tensor pose_rotation;   // both directions
   torch::Tensor pose_translation;
-  torch::Tensor identity;  // 0 when identity_weight == 0
-  torch::Tensor pair;      // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
+  torch::Tensor identity;     // 0 when identity_weight == 0
+  torch::Tensor pair;         // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
+  torch::Tensor photometric;  // VS(f1 -> f2) + VS(f2 -> f1); 0 without geometry
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;
   RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev
@@ -78,6 +104,7 @@ struct GeneratorLosses {
 };
 GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discriminator& d_a,
                                        Discriminator& d_b, const torch::Tensor& f1,
-                                       const torch::Tensor& f2, const LossOptions& options);
+                                       const torch::Tensor& f2, const LossOptions& options,
+                                       const ViewGeometry& geometry = {});
 
 }  // namespace bodyslam::cyclevo

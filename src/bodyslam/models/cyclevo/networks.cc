@@ -74,8 +74,8 @@ RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options) {
   return PoseFromVector7(raw);
 }
 
-torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target_depth,
-                        const torch::Tensor& pose7, double focal) {
+WarpedView WarpWithIntrinsics(const torch::Tensor& source, const torch::Tensor& target_depth,
+                              const torch::Tensor& pose7, const torch::Tensor& intrinsics) {
   TORCH_CHECK(source.dim() == 4, "cyclevo: WarpFrame expects a source [B, C, H, W], got ",
               source.sizes());
   const int64_t batch = source.size(0), height = source.size(2), width = source.size(3);
@@ -86,34 +86,57 @@ torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target
               "], got ", target_depth.sizes());
   TORCH_CHECK(pose7.dim() == 2 && pose7.size(0) == batch && pose7.size(1) == kPoseDims,
               "cyclevo: WarpFrame expects a pose [", batch, ", 7], got ", pose7.sizes());
-  TORCH_CHECK(focal > 0, "cyclevo: WarpFrame needs a focal length > 0, got ", focal);
+  TORCH_CHECK(intrinsics.dim() == 2 && intrinsics.size(0) == batch && intrinsics.size(1) == 4,
+              "cyclevo: WarpFrame expects intrinsics [", batch, ", 4], got ", intrinsics.sizes());
   const auto opts = source.options();
   const torch::Tensor p7 = pose7.to(source.dtype());
-  const torch::Tensor t = p7.slice(1, 0, 3);                                     // [B, 3]
+  const torch::Tensor t = p7.slice(1, 0, 3);  // [B, 3]
   const torch::Tensor R =
       geometry::QuaternionWxyzToRotation(geometry::NormalizeQuaternion(p7.slice(1, 3, 7)));
-  const double cx = (width - 1) / 2.0, cy = (height - 1) / 2.0;
+  const torch::Tensor k = intrinsics.to(source.dtype());
+  const torch::Tensor fx = k.slice(1, 0, 1), fy = k.slice(1, 1, 2);  // [B, 1]
+  const torch::Tensor cx = k.slice(1, 2, 3), cy = k.slice(1, 3, 4);
   const torch::Tensor u = torch::arange(width, opts).view({1, width}).expand({height, width});
   const torch::Tensor v = torch::arange(height, opts).view({height, 1}).expand({height, width});
-  // Rays with z = 1, [3, H*W].
+  // Rays with z = 1, [B, 3, H*W].
+  const torch::Tensor uf = u.reshape({1, -1}), vf = v.reshape({1, -1});
   const torch::Tensor rays =
-      torch::stack({(u - cx) / focal, (v - cy) / focal, torch::ones_like(u)}).view({3, -1});
-  const torch::Tensor points = rays.unsqueeze(0) * target_depth.view({batch, 1, -1});  // [B, 3, N]
+      torch::stack({(uf - cx) / fx, (vf - cy) / fy, torch::ones({batch, height * width}, opts)}, 1);
+  const torch::Tensor points = rays * target_depth.view({batch, 1, -1});  // [B, 3, N]
   const torch::Tensor moved = torch::bmm(R, points) + t.unsqueeze(2);
   const torch::Tensor z = moved.select(1, 2).clamp_min(1e-3);
-  const torch::Tensor us = focal * moved.select(1, 0) / z + cx;  // [B, N]
-  const torch::Tensor vs = focal * moved.select(1, 1) / z + cy;
+  const torch::Tensor us = fx * moved.select(1, 0) / z + cx;  // [B, N]
+  const torch::Tensor vs = fy * moved.select(1, 1) / z + cy;
   // grid_sample with align_corners: -1 and 1 are the centres of the first and last pixels.
-  const torch::Tensor grid =
-      torch::stack({2.0 * us / std::max<int64_t>(width - 1, 1) - 1.0,
-                    2.0 * vs / std::max<int64_t>(height - 1, 1) - 1.0},
-                   2)
-          .view({batch, height, width, 2});
-  return torch::nn::functional::grid_sample(source, grid,
-                                            torch::nn::functional::GridSampleFuncOptions()
-                                                .mode(torch::kBilinear)
-                                                .padding_mode(torch::kBorder)
-                                                .align_corners(true));
+  const torch::Tensor grid = torch::stack({2.0 * us / std::max<int64_t>(width - 1, 1) - 1.0,
+                                           2.0 * vs / std::max<int64_t>(height - 1, 1) - 1.0},
+                                          2)
+                                 .view({batch, height, width, 2});
+  WarpedView out;
+  out.image = torch::nn::functional::grid_sample(source, grid,
+                                                 torch::nn::functional::GridSampleFuncOptions()
+                                                     .mode(torch::kBilinear)
+                                                     .padding_mode(torch::kBorder)
+                                                     .align_corners(true));
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor inside = (us >= 0) & (us <= width - 1) & (vs >= 0) & (vs <= height - 1) &
+                                 (moved.select(1, 2) > 1e-3) & (target_depth.view({batch, -1}) > 0);
+    out.valid = inside.to(source.dtype()).view({batch, 1, height, width});
+  }
+  return out;
+}
+
+torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target_depth,
+                        const torch::Tensor& pose7, double focal) {
+  TORCH_CHECK(focal > 0, "cyclevo: WarpFrame needs a focal length > 0, got ", focal);
+  TORCH_CHECK(source.dim() == 4, "cyclevo: WarpFrame expects a source [B, C, H, W], got ",
+              source.sizes());
+  const double cx = (source.size(3) - 1) / 2.0, cy = (source.size(2) - 1) / 2.0;
+  const torch::Tensor intrinsics = torch::tensor({focal, focal, cx, cy}, source.options())
+                                       .view({1, 4})
+                                       .expand({source.size(0), 4});
+  return WarpWithIntrinsics(source, target_depth, pose7, intrinsics).image;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -226,8 +249,10 @@ GeneratorImpl::GeneratorImpl(const NetworkOptions& options) : options_(options) 
   options.Check();
   encoder = register_module("encoder", Encoder(options));
   pose_tail = register_module("pose_tail", PoseTail(options));
-  conditioning = register_module("conditioning", PoseConditioning(options));
-  decoder = register_module("decoder", Decoder(options));
+  if (options.HasDecoder()) {
+    conditioning = register_module("conditioning", PoseConditioning(options));
+    decoder = register_module("decoder", Decoder(options));
+  }
   InitWeights(*this, options);
   pose_tail->ResetOutputBias();
 }
@@ -240,6 +265,9 @@ RelativePose GeneratorImpl::Pose(const torch::Tensor& first, const torch::Tensor
 
 torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::Tensor& pose7) {
   CheckFrames(frame, kImageChannels, "Generator::Translate");
+  TORCH_CHECK(options_.HasDecoder(),
+              "cyclevo: model.translate: depth has no decoder; its frames are warped with the "
+              "data's depth (WarpWithIntrinsics)");
   if (options_.translate == "warp")
     return WarpFrame(frame, TargetDepth(frame, pose7), pose7, options_.WarpFocal());
   const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));

@@ -57,6 +57,23 @@ RelativePose IdentityPose(int64_t batch, const torch::TensorOptions& options);
 torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target_depth,
                         const torch::Tensor& pose7, double focal);
 
+// A source frame inversely warped into the target view, and where that is meaningful.
+struct WarpedView {
+  torch::Tensor image;  // [B, C, H, W], sampled bilinearly (border padding)
+  torch::Tensor valid;  // [B, 1, H, W] float 1/0: target depth > 0, in front of the source camera
+                        // and projected inside the source frame
+};
+// WarpFrame with per-sample pinhole intrinsics [B, 4] = (fx, fy, cx, cy), in the frames' pixels.
+WarpedView WarpWithIntrinsics(const torch::Tensor& source, const torch::Tensor& target_depth,
+                              const torch::Tensor& pose7, const torch::Tensor& intrinsics);
+
+// The geometry of a training batch for translate mode `depth` (f1 = previous, f2 = current).
+struct ViewGeometry {
+  torch::Tensor depth1, depth2;  // [B, 1, H, W] z-depth in model.translation_unit_m, 0 = none
+  torch::Tensor intrinsics;      // [B, 4] fx, fy, cx, cy of the crops
+  bool defined() const { return intrinsics.defined(); }
+};
+
 // x + block(x), block = [ReflectionPad(1), Conv3x3, Norm, ReLU, ReflectionPad(1), Conv3x3, Norm].
 class ResidualBlockImpl : public torch::nn::Module {
  public:
@@ -133,7 +150,9 @@ class GeneratorImpl : public torch::nn::Module {
   // Pose mode: P(E([first, second])). For G_AB on (f_prev, f_cur): prev_from_cur.
   RelativePose Pose(const torch::Tensor& first, const torch::Tensor& second);
   // Translate mode: G(cond(E([frame, frame]), pose7)); pose7 is [B, 7] = (t, q with w first).
-  // With translate `warp`: WarpFrame(frame, TargetDepth(frame, pose7), pose7, focal).
+  // With translate `warp`: WarpFrame(frame, TargetDepth(frame, pose7), pose7, focal). Translate
+  // `depth` has no decoder: its frames are warped by WarpWithIntrinsics with the data's depth
+  // (ComputeGeneratorLosses), and this throws.
   torch::Tensor Translate(const torch::Tensor& frame, const torch::Tensor& pose7);
   // Translate `warp` only: the depth of the view `frame` moved by pose7 [B, 1, H, W].
   torch::Tensor TargetDepth(const torch::Tensor& frame, const torch::Tensor& pose7);
@@ -143,8 +162,8 @@ class GeneratorImpl : public torch::nn::Module {
 
   Encoder encoder{nullptr};
   PoseTail pose_tail{nullptr};
-  PoseConditioning conditioning{nullptr};
-  Decoder decoder{nullptr};
+  PoseConditioning conditioning{nullptr};  // null for translate `depth`
+  Decoder decoder{nullptr};                // null for translate `depth`
 
  private:
   NetworkOptions options_;

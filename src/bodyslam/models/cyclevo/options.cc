@@ -29,11 +29,14 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Choice("init", init, {"normal", "torch"},
            "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
   v.Field("init_gain", init_gain, "Standard deviation of the `normal` init.");
-  v.Choice("translate", translate, {"decoder", "warp"},
-           "Translate mode: G outputs the frame (decoder, the paper) or the depth with which the "
-           "input frame is warped by M (warp).");
+  v.Choice("translate", translate, {"decoder", "warp", "depth"},
+           "Translate mode: G outputs the frame (decoder, the paper), the depth with which the "
+           "input frame is warped by M (warp), or no decoder: the frame is warped by M with the "
+           "data's own depth and intrinsics (depth; needs data.depth).");
   v.Field("warp_focal", warp_focal,
           "Focal length of the crop in pixels for translate: warp (0 = the crop side).");
+  v.Field("translation_unit_m", translation_unit_m,
+          "translate: depth: metres per unit of the predicted translation (0.01 = centimetres).");
   v.Section("discriminator", discriminator, "PatchGAN discriminators D_A, D_B.");
 }
 
@@ -55,8 +58,10 @@ void NetworkOptions::Check() const {
               "must be instance, batch or none");
   CheckOption(init == "normal" || init == "torch", "init", "must be normal or torch");
   CheckOption(init_gain > 0, "init_gain", "must be > 0");
-  CheckOption(translate == "decoder" || translate == "warp", "translate",
-              "must be decoder or warp");
+  CheckOption(translate == "decoder" || translate == "warp" || translate == "depth", "translate",
+              "must be decoder, warp or depth");
+  CheckOption(translation_unit_m > 0, "translation_unit_m",
+              Str("must be > 0, got ", translation_unit_m));
   CheckOption(warp_focal >= 0, "warp_focal", Str("must be >= 0, got ", warp_focal));
   CheckSection("discriminator", discriminator);
   // The discriminator's stride-2 convs must leave at least a 2x2 grid for its 4x4 convs.
@@ -80,6 +85,15 @@ void LossOptions::Visit(OptionVisitor& v) {
           "Detach the real pair's poses in the pose cycle (paper: no).");
   v.Field("pair_weight", pair_weight,
           "Weight of the paired translation loss L1(fake2, f2) + L1(fake1, f1) (0 = paper).");
+  v.Field("photometric_weight", photometric_weight,
+          "Weight of the view-synthesis loss (SSIM + L1, auto-masked, multi-scale; 0 = paper). "
+          "Needs model.translate: depth.");
+  v.Field("ssim_weight", ssim_weight, "Share of the SSIM term in the photometric error.");
+  v.Field("photometric_scales", photometric_scales, "Image scales of the photometric loss.");
+  v.Field("automask", automask,
+          "Keep only pixels whose warped error is below the unwarped one (monodepth2).");
+  v.Field("gain_compensation", gain_compensation,
+          "Divide out the pair's brightness ratio before the photometric comparison.");
 }
 
 void LossOptions::Check() const {
@@ -89,6 +103,12 @@ void LossOptions::Check() const {
               Str("must be >= 0, got ", adversarial_weight));
   CheckOption(identity_weight >= 0, "identity_weight", Str("must be >= 0, got ", identity_weight));
   CheckOption(pair_weight >= 0, "pair_weight", Str("must be >= 0, got ", pair_weight));
+  CheckOption(photometric_weight >= 0, "photometric_weight",
+              Str("must be >= 0, got ", photometric_weight));
+  CheckOption(ssim_weight >= 0 && ssim_weight <= 1, "ssim_weight",
+              Str("must be in [0, 1], got ", ssim_weight));
+  CheckOption(photometric_scales >= 1 && photometric_scales <= 5, "photometric_scales",
+              Str("must be in [1, 5], got ", photometric_scales));
   CheckOption(rotation_loss == "chordal" || rotation_loss == "chordal_squared" ||
                   rotation_loss == "quaternion",
               "rotation_loss", "must be chordal, chordal_squared or quaternion");

@@ -55,10 +55,20 @@ struct NetworkOptions {
   // centre). The motion then has its geometric meaning (prev_from_cur moves f_prev to f_cur)
   // instead of being a free 7-number code the decoder may read in any basis. Pose mode, the
   // pose tail and the exported pose network are the same in both.
+  // `depth`: no decoder. The translated frame is the input frame inversely warped by M with the
+  // real z-depth of the frame to be generated (data.depth: sequence) and the crops' own
+  // intrinsics (each training sequence's intrinsics.yaml, scaled by the resize and shifted by the
+  // crop): view synthesis of the real neighbouring frame, so M must carry the motion. The
+  // learning objective of configs/cyclevo_vs.yaml (with loss.photometric_weight).
   std::string translate = "decoder";
   // Focal length of the crop in its pixels for `translate: warp` (the frames' fx after
   // data.resize_shorter; cropping keeps it). 0 = the crop side (a 53 degree field of view).
   double warp_focal = 0.0;
+  // Translate `depth`: metres per unit of the pose tail's translation. The depth is divided by it
+  // before the warp, so the network predicts translations in this unit (0.01: centimetres, values
+  // of order 0.1 per frame, where Adam's steps on the last layer are small against them; in metres
+  // a step of the last layer would be larger than the motion). Exported poses are in this unit.
+  double translation_unit_m = 1.0;
   DiscriminatorOptions discriminator;
 
   void Visit(OptionVisitor& v);
@@ -70,6 +80,8 @@ struct NetworkOptions {
   int LatentSize() const { return crop >> Downsamplings(); }
   // The focal length translate mode `warp` uses (warp_focal, or the crop side when 0).
   double WarpFocal() const { return warp_focal > 0 ? warp_focal : static_cast<double>(crop); }
+  // Translate `depth` warps with the data's depth: no decoder or pose conditioning is built.
+  bool HasDecoder() const { return translate != "depth"; }
 };
 
 struct LossOptions {
@@ -101,6 +113,24 @@ struct LossOptions {
   // adversarial terms are met by G(f, M) = f, the image cycle then holds for every M, and the
   // pose cycle for every pose tail. This term is what makes M carry the motion.
   double pair_weight = 0.0;
+
+  // Weight of the photometric view-synthesis loss (0 = off, the paper), for model.translate:
+  // depth. As monodepth2 (Godard et al. 2019): per pixel, pe(a, b) = ssim_weight * (1 -
+  // SSIM(a, b)) / 2 + (1 - ssim_weight) * |a - b| (3x3 SSIM, mean over channels), between the
+  // target frame and the source frame warped into it; auto-masking keeps a pixel only where the
+  // warped error is below the error of the unwarped source (per-pixel minimum of the two); pixels
+  // without depth or projected outside the source are left out. Averaged over
+  // photometric_scales image scales (scale s warps the 2^s-times smaller frames with the
+  // intrinsics scaled to them, which widens the basin of convergence) and over both directions
+  // (fake2 vs f2, fake1 vs f1).
+  double photometric_weight = 0.0;
+  double ssim_weight = 0.85;
+  int photometric_scales = 3;
+  bool automask = true;
+  // Divide out the brightness ratio of the pair (mean of the target over the valid pixels / mean
+  // of the warped source there, per sample and channel, not differentiated) before comparing: a
+  // gain change between frames (auto-exposure, the light's distance) is not motion.
+  bool gain_compensation = true;
 
   void Visit(OptionVisitor& v);
   void Check() const;

@@ -1,7 +1,6 @@
 #include "bodyslam/models/cyclevo/winograd_conv.h"
 
 #include <ATen/Parallel.h>
-#include <oneapi/dnnl/dnnl.hpp>
 
 #include <atomic>
 #include <cstdlib>
@@ -9,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <oneapi/dnnl/dnnl.hpp>
 #include <tuple>
 
 #include "bodyslam/core/log.h"
@@ -167,11 +167,10 @@ void EnsureBackward(Plan& p) {
         dnnl::convolution_backward_data::desc(alg, d.x, d.w, d.y, d.stride, d.pad, d.pad),
         UserScratchpad(), Engine(), p.fwd_pd);
     p.bd = dnnl::convolution_backward_data(p.bd_pd);
-    const auto bw_desc =
-        s.bias ? dnnl::convolution_backward_weights::desc(alg, d.x, d.w, p.b_plain, d.y, d.stride,
-                                                          d.pad, d.pad)
-               : dnnl::convolution_backward_weights::desc(alg, d.x, d.w, d.y, d.stride, d.pad,
-                                                          d.pad);
+    const auto bw_desc = s.bias ? dnnl::convolution_backward_weights::desc(
+                                      alg, d.x, d.w, p.b_plain, d.y, d.stride, d.pad, d.pad)
+                                : dnnl::convolution_backward_weights::desc(alg, d.x, d.w, d.y,
+                                                                           d.stride, d.pad, d.pad);
     p.bw_pd = dnnl::convolution_backward_weights::primitive_desc(bw_desc, UserScratchpad(),
                                                                  Engine(), p.fwd_pd);
     p.bw = dnnl::convolution_backward_weights(p.bw_pd);
@@ -234,10 +233,11 @@ Forwarded RunForward(Plan& p, const torch::Tensor& x, const torch::Tensor& w,
   Copy(p.w_in, Mem(p.w_plain, w), wb);
   const torch::Tensor yb = Buffer(p.fwd_pd.dst_desc());
   const memory ybm = Mem(p.fwd_pd.dst_desc(), yb);
-  std::unordered_map<int, memory> args{{DNNL_ARG_SRC, xb},
-                                       {DNNL_ARG_WEIGHTS, wb},
-                                       {DNNL_ARG_DST, ybm},
-                                       {DNNL_ARG_SCRATCHPAD, Scratchpad(p.fwd_pd.scratchpad_desc())}};
+  std::unordered_map<int, memory> args{
+      {DNNL_ARG_SRC, xb},
+      {DNNL_ARG_WEIGHTS, wb},
+      {DNNL_ARG_DST, ybm},
+      {DNNL_ARG_SCRATCHPAD, Scratchpad(p.fwd_pd.scratchpad_desc())}};
   if (s.bias) args.emplace(DNNL_ARG_BIAS, Mem(p.b_plain, b));
   p.fwd.execute(stream, args);
   out.y = torch::empty({s.n, s.k, s.out_h(), s.out_w()}, x.options());
@@ -247,8 +247,8 @@ Forwarded RunForward(Plan& p, const torch::Tensor& x, const torch::Tensor& w,
 }
 
 struct Conv3x3Fn : torch::autograd::Function<Conv3x3Fn> {
-  static torch::Tensor forward(AutogradContext* ctx, const torch::Tensor& x,
-                               const torch::Tensor& w, const torch::Tensor& b, int64_t plan) {
+  static torch::Tensor forward(AutogradContext* ctx, const torch::Tensor& x, const torch::Tensor& w,
+                               const torch::Tensor& b, int64_t plan) {
     Plan& p = *reinterpret_cast<Plan*>(plan);
     Forwarded f = RunForward(p, x, w, b);
     ctx->saved_data["plan"] = plan;
@@ -361,9 +361,9 @@ torch::Tensor Conv3x3(const torch::Tensor& x, const torch::Tensor& weight,
   if (plan == nullptr) return torch::conv2d(x, weight, bias, 1, padding);
   const torch::Tensor xc = x.contiguous(), wc = weight.contiguous();
   const torch::Tensor bc = bias.defined() ? bias.contiguous() : bias;
-  const bool graph = torch::GradMode::is_enabled() &&
-                     (x.requires_grad() || weight.requires_grad() ||
-                      (bias.defined() && bias.requires_grad()));
+  const bool graph =
+      torch::GradMode::is_enabled() &&
+      (x.requires_grad() || weight.requires_grad() || (bias.defined() && bias.requires_grad()));
   // (A Function's inputs must be defined tensors in LibTorch 1.13: no bias is an empty one.)
   if (graph)
     return Conv3x3Fn::apply(xc, wc, bc.defined() ? bc : torch::empty({0}, x.options()),

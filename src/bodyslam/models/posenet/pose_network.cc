@@ -9,9 +9,9 @@
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_inference.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/models/posenet/torchscript_builder.h"
 #include "bodyslam/models/posenet/torchscript_export.h"
-#include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::models {
 namespace fs = std::filesystem;
@@ -45,7 +45,6 @@ struct NetworkDoc {
   void Check() const { CheckSection("model", model); }
 };
 
-
 }  // namespace
 
 // Activation bytes per call at most: larger batches run in chunks. glibc serves blocks above
@@ -60,6 +59,7 @@ struct PoseEstimator::Impl {
   std::unique_ptr<FastPoseNet> fast;
   std::string precision = "fp32";
   int max_chunk = 1;  // pairs per forward of the fast path
+  std::string provenance;
 };
 
 PoseEstimator::PoseEstimator() : impl_(std::make_unique<Impl>()) {}
@@ -67,6 +67,8 @@ PoseEstimator::~PoseEstimator() = default;
 PoseEstimator::PoseEstimator(PoseEstimator&&) noexcept = default;
 PoseEstimator& PoseEstimator::operator=(PoseEstimator&&) noexcept = default;
 const PoseInputSpec& PoseEstimator::input() const { return impl_->spec; }
+const std::string& PoseEstimator::provenance() const { return impl_->provenance; }
+
 std::string PoseEstimator::path() const {
   return impl_->fast ? "fast " + impl_->precision : "module";
 }
@@ -90,8 +92,10 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
     prefix = "G_AB.";
     ignore = {"conditioning.", "decoder."};
   } else {
-    throw Error(Str("'", file.string(), "' is neither an exported CycleVO pose file nor a training "
-                    "checkpoint (format '", format, "')"));
+    throw Error(Str("'", file.string(),
+                    "' is neither an exported CycleVO pose file nor a training "
+                    "checkpoint (format '",
+                    format, "')"));
   }
   const int64_t version = ReadInt(archive, "version", file);
   if (version > kPoseFileVersion)
@@ -111,6 +115,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
   doc.model.crop = impl.spec.crop;
   impl.net = PoseNet(doc.model);
   LoadModuleState(archive, prefix, *impl.net, file, ignore);
+  if (HasKey(archive, "provenance")) impl.provenance = ReadString(archive, "provenance", file);
   impl.device = ResolveDevice(device);
   impl.net->to(impl.device);
   impl.net->eval();
@@ -124,12 +129,12 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
       if (inference.precision != "fp32") throw;
       log::Warn("'", file.string(), "': the modules' forward runs (", e.what(), ")");
     }
-    const int64_t first_layer_bytes = int64_t{4} * doc.model.encoder_widths.front() *
-                                      impl.spec.crop * impl.spec.crop;
-    impl.max_chunk = inference.max_chunk > 0
-                         ? inference.max_chunk
-                         : static_cast<int>(std::max<int64_t>(
-                               1, kMaxActivationBytes / first_layer_bytes));
+    const int64_t first_layer_bytes =
+        int64_t{4} * doc.model.encoder_widths.front() * impl.spec.crop * impl.spec.crop;
+    impl.max_chunk =
+        inference.max_chunk > 0
+            ? inference.max_chunk
+            : static_cast<int>(std::max<int64_t>(1, kMaxActivationBytes / first_layer_bytes));
   } else if (inference.precision != "fp32") {
     throw ConfigError("pose.precision", "bf16 runs only on the CPU's inference path");
   }
@@ -146,16 +151,15 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
     const size_t bytes = static_cast<size_t>(crop) * crop * 3;
     for (int first = 0; first < count; first += impl_->max_chunk) {
       const int n = std::min(impl_->max_chunk, count - first);
-      for (auto& p : PosesFromMatrices(impl_->fast->Forward(prev_rgb + first * bytes,
-                                                            cur_rgb + first * bytes, n, crop)))
+      for (auto& p : PosesFromMatrices(
+               impl_->fast->Forward(prev_rgb + first * bytes, cur_rgb + first * bytes, n, crop)))
         poses.push_back(p);
     }
     return poses;
   }
-  const torch::Tensor pair =
-      torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
-                  CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},
-                 1);
+  const torch::Tensor pair = torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
+                                         CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},
+                                        1);
   return PosesFromMatrices(impl_->net->pose_tail(impl_->net->encoder(pair)).M);
 }
 
@@ -207,7 +211,8 @@ std::vector<geometry::Pose3> PosesFromMatrices(const torch::Tensor& M) {
 
 void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool torchscript) {
   auto archive = OpenArchive(checkpoint);
-  const std::string format = HasKey(archive, "format") ? ReadString(archive, "format", checkpoint) : "";
+  const std::string format =
+      HasKey(archive, "format") ? ReadString(archive, "format", checkpoint) : "";
   if (format != kTrainCheckpointFormat && format != kPoseFileFormat)
     throw Error(Str("'", checkpoint.string(), "' is not a CycleVO training checkpoint"));
   // Load through the estimator: this validates the tensors against the network description.
@@ -217,13 +222,22 @@ void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool tor
   output.write("version", c10::IValue(kPoseFileVersion));
   output.write("network", c10::IValue(ReadString(archive, "network", checkpoint)));
   output.write("crop", c10::IValue(static_cast<int64_t>(estimator.input().crop)));
-  output.write("resize_shorter", c10::IValue(static_cast<int64_t>(estimator.input().resize_shorter)));
+  output.write("resize_shorter",
+               c10::IValue(static_cast<int64_t>(estimator.input().resize_shorter)));
   output.write("source", c10::IValue(fs::absolute(checkpoint).string()));
-  if (HasKey(archive, "step")) output.write("source_step", c10::IValue(ReadInt(archive, "step", checkpoint)));
+  if (HasKey(archive, "step"))
+    output.write("source_step", c10::IValue(ReadInt(archive, "step", checkpoint)));
+  // Provenance: what trained the weights (training checkpoints since 2026-12-18).
+  for (const char* key : {"provenance", "config"})
+    if (HasKey(archive, key)) output.write(key, c10::IValue(ReadString(archive, key, checkpoint)));
   SaveModuleState(output, "", *estimator.impl_->net);
   if (out.has_parent_path()) fs::create_directories(out.parent_path());
   SaveArchiveAtomic(output, out);
   log::Info("exported the pose network of '", checkpoint.string(), "' to '", out.string(), "'");
+  log::Info("provenance of the weights:\n",
+            estimator.provenance().empty() ? std::string("(none recorded: a checkpoint older than "
+                                                         "2026-12-18)")
+                                           : estimator.provenance());
   if (torchscript) {
     const fs::path script = TorchScriptPathFor(out);
     WritePoseTorchScript(*estimator.impl_->net->encoder, *estimator.impl_->net->pose_tail,

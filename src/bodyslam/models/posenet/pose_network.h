@@ -9,10 +9,9 @@
 
 #include <filesystem>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/models/posenet/frame_input.h"
@@ -52,6 +51,9 @@ class PoseEstimator {
   PoseEstimator& operator=(PoseEstimator&&) noexcept;
 
   const PoseInputSpec& input() const;
+  // What trained the weights (YAML: source commit, step, objective, data), as the training
+  // checkpoint recorded it; empty for files written before 2026-12-18.
+  const std::string& provenance() const;
   // "fast fp32", "fast bf16" or "module" (the path Load chose).
   std::string path() const;
   // `prev_from_cur` of (prev, cur) frames, BGR CV_8UC3 of any size >= the crop; batched through

@@ -1,9 +1,8 @@
 #include "bodyslam/slam/loop/pose_source.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
-
-#include <Eigen/Geometry>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/models/posenet/pose_network.h"
@@ -46,7 +45,10 @@ class CycleVoPoseSource : public PoseSource {
                estimator_.input().resize_shorter > 0
                    ? Str(", shorter side resized to ", estimator_.input().resize_shorter)
                    : std::string(),
-               ")");
+               ")",
+               estimator_.provenance().empty()
+                   ? std::string("; no provenance recorded (a file older than 2026-12-18)")
+                   : "; trained by:\n" + estimator_.provenance());
   }
 
  private:
@@ -75,9 +77,10 @@ class GroundTruthPoseSource : public PoseSource {
   std::string Describe() const override {
     return Str("ground-truth oracle (scale ", options_.groundtruth_scale, " units/m",
                options_.groundtruth_direction_only ? ", direction only" : "", ", length noise ",
-               options_.groundtruth_length_noise, ", scale drift ", options_.groundtruth_scale_drift,
-               ", direction noise ", options_.groundtruth_direction_noise_deg,
-               " deg, rotation noise ", options_.groundtruth_rotation_noise_deg, " deg)");
+               options_.groundtruth_length_noise, ", scale drift ",
+               options_.groundtruth_scale_drift, ", direction noise ",
+               options_.groundtruth_direction_noise_deg, " deg, rotation noise ",
+               options_.groundtruth_rotation_noise_deg, " deg)");
   }
 
  private:
@@ -110,7 +113,8 @@ std::vector<geometry::Pose3> GroundTruthOraclePoses(const PoseSourceOptions& o,
   double log_drift = 0.0;
   Eigen::Vector3d last_dir = Eigen::Vector3d::UnitZ();
   for (size_t k = 1; k < gt.size(); ++k) {
-    const geometry::Pose3 rel = geometry::RelativePose(gt[k - 1].world_from_cam, gt[k].world_from_cam);
+    const geometry::Pose3 rel =
+        geometry::RelativePose(gt[k - 1].world_from_cam, gt[k].world_from_cam);
     const Eigen::Matrix3d R =
         RandomSmallRotation(rng, o.groundtruth_rotation_noise_deg * kDegToRad) * rel.linear();
     const Eigen::Vector3d t = rel.translation();

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Issue #16's acceptance table: a pose network alone (pose-only infer: --no-map, depth.backend
+# none) on sequences that played no part in its training or selection, Sim3 as evo computes it,
+# against the repeated first step and the no-rotation RRE.
+#   scripts/pose_eval.sh [CHECKPOINT] [OUT]     (defaults: checkpoints/cyclevo_synth.pt, runs/pose_eval)
+# Sequences (default camera 320x256, fx 180, 300 frames; never used for training, selection or
+# tuning: training used seeds 101-106, selection 121, see scripts/make_vs_data.sh):
+#   test_gain   seed 131, light-gain drift 0.3 and 4 auto-exposure jumps
+#   test_rot    seed 132, wobble 18 deg / 20 frames (2-5 deg per frame)
+#   test_fast   seed 133, 4 mm per frame, curvature 18
+#   colon_eval_a/b/c  ../shared/data/colon_eval (an independent renderer; evaluation only)
+# Writes OUT/table.md (+ table.json) and OUT/<sequence>/ (the infer runs).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bin="${BODYSLAM:-$root/build/bodyslam}"
+ckpt="${1:-$root/checkpoints/cyclevo_synth.pt}"
+out="${2:-$root/runs/pose_eval}"
+frames="${FRAMES:-300}"
+mkdir -p "$out"
+render() {  # name seed [--set ...]
+  local name="$1" seed="$2"; shift 2
+  if [ -f "$out/data/$name/intrinsics.yaml" ]; then return; fi
+  "$bin" synth --out "$out/data/$name" --seed "$seed" --frames "$frames" "$@" >/dev/null
+}
+render test_gain 131 --set sim.gain_drift=0.3 --set sim.gain_jumps=4
+render test_rot 132 --set sim.wobble_deg=18 --set sim.wobble_period=20
+render test_fast 133 --set sim.speed=0.004 --set sim.curvature=18
+specs=()
+run() {  # name sequence
+  "$bin" infer --config "$root/configs/infer.yaml" --sequence "$2" --out "$out/$1" --no-map \
+    --set depth.backend=none --set pose.checkpoint="$ckpt" --set runtime.log_level=warning >/dev/null
+  specs+=("$1=$2/groundtruth.txt:$out/$1/trajectory.txt")
+}
+for s in test_gain test_rot test_fast; do run "$s" "$out/data/$s"; done
+shared="$root/../shared/data/colon_eval"
+if [ -d "$shared" ]; then
+  for s in colon_eval_a colon_eval_b colon_eval_c; do run "$s" "$shared/$s"; done
+else
+  echo "pose_eval: ../shared/data/colon_eval is absent; scoring the synthetic sequences only" >&2
+fi
+/usr/bin/python3 "$root/scripts/pose_eval.py" "$bin" "$out/table.md" "${specs[@]}"
