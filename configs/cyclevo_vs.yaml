@@ -22,8 +22,9 @@ data:
   depth: sequence      # each sequence's depth/ maps
   workers: 1
 model:
-  encoder_widths: [32, 64, 128]
-  pose_conv_width: 256
+  # Mid size: the paper's layers at a quarter of its widths (64/128/256, pose conv 512).
+  encoder_widths: [16, 32, 64]
+  pose_conv_width: 128
   pose_hidden: 128
   translate: depth
   translation_unit_m: 0.01   # the network predicts centimetres
@@ -38,14 +39,14 @@ loss:
   gain_compensation: true
 train:
   batch_size: 8
-  steps: 6000
+  steps: 3000
   seed: 0
-  lr: 0.0001
+  lr: 0.0002
   beta1: 0.9
-  decay_start: 4000
+  decay_start: 2000
   sample_every: 500
-  checkpoint_every: 500
-  val_every: 500
+  checkpoint_every: 250
+  val_every: 250
   best_metric: ate
 runtime:
-  threads: 0
+  threads: 1           # one core for the network, one for the data loader

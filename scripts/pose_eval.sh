@@ -9,18 +9,21 @@
 #   test_rot    seed 132, wobble 18 deg / 20 frames (2-5 deg per frame)
 #   test_fast   seed 133, 4 mm per frame, curvature 18
 #   colon_eval_a/b/c  ../shared/data/colon_eval (an independent renderer; evaluation only)
-# Writes OUT/table.md (+ table.json) and OUT/<sequence>/ (the infer runs).
+#   jhu_sinus   ../shared/data/jhu_sinus (35 real frames, SfM poses)
+# Writes OUT/table.md (+ table.json) and OUT/<sequence>/ (the infer runs). The test sequences are
+# rendered once into DATA (default runs/pose_eval/data).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${BODYSLAM:-$root/build/bodyslam}"
 ckpt="${1:-$root/checkpoints/cyclevo_synth.pt}"
 out="${2:-$root/runs/pose_eval}"
 frames="${FRAMES:-300}"
-mkdir -p "$out"
+data="${DATA:-$root/runs/pose_eval/data}"   # the rendered test sequences, shared by every run
+mkdir -p "$out" "$data"
 render() {  # name seed [--set ...]
   local name="$1" seed="$2"; shift 2
-  if [ -f "$out/data/$name/intrinsics.yaml" ]; then return; fi
-  "$bin" synth --out "$out/data/$name" --seed "$seed" --frames "$frames" "$@" >/dev/null
+  if [ -f "$data/$name/intrinsics.yaml" ]; then return; fi
+  "$bin" synth --out "$data/$name" --seed "$seed" --frames "$frames" "$@" >/dev/null
 }
 render test_gain 131 --set sim.gain_drift=0.3 --set sim.gain_jumps=4
 render test_rot 132 --set sim.wobble_deg=18 --set sim.wobble_period=20
@@ -31,11 +34,14 @@ run() {  # name sequence
     --set depth.backend=none --set pose.checkpoint="$ckpt" --set runtime.log_level=warning >/dev/null
   specs+=("$1=$2/groundtruth.txt:$out/$1/trajectory.txt")
 }
-for s in test_gain test_rot test_fast; do run "$s" "$out/data/$s"; done
+for s in test_gain test_rot test_fast; do run "$s" "$data/$s"; done
 shared="$root/../shared/data/colon_eval"
 if [ -d "$shared" ]; then
   for s in colon_eval_a colon_eval_b colon_eval_c; do run "$s" "$shared/$s"; done
 else
   echo "pose_eval: ../shared/data/colon_eval is absent; scoring the synthetic sequences only" >&2
 fi
+# Real frames: 35 in-vivo sinus frames with SfM poses (arbitrary scale: only Sim3 means anything).
+jhu="$root/../shared/data/jhu_sinus"
+if [ -f "$jhu/intrinsics.yaml" ]; then run jhu_sinus "$jhu"; fi
 /usr/bin/python3 "$root/scripts/pose_eval.py" "$bin" "$out/table.md" "${specs[@]}"

@@ -1,4 +1,5 @@
-// bodyslam ablate --config F --sweep k=v1,v2[,...] [--seeds N] --out DIR [--set k=v]...
+// bodyslam ablate --config F --sweep k=v1,v2[,...] [--seeds N] [--test SEQ...] --out DIR
+//                 [--samples runs|frames] [--set k=v]...
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -20,8 +21,13 @@ void RegisterAblate(CLI::App& app) {
   cmd->add_option("--seeds", request->seeds, "Runs per setting (train.seed + 0..N-1)")
       ->default_val(3);
   cmd->add_option("--samples", request->samples,
-                  "Statistics over per-frame errors (frames) or one value per run (runs)")
-      ->default_val("frames");
+                  "Statistics over one value per run and sequence (runs) or over per-frame errors "
+                  "(frames; autocorrelated, so its p-values are too small)")
+      ->default_val("runs");
+  cmd->add_option("--test", request->test,
+                  "Sequences (with groundtruth.txt) the runs are scored on: none of data.train or "
+                  "data.val. Without it the runs are scored on data.val, which chose best.pt")
+      ->take_all();
   cmd->add_option("--out", request->out, "Output folder: <setting>/seed_<i>/ runs and report.html")
       ->required();
   cmd->callback([request] {

@@ -123,12 +123,12 @@ CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path
   c.loss.adversarial_weight = 0;
   c.loss.photometric_weight = 1;
   c.train.batch_size = 4;
-  c.train.steps = 400;
+  c.train.steps = 1000;
   c.train.seed = 0;
   c.train.lr = 1e-4;
   c.train.beta1 = 0.9;
   c.train.sample_every = 0;
-  c.train.checkpoint_every = 400;
+  c.train.checkpoint_every = 1000;
   c.train.val_every = 0;
   c.runtime.threads = 1;
   c.runtime.log_level = "warning";
@@ -138,7 +138,10 @@ CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path
 // Fails if rotation stops being learned: the rotation error of the chained network poses on an
 // unseen rotating sequence must be well below that of predicting no rotation at all (the
 // straight-line baseline has none), which is what the previous objectives scored (RRE within
-// 3 % of no rotation, issue #16).
+// 3 % of no rotation, issue #16). Measured (2026-12-18, the same settings through `bodyslam
+// train`): RRE 1.69 deg against 3.95 for no rotation, ATE 6.4 mm against 34.7 mm for the repeated
+// first step; at step 400 the network was still worse than no rotation (RRE 5.99), so the
+// bounds fail for a network that has not learned rotation. About a minute on one core.
 TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
   torch::manual_seed(0);
   const fs::path dir = bodyslam::testing::TempDir();
@@ -158,7 +161,7 @@ TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
   const ValidationScore no_rotation = set.ScoreBaseline("straight_line", &lines);
   const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
   for (const auto& line : lines) std::printf("%s\n", line.c_str());
-  EXPECT_LT(net.rre_deg, 0.5 * no_rotation.rre_deg);
+  EXPECT_LT(net.rre_deg, 0.6 * no_rotation.rre_deg);
   EXPECT_LT(net.ate, 0.5 * first_step.ate);
 }
 

@@ -223,6 +223,18 @@ TEST(Ablate, TinySweepWritesAReportWithBothSettingsAndTests) {
   const auto before = fs::last_write_time(dir / "abl" / "loss.lambda2=1" / "seed_0" / "best.pt");
   RunAblation(request);
   EXPECT_EQ(before, fs::last_write_time(dir / "abl" / "loss.lambda2=1" / "seed_0" / "best.pt"));
+  // Scored on a test set: one sample per run and sequence (the default), named in the report;
+  // a test sequence the runs trained or were selected on is refused.
+  const fs::path test = testing::TinySyntheticSequence(14, /*seed=*/4);
+  request.test = {test};
+  request.out = dir / "abl_test";
+  RunAblation(request);
+  EXPECT_NE(ReadFileToString(dir / "abl_test" / "report.html").find("1 test sequence"),
+            std::string::npos);
+  const std::string scored = ReadFileToString(dir / "abl_test" / "summary.json");
+  EXPECT_NE(scored.find(test.filename().string()), std::string::npos) << scored.substr(0, 2000);
+  request.test = {SyntheticSequence()};
+  EXPECT_THROW(RunAblation(request), UsageError);
 }
 
 }  // namespace

@@ -77,6 +77,9 @@ AblationSummary RunAblation(const AblationRequest& request) {
     settings = next;
   }
   EnsureDirectory(request.out);
+  if (request.test.empty())
+    log::Warn("ablate: no --test sequences; the runs are scored on data.val, the sequences that "
+              "chose each best.pt (a biased score)");
   AblationSummary summary;
   std::vector<eval::MethodSamples> methods;
   for (const auto& assignments : settings) {
@@ -92,8 +95,16 @@ AblationSummary RunAblation(const AblationRequest& request) {
       CycleVoTrainConfig base = LoadOptions<CycleVoTrainConfig>(source);
       source.ApplyOverride(Str("train.seed=", base.train.seed + seed));
       const CycleVoTrainConfig config = LoadOptions<CycleVoTrainConfig>(source);
-      if (config.data.val.empty())
-        throw ConfigError("data.val", "ablate scores every run on validation sequences: set data.val");
+      if (config.data.val.empty() && request.test.empty())
+        throw ConfigError("data.val",
+                          "ablate scores every run on --test sequences, or on data.val: give one");
+      for (const fs::path& t : request.test)
+        for (const auto* used : {&config.data.train, &config.data.val})
+          for (const fs::path& u : *used)
+            if (fs::weakly_canonical(t) == fs::weakly_canonical(u))
+              throw UsageError(Str("bodyslam ablate: --test sequence '", t.string(),
+                                   "' is also in data.train or data.val; score on sequences the "
+                                   "runs never saw"));
       const fs::path run = request.out / FolderName(label) / Str("seed_", seed);
       summary.runs.push_back(run);
       if (Finished(run, config.train.steps)) {
@@ -104,7 +115,8 @@ AblationSummary RunAblation(const AblationRequest& request) {
         TrainCycleVo(config, train);
       }
       models::PoseEstimator estimator = models::PoseEstimator::Load(run / "best.pt", config.runtime.device);
-      const ValidationSet val(config.data.val, estimator.input());
+      const ValidationSet val(request.test.empty() ? config.data.val : request.test,
+                              estimator.input());
       std::vector<fs::path> paths;
       const auto results = val.Evaluate(
           [&](const uint8_t* prev, const uint8_t* cur, int n) {
@@ -142,7 +154,9 @@ AblationSummary RunAblation(const AblationRequest& request) {
     std::string s;
     for (const auto& sweep : request.sweeps) s += (s.empty() ? "" : " x ") + sweep;
     return s;
-  }() + Str(" (", request.seeds, " seed(s), ", request.samples, " samples)");
+  }() + Str(" (", request.seeds, " seed(s), ", request.samples, " samples, scored on ",
+             request.test.empty() ? std::string("data.val: biased") : Str(request.test.size(), " test sequence(s)"),
+             ")");
   eval::WriteComparisonReport(request.out, methods, options);
   summary.report = request.out / "report.html";
   return summary;

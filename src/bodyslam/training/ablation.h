@@ -1,5 +1,5 @@
 // `bodyslam ablate`: trains every setting of a parameter sweep for several seeds, scores each run's
-// best.pt on data.val and writes the comparison report (box plots of ATE / RTE / RRE per setting,
+// best.pt on the --test sequences (data.val when none are given) and writes the comparison report (box plots of ATE / RTE / RRE per setting,
 // pairwise t-tests) — the paper's Fig. 5 for any parameter. Torch-free header.
 #pragma once
 
@@ -18,7 +18,10 @@ struct AblationRequest {
   // Samples of the statistics: `frames` (per-pose / per-pair errors pooled over seeds and
   // sequences) or `runs` (one rmse per run and validation sequence; seeds are the independent
   // units, the statistically cleaner choice when there are enough of them).
-  std::string samples = "frames";
+  std::string samples = "runs";
+  // Sequences the runs are scored on, used neither for training nor for choosing best.pt (the
+  // data.val sequences do that). Empty: data.val, with a warning that the score is biased.
+  std::vector<std::filesystem::path> test;
 };
 
 struct AblationSummary {

@@ -151,6 +151,37 @@ TEST(PoseInference, EstimatorDefaultPathMatchesTheModulePathInChunks) {
   EXPECT_LT(PoseDistance(single[0], got[4]), 1e-5);
 }
 
+TEST(PoseInference, TranslationsComeInTheNetworksUnit) {
+  // The same weights recorded with translation_unit_m 0.01 (a view-synthesis network that
+  // predicts centimetres): the estimator returns metres, 0.01 x the unit-1 translation, on both
+  // paths; the rotation is unchanged.
+  cyclevo::NetworkOptions o = SmallNetwork("instance", 32);
+  const fs::path dir = bodyslam::testing::TempDir();
+  fs::create_directories(dir / "one");
+  fs::create_directories(dir / "centi");
+  torch::manual_seed(5);
+  const fs::path one = MakePoseFile(dir / "one", o);
+  o.translation_unit_m = 0.01;
+  torch::manual_seed(5);
+  const fs::path centi = MakePoseFile(dir / "centi", o);
+  const auto prev = RandomBytes(static_cast<size_t>(2) * o.crop * o.crop * 3);
+  const auto cur = RandomBytes(prev.size());
+  for (bool module_forward : {false, true}) {
+    PoseInferenceOptions inference;
+    inference.module_forward = module_forward;
+    PoseEstimator a = PoseEstimator::Load(one, "cpu", inference);
+    PoseEstimator b = PoseEstimator::Load(centi, "cpu", inference);
+    const auto pa = a.EstimateCropped(prev.data(), cur.data(), 2);
+    const auto pb = b.EstimateCropped(prev.data(), cur.data(), 2);
+    for (int i = 0; i < 2; ++i) {
+      ASSERT_GT(pa[i].translation().norm(), 1e-6);
+      EXPECT_LT((pb[i].translation() - 0.01 * pa[i].translation()).norm(),
+                1e-6 * pa[i].translation().norm());
+      EXPECT_LT((pb[i].linear() - pa[i].linear()).cwiseAbs().maxCoeff(), 1e-12);
+    }
+  }
+}
+
 TEST(PoseInference, UnknownPrecisionIsAConfigError) {
   const cyclevo::NetworkOptions o = SmallNetwork("instance", 32);
   const fs::path file = MakePoseFile(bodyslam::testing::TempDir(), o);

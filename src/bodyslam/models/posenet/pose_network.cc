@@ -60,6 +60,7 @@ struct PoseEstimator::Impl {
   std::string precision = "fp32";
   int max_chunk = 1;  // pairs per forward of the fast path
   std::string provenance;
+  double translation_unit_m = 1.0;  // metres per unit of the pose tail's translation
 };
 
 PoseEstimator::PoseEstimator() : impl_(std::make_unique<Impl>()) {}
@@ -116,6 +117,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
   impl.net = PoseNet(doc.model);
   LoadModuleState(archive, prefix, *impl.net, file, ignore);
   if (HasKey(archive, "provenance")) impl.provenance = ReadString(archive, "provenance", file);
+  impl.translation_unit_m = doc.model.translation_unit_m;
   impl.device = ResolveDevice(device);
   impl.net->to(impl.device);
   impl.net->eval();
@@ -145,8 +147,8 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
                                                             const uint8_t* cur_rgb, int count) {
   const int crop = impl_->spec.crop;
   c10::InferenceMode guard;
+  std::vector<geometry::Pose3> poses;
   if (impl_->fast) {
-    std::vector<geometry::Pose3> poses;
     poses.reserve(count);
     const size_t bytes = static_cast<size_t>(crop) * crop * 3;
     for (int first = 0; first < count; first += impl_->max_chunk) {
@@ -155,12 +157,17 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
                impl_->fast->Forward(prev_rgb + first * bytes, cur_rgb + first * bytes, n, crop)))
         poses.push_back(p);
     }
-    return poses;
+  } else {
+    const torch::Tensor pair =
+        torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
+                    CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},
+                   1);
+    poses = PosesFromMatrices(impl_->net->pose_tail(impl_->net->encoder(pair)).M);
   }
-  const torch::Tensor pair = torch::cat({CropsToTensor(prev_rgb, count, crop, crop, impl_->device),
-                                         CropsToTensor(cur_rgb, count, crop, crop, impl_->device)},
-                                        1);
-  return PosesFromMatrices(impl_->net->pose_tail(impl_->net->encoder(pair)).M);
+  // The network's translation unit (model.translation_unit_m; 1 for networks that record none).
+  if (impl_->translation_unit_m != 1.0)
+    for (auto& p : poses) p.translation() *= impl_->translation_unit_m;
+  return poses;
 }
 
 std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>& prev_bgr,

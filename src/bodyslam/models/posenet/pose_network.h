@@ -57,7 +57,9 @@ class PoseEstimator {
   // "fast fp32", "fast bf16" or "module" (the path Load chose).
   std::string path() const;
   // `prev_from_cur` of (prev, cur) frames, BGR CV_8UC3 of any size >= the crop; batched through
-  // the network in one forward. Translation in network units (unscaled).
+  // the network in one forward. Translation in network units times the network's
+  // model.translation_unit_m: metres for a network trained on metric depth (translate `depth`),
+  // unscaled for the others (unit 1).
   std::vector<geometry::Pose3> Estimate(const std::vector<cv::Mat>& prev_bgr,
                                         const std::vector<cv::Mat>& cur_bgr);
   geometry::Pose3 Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr);
