@@ -1,6 +1,6 @@
-# The configuration that trained the shipped checkpoints/cyclevo_synth.pt (see
-# checkpoints/README.md): configs/cyclevo_tiny.yaml's network with the objective that learns pose
-# on this data (translate mode `warp` + the paired loss; the paper's objective does not), 600 steps.
+# The configuration that trained the previous checkpoints/cyclevo_synth.pt (2026-12-12; the
+# shipped one is now configs/cyclevo_vs.yaml's, see checkpoints/README.md): configs/cyclevo_tiny.yaml's
+# network with translate mode `warp` + the paired loss (forward translation only), 600 steps.
 #   scripts/make_data.sh 200 160 128
 #   bodyslam train --config configs/cyclevo_synth.yaml --out runs/cyclevo_synth
 #   bodyslam export --checkpoint runs/cyclevo_synth/checkpoints/last.pt --out checkpoints/cyclevo_synth.pt
