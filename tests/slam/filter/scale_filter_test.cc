@@ -57,9 +57,12 @@ Sim Simulate(int n, uint32_t seed) {
   return sim;
 }
 
+// The fixed-noise filter (ukf.noise: fixed) with the simulation's noise levels; the adaptive
+// filter is tested in adaptive_noise_test.cc.
 UkfOptions TunedOptions(const std::string& model) {
   UkfOptions o;
   o.model = model;
+  o.noise = "fixed";
   o.measurement_sigma = kMeasSigma;
   o.translation_sigma_rel = 0.08;
   o.log_scale_sigma = 0.01;
@@ -278,10 +281,11 @@ TEST(ScaleFilter, GateBeatsEitherInputWithOutlierMeasurements) {
       const Errors open = RunAndCompare(o, sim);
       o.gate_chi2 = 7.81;
       const Errors gated = RunAndCompare(o, sim);
-      std::printf("[ gate %s seed %u ] RMSE gated %.3f mm, ungated %.3f mm, measurement %.3f "
-                  "mm, scaled CycleVO %.3f mm (%d outliers)\n",
-                  model.c_str(), seed, gated.filter * 1e3, open.filter * 1e3,
-                  gated.measurement * 1e3, gated.cyclevo * 1e3, outliers);
+      std::printf(
+          "[ gate %s seed %u ] RMSE gated %.3f mm, ungated %.3f mm, measurement %.3f "
+          "mm, scaled CycleVO %.3f mm (%d outliers)\n",
+          model.c_str(), seed, gated.filter * 1e3, open.filter * 1e3, gated.measurement * 1e3,
+          gated.cyclevo * 1e3, outliers);
       EXPECT_LT(gated.filter, 0.8 * open.filter);
       EXPECT_LT(gated.filter, 0.5 * gated.measurement);
       EXPECT_LT(gated.filter, 0.9 * gated.cyclevo);
@@ -295,23 +299,26 @@ TEST(ScaleFilter, CovarianceStaysSymmetricPositiveDefinite) {
   std::uniform_real_distribution<double> rm(0.1, 4.0);
   const Sim sim = Simulate(500, 11);
   for (const std::string model : {"scale", "paper"}) {
-    UkfOptions o = TunedOptions(model);
-    ScaleFilter filter(o);
-    for (size_t k = 0; k < sim.u.size(); ++k) {
-      std::optional<Measurement> z = sim.z[k];
-      if (z) {
-        z->inliers = inl(rng);
-        z->rmse_px = rm(rng);
+    for (const std::string noise : {"fixed", "adaptive"}) {
+      UkfOptions o = TunedOptions(model);
+      o.noise = noise;
+      ScaleFilter filter(o);
+      for (size_t k = 0; k < sim.u.size(); ++k) {
+        std::optional<Measurement> z = sim.z[k];
+        if (z) {
+          z->inliers = inl(rng);
+          z->rmse_px = rm(rng);
+        }
+        // Occasional near-zero motion (the camera at rest).
+        const Eigen::Vector3d u = (k % 97 == 0) ? Eigen::Vector3d(1e-12, 0, 0) : sim.u[k];
+        const ScaleFilterResult r = filter.Step(u, z);
+        const Eigen::MatrixXd& P = filter.state().P;
+        ASSERT_LT((P - P.transpose()).norm(), 1e-15 * (1 + P.norm())) << model << " step " << k;
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
+        ASSERT_GT(eig.eigenvalues().minCoeff(), 0.0) << model << " step " << k;
+        ASSERT_TRUE(r.t_corrected.allFinite());
+        ASSERT_GT(r.scale, 0.0);
       }
-      // Occasional near-zero motion (the camera at rest).
-      const Eigen::Vector3d u = (k % 97 == 0) ? Eigen::Vector3d(1e-12, 0, 0) : sim.u[k];
-      const ScaleFilterResult r = filter.Step(u, z);
-      const Eigen::MatrixXd& P = filter.state().P;
-      ASSERT_LT((P - P.transpose()).norm(), 1e-15 * (1 + P.norm())) << model << " step " << k;
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
-      ASSERT_GT(eig.eigenvalues().minCoeff(), 0.0) << model << " step " << k;
-      ASSERT_TRUE(r.t_corrected.allFinite());
-      ASSERT_GT(r.scale, 0.0);
     }
   }
 }

@@ -39,6 +39,15 @@ void UkfOptions::Visit(OptionVisitor& v) {
   v.Field("gate_chi2", gate_chi2,
           "Reject translation measurements whose normalised innovation squared (chi-square, 3 "
           "dof; 7.81 = 95%) exceeds this; the step is then prediction-only (0 = off).");
+  v.Choice("noise", noise, {"adaptive", "fixed"},
+           "Noise levels: adaptive (estimated online per sequence from the inputs: the "
+           "measurement's from its second differences, the network's from the innovations) or "
+           "fixed (translation_sigma_*, measurement_sigma, *rotation_sigma_deg).");
+  v.Field("forgetting", forgetting,
+          "Forgetting factor of the adaptive noise estimates (they average over ~1/(1-b) frames).");
+  v.Field("max_rejections", max_rejections,
+          "After this many consecutive measurements rejected by the gate the filter restarts "
+          "from the measurement (0 = never).");
   v.Field("min_translation_norm", min_translation_norm,
           "Shorter translations carry no usable direction or scale.");
 }
@@ -62,9 +71,11 @@ void UkfOptions::Check() const {
   CheckOption(rotation == "network" || rotation == "fused" || rotation == "measured", "rotation",
               "must be network, fused or measured");
   CheckOption(rotation_sigma_deg > 0, "rotation_sigma_deg", "must be > 0");
-  CheckOption(measurement_rotation_sigma_deg > 0, "measurement_rotation_sigma_deg",
-              "must be > 0");
+  CheckOption(measurement_rotation_sigma_deg > 0, "measurement_rotation_sigma_deg", "must be > 0");
   CheckOption(gate_chi2 >= 0, "gate_chi2", "must be >= 0 (0 = no gate)");
+  CheckOption(noise == "adaptive" || noise == "fixed", "noise", "must be adaptive or fixed");
+  CheckOption(forgetting > 0 && forgetting < 1, "forgetting", "must be in (0, 1)");
+  CheckOption(max_rejections >= 0, "max_rejections", "must be >= 0 (0 = never restart)");
   CheckOption(min_translation_norm > 0, "min_translation_norm", "must be > 0");
 }
 

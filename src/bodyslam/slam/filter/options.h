@@ -70,6 +70,19 @@ struct UkfOptions {
   // prediction-only for the translation (the rotation does not depend on it). 0 = no gate.
   double gate_chi2 = 0.0;
 
+  // Where the noise levels come from. `adaptive` (default): estimated online from the inputs
+  // themselves, per sequence (adaptive_noise.h, F11-F15): the measurement's from its own second
+  // differences, the network's (translation, and rotation where it is fused) by covariance
+  // matching of the innovations; translation_sigma_*, measurement_sigma, rotation_sigma_deg and
+  // measurement_rotation_sigma_deg are then unused by the filter. `fixed`: those constants.
+  std::string noise = "adaptive";
+  // Forgetting factor b of the adaptive estimates (F13): they average over ~1 / (1 - b) frames.
+  double forgetting = 0.98;
+  // A run of this many consecutive measurements rejected by the gate means the prediction, not
+  // the measurements, is wrong: the filter restarts from the measurement (translation, scale and,
+  // when adaptive, the process noise; logged). 0 = never.
+  int max_rejections = 5;
+
   // Translations shorter than this (in their units) carry no usable direction or scale.
   double min_translation_norm = 1e-9;
 

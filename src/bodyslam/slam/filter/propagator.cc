@@ -15,12 +15,18 @@ Eigen::Matrix3d Propagator::TranslationNoise(const Eigen::Vector3d& t_pred) cons
 }
 
 void Propagator::Predict(ScaleFilterState& state, const Eigen::Vector3d& u) const {
+  const double s = options_.model == "paper" ? state.scale : std::exp(state.x(3));
+  Predict(state, u, TranslationNoise(s * u));
+}
+
+void Propagator::Predict(ScaleFilterState& state, const Eigen::Vector3d& u,
+                         const Eigen::Matrix3d& Q_t) const {
   const SigmaParams params{options_.alpha, options_.beta, options_.kappa};
   if (options_.model == "paper") {
     const double s = state.scale;
     // (F4)
     const auto f = [&](const Eigen::VectorXd&) -> Eigen::VectorXd { return s * u; };
-    UkfPredict(state.x, state.P, f, TranslationNoise(s * u), params);
+    UkfPredict(state.x, state.P, f, Q_t, params);
     return;
   }
   // (F5)
@@ -31,7 +37,7 @@ void Propagator::Predict(ScaleFilterState& state, const Eigen::Vector3d& u) cons
     return y;
   };
   Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(4, 4);
-  Q.topLeftCorner<3, 3>() = TranslationNoise(std::exp(state.x(3)) * u);
+  Q.topLeftCorner<3, 3>() = Q_t;
   Q(3, 3) = options_.log_scale_sigma * options_.log_scale_sigma;
   UkfPredict(state.x, state.P, f, Q, params);
   state.scale = std::exp(state.x(3));

@@ -21,8 +21,12 @@ class Propagator {
  public:
   explicit Propagator(const UkfOptions& options);
 
-  // Replaces state.x, state.P by the prediction for a frame whose CycleVO translation is u.
+  // Replaces state.x, state.P by the prediction for a frame whose CycleVO translation is u,
+  // with the process noise of (F6).
   void Predict(ScaleFilterState& state, const Eigen::Vector3d& u_unscaled) const;
+  // The same with a given translation process noise Q_t (ukf.noise: adaptive, F12).
+  void Predict(ScaleFilterState& state, const Eigen::Vector3d& u_unscaled,
+               const Eigen::Matrix3d& Q_t) const;
 
   // (F6) for a predicted translation t.
   Eigen::Matrix3d TranslationNoise(const Eigen::Vector3d& t_pred) const;

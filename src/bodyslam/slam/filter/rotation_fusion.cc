@@ -1,5 +1,7 @@
 #include "bodyslam/slam/filter/rotation_fusion.h"
 
+#include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 #include "bodyslam/core/error.h"
@@ -31,6 +33,71 @@ RotationFusionResult FuseRotation(const UkfOptions& o, const Eigen::Matrix3d& R_
   const Eigen::Vector3d z = geometry::LogSO3(*R_m * R_n.transpose());
   r.R = geometry::ProjectToSO3(geometry::ExpSO3(r.gain * z) * R_n);
   r.sigma_rad = std::sqrt((1.0 - r.gain) * var_n);
+  return r;
+}
+
+RotationMode ParseRotationMode(const std::string& name) {
+  if (name == "network") return RotationMode::kNetwork;
+  if (name == "fused") return RotationMode::kFused;
+  if (name == "measured") return RotationMode::kMeasured;
+  throw ConfigError("rotation", Str("is '", name, "', expected network, fused or measured"));
+}
+
+namespace {
+const UkfOptions& Checked(const UkfOptions& options) {
+  options.Check();
+  return options;
+}
+// Floor of the adaptive prior's variance (rad^2) when the first measured rotation and its
+// innovation are both exactly zero: 0.01 degrees.
+constexpr double kMinPriorRotationVariance = (0.01 * M_PI / 180.0) * (0.01 * M_PI / 180.0);
+double MeanSigma(const Eigen::Matrix3d& cov) { return std::sqrt(std::max(0.0, cov.trace() / 3.0)); }
+}  // namespace
+
+RotationFusion::RotationFusion(const UkfOptions& options)
+    : options_(Checked(options)),
+      mode_(ParseRotationMode(options.rotation)),
+      noise_(ParseNoiseMode(options.noise)),
+      estimator_(options.forgetting) {}
+
+RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eigen::Matrix3d* R_m,
+                                          int inliers, double rmse_px) {
+  if (noise_ == NoiseMode::kFixed) return FuseRotation(options_, R_n, R_m, inliers, rmse_px);
+  if (!R_n.allFinite()) throw Error("RotationFusion: non-finite CycleVO rotation");
+  RotationFusionResult r;
+  r.R = R_n;
+  if (R_m == nullptr) {
+    r.sigma_rad = estimator_.initialized() ? MeanSigma(estimator_.PredictionNoise())
+                                           : options_.rotation_sigma_deg * M_PI / 180.0;
+    estimator_.Observe(std::nullopt, 1.0, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
+    return r;
+  }
+  if (!R_m->allFinite()) throw Error("RotationFusion: non-finite measured rotation");
+  const Eigen::Matrix3d Rm = geometry::ProjectToSO3(*R_m);
+  const Eigen::Vector3d m = geometry::LogSO3(Rm);
+  const Eigen::Vector3d z = geometry::LogSO3(Rm * R_n.transpose());
+  const double c = QualityFactor(options_, inliers, rmse_px);
+  if (!estimator_.initialized()) estimator_.Initialize(m, z, kMinPriorRotationVariance);
+  const Eigen::Matrix3d Q = estimator_.PredictionNoise();
+  const Eigen::Matrix3d R = estimator_.MeasurementNoise(c);
+  switch (mode_) {
+    case RotationMode::kNetwork:
+      r.sigma_rad = MeanSigma(Q);
+      break;
+    case RotationMode::kMeasured:
+      r.R = Rm;
+      r.gain = 1.0;
+      r.sigma_rad = MeanSigma(R);
+      break;
+    case RotationMode::kFused: {
+      const Eigen::Matrix3d K = (Q + R).ldlt().solve(Q.transpose()).transpose();  // Q (Q + R)^-1
+      r.R = geometry::ProjectToSO3(geometry::ExpSO3(K * z) * R_n);
+      r.gain = K.trace() / 3.0;
+      r.sigma_rad = MeanSigma((Eigen::Matrix3d::Identity() - K) * Q);
+      break;
+    }
+  }
+  estimator_.Observe(m, c, z, Eigen::Matrix3d::Zero());
   return r;
 }
 

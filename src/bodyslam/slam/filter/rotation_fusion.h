@@ -16,10 +16,17 @@
 //      linearly in the number of frames, white noise only as its square root.
 // Rotations are independent from frame to frame (each frame pair has its own), so there is no
 // prediction step across frames: this is the rotation's counterpart of the `paper` model.
+// (F16) ukf.noise: adaptive: sigma_n^2 I and sigma_m^2 I become 3x3 covariances Q_r and c Sigma_r
+//      estimated online by a NoiseEstimator (adaptive_noise.h) on m_k = Log(R_m) (F11) and the
+//      innovation Log(R_m R_n^T) (F12): K = Q_r (Q_r + c Sigma_r)^-1, delta+ = K z,
+//      P+ = (I - K) Q_r; sigma_rad = sqrt(trace(P+) / 3) (network: of Q_r, measured: of
+//      c Sigma_r). Before the first measurement the network's sigma is rotation_sigma_deg.
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
 
+#include "bodyslam/slam/filter/adaptive_noise.h"
 #include "bodyslam/slam/filter/options.h"
 
 namespace bodyslam::slam {
@@ -35,5 +42,31 @@ struct RotationFusionResult {
 RotationFusionResult FuseRotation(const UkfOptions& options, const Eigen::Matrix3d& R_network,
                                   const Eigen::Matrix3d* R_measured, int inliers = 0,
                                   double rmse_px = 0);
+
+// ukf.rotation, parsed once.
+enum class RotationMode { kNetwork, kFused, kMeasured };
+// "network" | "fused" | "measured"; anything else throws ConfigError naming `rotation`.
+RotationMode ParseRotationMode(const std::string& name);
+
+// The rotation of each step of the loop, with fixed (F9, F10) or adaptive (F16) noise.
+class RotationFusion {
+ public:
+  // Throws ConfigError (options.Check()) on invalid options.
+  explicit RotationFusion(const UkfOptions& options);
+
+  // One frame pair: CycleVO's R_n, the measured R_m (nullptr: none) and its quality.
+  // Throws Error on non-finite rotations.
+  RotationFusionResult Step(const Eigen::Matrix3d& R_network, const Eigen::Matrix3d* R_measured,
+                            int inliers = 0, double rmse_px = 0);
+
+  RotationMode mode() const { return mode_; }
+  const NoiseEstimator& noise() const { return estimator_; }
+
+ private:
+  UkfOptions options_;
+  RotationMode mode_;
+  NoiseMode noise_;
+  NoiseEstimator estimator_;
+};
 
 }  // namespace bodyslam::slam

@@ -1,5 +1,6 @@
 #include "bodyslam/slam/filter/scale_filter.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "bodyslam/core/error.h"
@@ -7,6 +8,10 @@
 namespace bodyslam::slam {
 
 namespace {
+// (F17): a gated measurement whose second difference is within chi2_3(99.9%) of its
+// neighbours' noise is taken to be right, and the prediction wrong.
+constexpr double kConsistentChi2 = 16.27;
+
 const UkfOptions& Checked(const UkfOptions& options) {
   options.Check();
   return options;
@@ -14,7 +19,11 @@ const UkfOptions& Checked(const UkfOptions& options) {
 }  // namespace
 
 ScaleFilter::ScaleFilter(const UkfOptions& options)
-    : options_(Checked(options)), propagator_(options), updater_(options) {
+    : options_(Checked(options)),
+      noise_(ParseNoiseMode(options.noise)),
+      propagator_(options),
+      updater_(options),
+      estimator_(options.forgetting) {
   state_.scale = options_.initial_scale;
   const double t_var = options_.translation_sigma_abs * options_.translation_sigma_abs;
   if (options_.model == "paper") {
@@ -42,6 +51,42 @@ void ScaleFilter::InitializeScale(const Eigen::Vector3d& u, const Measurement& z
   }
 }
 
+void ScaleFilter::TakeMeasurement(const Eigen::Vector3d& u, const Measurement& z,
+                                  const Eigen::Matrix3d& R) {
+  state_.x.head<3>() = z.t_metric_prev_from_cur;
+  state_.P.topRows<3>().setZero();
+  state_.P.leftCols<3>().setZero();
+  state_.P.topLeftCorner<3, 3>() = R;
+  if (options_.model == "paper") {
+    const double u_norm = u.norm(), t_norm = z.t_metric_prev_from_cur.norm();
+    if (u_norm > options_.min_translation_norm && t_norm > options_.min_translation_norm)
+      state_.scale = t_norm / u_norm;
+  }
+}
+
+void ScaleFilter::Recover(const Eigen::Vector3d& u, const Measurement& z,
+                          const Eigen::Matrix3d& R) {
+  TakeMeasurement(u, z, R);
+  const Eigen::Vector3d& t = z.t_metric_prev_from_cur;
+  const double u_norm = u.norm(), t_norm = t.norm();
+  if (u_norm > options_.min_translation_norm && t_norm > options_.min_translation_norm) {
+    state_.scale = t_norm / u_norm;
+    if (options_.model == "scale") {
+      state_.x(3) = std::log(state_.scale);
+      state_.P(3, 3) = options_.initial_log_scale_sigma * options_.initial_log_scale_sigma;
+    }
+  }
+  if (noise_ == NoiseMode::kAdaptive) {
+    estimator_.RestartPrediction();
+  } else {
+    // The fixed process noise, inflated by the rejected run's mean NIS / 3 (decaying back to 1
+    // with ukf.forgetting per applied measurement).
+    q_inflation_ *= std::max(1.0, rejected_nis_sum_ / std::max(consecutive_rejections_, 1) / 3.0);
+  }
+  rejected_nis_sum_ = 0;
+  ++state_.recoveries;
+}
+
 ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optional<Measurement>& z) {
   if (!u.allFinite())
     throw Error(Str("ScaleFilter: non-finite CycleVO translation at step ", state_.steps));
@@ -49,19 +94,88 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
     throw Error(Str("ScaleFilter: non-finite measured translation at step ", state_.steps));
   ++state_.steps;
   if (z && !state_.scale_initialized) InitializeScale(u, *z);
-
-  propagator_.Predict(state_, u);
+  const bool adaptive = noise_ == NoiseMode::kAdaptive;
 
   ScaleFilterResult r;
+  if (adaptive) {
+    if (!estimator_.initialized()) {
+      // No measurement yet: errors as large as the predicted motion itself.
+      const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
+      const double var = std::max((s * u).squaredNorm() / 3.0,
+                                  options_.min_translation_norm * options_.min_translation_norm);
+      r.process_noise = var * Eigen::Matrix3d::Identity();
+    } else {
+      r.process_noise = estimator_.PredictionNoise();
+    }
+    propagator_.Predict(state_, u, r.process_noise);
+  } else {
+    const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
+    r.process_noise = q_inflation_ * propagator_.TranslationNoise(s * u);
+    propagator_.Predict(state_, u, r.process_noise);
+  }
+  // (F12)'s P_x: the predicted covariance that is not process noise.
+  const Eigen::Matrix3d P_x = state_.P.topLeftCorner<3, 3>() - r.process_noise;
+  const Eigen::Vector3d t_pred = state_.x.head<3>();
+
   if (z) {
-    const UpdateOutcome o = updater_.Update(state_, *z, u);
+    const double c = QualityFactor(options_, z->inliers, z->rmse_px);
+    if (adaptive && !estimator_.initialized())
+      estimator_.Initialize(z->t_metric_prev_from_cur, z->t_metric_prev_from_cur - t_pred,
+                            options_.min_translation_norm * options_.min_translation_norm);
+    r.measurement_noise = adaptive ? estimator_.MeasurementNoise(c) : updater_.MeasurementNoise(*z);
+    // (F17) before the update: is the measurement consistent with the ones before it?
+    const std::optional<double> consistency =
+        adaptive ? estimator_.Consistency(z->t_metric_prev_from_cur, c) : std::nullopt;
+    UpdateOutcome o = updater_.Update(state_, *z, u, r.measurement_noise);
+    r.innovation = o.innovation;
+    r.innovation_covariance = o.S;
+    bool outlier = false;
+    if (!o.applied && consistency) {
+      if (*consistency <= kConsistentChi2) {
+        // The measurement agrees with its neighbours: the prediction is the outlier. Its
+        // covariance is inflated by NIS / gate (so that the innovation is at the gate) and the
+        // measurement applied.
+        const double alpha = o.nis / options_.gate_chi2;
+        state_.P.topLeftCorner<3, 3>() *= alpha;
+        if (state_.P.rows() > 3) {
+          state_.P.topRightCorner(3, state_.P.cols() - 3) *= std::sqrt(alpha);
+          state_.P.bottomLeftCorner(state_.P.rows() - 3, 3) *= std::sqrt(alpha);
+        }
+        const double nis = o.nis;
+        o = updater_.Update(state_, *z, u, r.measurement_noise, /*gate=*/false);
+        o.nis = nis;
+        r.prediction_outlier = true;
+        ++state_.prediction_outliers;
+      } else {
+        outlier = true;
+      }
+    }
     r.nis = o.nis;
     r.updated = o.applied;
     r.gated = !o.applied;
-    if (o.applied)
+    if (o.applied) {
       ++state_.updates;
-    else
+      consecutive_rejections_ = 0;
+      rejected_nis_sum_ = 0;
+      q_inflation_ = std::max(1.0, q_inflation_ * options_.forgetting);
+    } else {
       ++state_.gated;
+      ++consecutive_rejections_;
+      rejected_nis_sum_ += o.nis;
+    }
+    if (adaptive) {
+      const NoiseEvents e =
+          estimator_.Observe(z->t_metric_prev_from_cur, c, o.innovation, P_x, outlier);
+      r.noise_restart = e.measurement_restart || e.prediction_restart;
+    }
+    if (r.gated && options_.max_rejections > 0 &&
+        consecutive_rejections_ >= options_.max_rejections) {
+      Recover(u, *z, r.measurement_noise);
+      consecutive_rejections_ = 0;
+      r.recovered = true;
+    }
+  } else if (adaptive) {
+    estimator_.Observe(std::nullopt, 1.0, Eigen::Vector3d::Zero(), P_x);
   }
   r.t_corrected = state_.x.head<3>();
   r.covariance = state_.P.topLeftCorner<3, 3>();

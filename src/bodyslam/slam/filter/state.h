@@ -16,9 +16,11 @@ struct ScaleFilterState {
   double scale = 1.0;
   // False until a measurement has set the scale (before, `scale` is UkfOptions::initial_scale).
   bool scale_initialized = false;
-  int64_t steps = 0;    // Step() calls
-  int64_t updates = 0;  // steps whose measurement was applied
-  int64_t gated = 0;    // measurements rejected by the innovation gate
+  int64_t steps = 0;                // Step() calls
+  int64_t updates = 0;              // steps whose measurement was applied
+  int64_t gated = 0;                // measurements rejected by the innovation gate
+  int64_t prediction_outliers = 0;  // gated, but consistent with their neighbours (F17): taken
+  int64_t recoveries = 0;  // restarts from the measurement after ukf.max_rejections in a row
 };
 
 }  // namespace bodyslam::slam

@@ -24,18 +24,29 @@ Eigen::Matrix3d Updater::MeasurementNoise(const Measurement& z) const {
 
 UpdateOutcome Updater::Update(ScaleFilterState& state, const Measurement& z,
                               const Eigen::Vector3d& u) const {
+  return Update(state, z, u, MeasurementNoise(z));
+}
+
+UpdateOutcome Updater::Update(ScaleFilterState& state, const Measurement& z,
+                              const Eigen::Vector3d& u, const Eigen::Matrix3d& R3,
+                              bool gate) const {
   const SigmaParams params{options_.alpha, options_.beta, options_.kappa};
   // (F7)
   const auto h = [](const Eigen::VectorXd& x) -> Eigen::VectorXd { return x.head<3>(); };
   const Eigen::VectorXd zv = z.t_metric_prev_from_cur;
-  const Eigen::MatrixXd R = MeasurementNoise(z);
+  const Eigen::MatrixXd R = R3;
   UpdateOutcome out;
-  if (options_.gate_chi2 > 0) {
+  if (gate && options_.gate_chi2 > 0) {
     const UkfInnovation inn = UkfInnovationOf(state.x, state.P, h, zv, R, params);
     out.nis = inn.nis;
+    out.innovation = inn.innovation;
+    out.S = inn.S;
     if (inn.nis > options_.gate_chi2) return out;
   }
-  out.nis = UkfUpdate(state.x, state.P, h, zv, R, params).nis;
+  const UkfInnovation inn = UkfUpdate(state.x, state.P, h, zv, R, params);
+  out.nis = inn.nis;
+  out.innovation = inn.innovation;
+  out.S = inn.S;
   out.applied = true;
   if (options_.model == "paper") {
     const double u_norm = u.norm();

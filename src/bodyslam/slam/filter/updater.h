@@ -33,6 +33,8 @@ struct Measurement {
 struct UpdateOutcome {
   bool applied = false;  // false when gated
   double nis = 0;        // normalised innovation squared (chi-square with 3 dof)
+  Eigen::Vector3d innovation = Eigen::Vector3d::Zero();  // z - z^ (F3)
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();           // its covariance (F3)
 };
 
 // The quality factor c of (F8) for a measurement with `inliers` inliers (<= 0: unknown, c = 1)
@@ -50,6 +52,11 @@ class Updater {
   // `paper` model's scale).
   UpdateOutcome Update(ScaleFilterState& state, const Measurement& z,
                        const Eigen::Vector3d& u_unscaled) const;
+  // The same with a given measurement noise R (ukf.noise: adaptive, F11); gate = false applies
+  // z whatever its innovation.
+  UpdateOutcome Update(ScaleFilterState& state, const Measurement& z,
+                       const Eigen::Vector3d& u_unscaled, const Eigen::Matrix3d& R,
+                       bool gate = true) const;
 
  private:
   UkfOptions options_;
