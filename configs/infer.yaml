@@ -28,20 +28,15 @@ ukf:
   rotation: measured
   # Measurements whose innovation exceeds this chi-square (3 dof; 7.81 = 95 %) are not fused.
   gate_chi2: 7.81
-  # Noise of each input, measured with scripts/slam_eval.sh (OUT/noise.json) on a calibration
-  # sequence never evaluated (bodyslam synth seed 41, 150 frames, 160x128, fx 90) with the
-  # shipped checkpoint (md5 0b2df683...): CycleVO's per-axis error per frame 0.73 deg in rotation
-  # and 0.28 mm in translation (scaled by median |t|/|u|; median direction error 6.7 deg); the
-  # ORB + PnP measurement's at nominal quality (100 inliers, 1 px; F8) 0.35 mm and 0.37 deg.
-  # The process noise is absolute (translation_sigma_rel 0): a relative one shrinks with the
-  # scale estimate, and a network translation that contradicts the measurements then drags the
-  # scale and its own noise towards 0 (seen with the previous checkpoint: fused 6x too short).
-  # Re-measure when the network changes.
-  rotation_sigma_deg: 0.73
-  translation_sigma_rel: 0.0
-  translation_sigma_abs: 0.00028
-  measurement_sigma: 0.00035
-  measurement_rotation_sigma_deg: 0.37
+  # Noise levels of both inputs: estimated online, per sequence, from the inputs themselves
+  # (filter/adaptive_noise.h): the measurement's from its own second differences, CycleVO's (its
+  # translation, and its rotation where it is fused) by matching the innovations, with fading
+  # memory (ukf.forgetting) and restarts when they change. No per-camera or per-network constant.
+  # `fixed` uses ukf.translation_sigma_*, measurement_sigma, *rotation_sigma_deg instead.
+  noise: adaptive
+  # After this many measurements in a row rejected by the gate, the filter restarts from the
+  # measurement (a wrong prediction must not lock correct measurements out).
+  max_rejections: 5
 keyframes:
   min_translation: 0.004
   min_rotation_deg: 5.0

@@ -5,11 +5,10 @@
 #include <deque>
 #include <limits>
 #include <map>
-#include <optional>
-#include <vector>
-
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
 
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
@@ -18,10 +17,11 @@
 #include "bodyslam/core/timer.h"
 #include "bodyslam/depth/depth_backend.h"
 #include "bodyslam/geometry/pose.h"
+#include "bodyslam/geometry/rotation.h"
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/io/ply.h"
 #include "bodyslam/io/sequence.h"
-#include "bodyslam/geometry/rotation.h"
+#include "bodyslam/models/posenet/torch_runtime.h"
 #include "bodyslam/slam/filter/rotation_fusion.h"
 #include "bodyslam/slam/filter/scale_filter.h"
 #include "bodyslam/slam/graph/edge_covariance.h"
@@ -33,7 +33,6 @@
 #include "bodyslam/slam/map/preview.h"
 #include "bodyslam/slam/map/tsdf_volume.h"
 #include "bodyslam/slam/odometry/scale_estimator.h"
-#include "bodyslam/models/posenet/torch_runtime.h"
 
 namespace bodyslam::slam {
 namespace fs = std::filesystem;
@@ -74,7 +73,9 @@ struct IntegratedFrame {
   size_t frame = 0;
   cv::Mat depth16, bgr;
   Pose3 world_from_cam = Pose3::Identity();  // the pose it was integrated with
-  size_t Bytes() const { return depth16.total() * depth16.elemSize() + bgr.total() * bgr.elemSize(); }
+  size_t Bytes() const {
+    return depth16.total() * depth16.elemSize() + bgr.total() * bgr.elemSize();
+  }
 };
 
 // Depth quantised to 16 bits of `quantum` metres; invalid (0, NaN, beyond 65535 units) -> 0.
@@ -122,11 +123,11 @@ void WriteSteps(const fs::path& file, const std::vector<StepRecord>& steps,
     if (!written[k]) continue;  // the first good frame, or a skipped one
     const StepRecord& r = steps[k];
     const Pose3 m = r.measured.value_or(Pose3::Identity());
-    csv += Str(k, ",", vec(r.source.translation()), ",", vec(geometry::LogSO3(r.source.linear())),
-               ",", r.measured ? 1 : 0, ",", vec(m.translation()), ",",
-               vec(geometry::LogSO3(m.linear())), ",", r.inliers, ",", r.rmse_px, ",",
-               vec(r.used.translation()), ",", vec(geometry::LogSO3(r.used.linear())), ",",
-               r.scale, ",", r.updated ? 1 : 0, "\n");
+    csv +=
+        Str(k, ",", vec(r.source.translation()), ",", vec(geometry::LogSO3(r.source.linear())), ",",
+            r.measured ? 1 : 0, ",", vec(m.translation()), ",", vec(geometry::LogSO3(m.linear())),
+            ",", r.inliers, ",", r.rmse_px, ",", vec(r.used.translation()), ",",
+            vec(geometry::LogSO3(r.used.linear())), ",", r.scale, ",", r.updated ? 1 : 0, "\n");
   }
   WriteFileAtomic(file, csv);
 }
@@ -175,6 +176,7 @@ class FrameLoop {
   std::unique_ptr<depth::DepthBackend> depth_;
   std::optional<ScaleEstimator> estimator_;
   std::optional<ScaleFilter> filter_;
+  std::optional<RotationFusion> rotation_;  // the step's rotation (ukf.rotation, ukf.noise)
   std::optional<KeyframeSelector> selector_;
   std::optional<LoopDetector> loops_;
   PoseGraph graph_;
@@ -182,17 +184,17 @@ class FrameLoop {
 
   // Per frame.
   std::vector<Pose3> world_from_cam_;
-  std::vector<int> anchor_;           // keyframe id each frame hangs from
-  std::vector<Pose3> kf_from_frame_;  // its pose in that keyframe
+  std::vector<int> anchor_;              // keyframe id each frame hangs from
+  std::vector<Pose3> kf_from_frame_;     // its pose in that keyframe
   std::vector<size_t> keyframe_frames_;  // keyframe id -> frame
   EdgeCovarianceAccumulator edge_acc_;
   int keyframes_since_opt_ = 0;
   bool loop_since_opt_ = false;
   std::deque<IntegratedFrame> integrated_;  // the last map.reintegrate_keep fused frames
   size_t integrated_bytes_ = 0;
-  double depth_quantum_ = 1e-5;  // metres per unit of IntegratedFrame::depth16
-  bool map_full_ = false;        // map.max_memory_mb reached
-  std::vector<StepRecord> steps_;  // output.write_steps
+  double depth_quantum_ = 1e-5;     // metres per unit of IntegratedFrame::depth16
+  bool map_full_ = false;           // map.max_memory_mb reached
+  std::vector<StepRecord> steps_;   // output.write_steps
   double step_rotation_sigma_ = 0;  // the step's rotation std (radians), for the graph edges
   Pose3 last_feature_step_ = Pose3::Identity();  // pose.source feature: constant-velocity fallback
   int feature_fallbacks_ = 0;
@@ -212,8 +214,8 @@ class FrameLoop {
   };
   std::vector<PendingFrame> pending_;
   bool scale_wait_over_ = false;  // scale_wait_frames passed without a measurement
-  size_t processed_ = 0;  // the frame being processed (poses 0..processed_ exist)
-  size_t first_ = 0;      // the first good frame: the world frame, pose identity
+  size_t processed_ = 0;          // the frame being processed (poses 0..processed_ exist)
+  size_t first_ = 0;              // the first good frame: the world frame, pose identity
   std::vector<size_t> prev_of_;   // per frame: the good frame it is paired with
   std::vector<char> good_;        // per frame: read and processed (not skipped)
 
@@ -256,8 +258,8 @@ void FrameLoop::UpdateMemorySummary() {
 void FrameLoop::LogState(size_t k) const {
   log::Info(seq_.FrameName(k), ": ", keyframe_frames_.size(), " keyframes, ", summary_.loop_edges,
             " loop edges, ", summary_.loop_candidates, " loop candidates; map ",
-            summary_.tsdf_blocks, " blocks (", std::lround(summary_.tsdf_mb * 10) / 10.0,
-            " MB); ", summary_.stored_frames, " frames kept for re-integration (",
+            summary_.tsdf_blocks, " blocks (", std::lround(summary_.tsdf_mb * 10) / 10.0, " MB); ",
+            summary_.stored_frames, " frames kept for re-integration (",
             std::lround(summary_.stored_mb * 10) / 10.0, " MB); ", pending_.size(),
             " frames waiting for the scale");
 }
@@ -271,27 +273,33 @@ InferSummary FrameLoop::Run() {
   pose_source_ = MakePoseSource(o_.pose, seq_, device);
   pose_only_ = !depth_->gives_depth();
   fusion_ = pose_only_ ? "network" : o_.pose.source == "feature" ? "feature" : o_.fusion;
+  rotation_.emplace(o_.ukf);
   log::Info("infer: ", seq_.path().string(), " (", n, " frames, ", seq_.intrinsics().width, "x",
             seq_.intrinsics().height, ") -> ", out_.string());
   log::Info("pose: ", pose_source_->Describe());
   log::Info("depth: ", depth_->name());
   if (pose_only_) {
-    log::Info("pose-only mode (depth.backend: none): the trajectory is the pose source's, with its "
-              "translations UNSCALED (network units); no scale estimation, filter, pose graph "
-              "or map");
+    log::Info(
+        "pose-only mode (depth.backend: none): the trajectory is the pose source's, with its "
+        "translations UNSCALED (network units); no scale estimation, filter, pose graph "
+        "or map");
   } else {
-    log::Info("translation: ",
-              fusion_ == "ukf"       ? Str("scale UKF (model ", o_.ukf.model, ")")
-              : fusion_ == "feature" ? std::string("the feature odometry's (no network)")
-                                     : fusion_,
-              "; rotation: ",
-              fusion_ == "feature" ? "the feature odometry's"
-              : o_.ukf.rotation == "fused"
-                  ? Str("fused (network ", o_.ukf.rotation_sigma_deg, " deg, measurement ",
-                        o_.ukf.measurement_rotation_sigma_deg, " deg per axis)")
-              : o_.ukf.rotation == "measured" ? "the measured one, the network's where none"
-                                              : "the network's",
-              "; scale measurements: ", o_.scale.method);
+    const bool adaptive = ParseNoiseMode(o_.ukf.noise) == NoiseMode::kAdaptive;
+    log::Info(
+        "translation: ",
+        fusion_ == "ukf"       ? Str("scale UKF (model ", o_.ukf.model, ", noise ", o_.ukf.noise,
+                               adaptive ? ": estimated online from the inputs" : "", ")")
+        : fusion_ == "feature" ? std::string("the feature odometry's (no network)")
+                               : fusion_,
+        "; rotation: ",
+        fusion_ == "feature" ? "the feature odometry's"
+        : o_.ukf.rotation == "fused"
+            ? (adaptive ? std::string("fused (noise estimated online)")
+                        : Str("fused (network ", o_.ukf.rotation_sigma_deg, " deg, measurement ",
+                              o_.ukf.measurement_rotation_sigma_deg, " deg per axis)"))
+        : o_.ukf.rotation == "measured" ? "the measured one, the network's where none"
+                                        : "the network's",
+        "; scale measurements: ", o_.scale.method);
     estimator_.emplace(o_.scale, seq_.intrinsics());
     last_measured_scale_ = o_.ukf.initial_scale;
     if (fusion_ == "ukf") filter_.emplace(o_.ukf);
@@ -387,8 +395,10 @@ InferSummary FrameLoop::Run() {
   }
   bar.Finish();
   if (!pending_.empty()) {
-    log::Warn("no frame gave a scale measurement: the trajectory's translations are the pose "
-              "source's times ukf.initial_scale (", o_.ukf.initial_scale, ")");
+    log::Warn(
+        "no frame gave a scale measurement: the trajectory's translations are the pose "
+        "source's times ukf.initial_scale (",
+        o_.ukf.initial_scale, ")");
     FlushPending(1.0);
   }
 
@@ -420,6 +430,12 @@ InferSummary FrameLoop::Run() {
       WriteFileAtomic(out_ / "skipped_frames.txt", text);
     }
   }
+  if (filter_) {
+    const ScaleFilterState& f = filter_->state();
+    log::Info("scale filter (noise ", o_.ukf.noise, "): ", f.updates, " measurements applied, ",
+              f.gated, " rejected by the gate, ", f.prediction_outliers,
+              " applied over a prediction outlier, ", f.recoveries, " lock-out recoveries");
+  }
   if (feature_fallbacks_ > 0)
     log::Info("feature odometry: ", feature_fallbacks_,
               " frame pair(s) without a measurement repeated the previous step");
@@ -444,8 +460,8 @@ InferSummary FrameLoop::Run() {
         io::WriteImage(out_ / "preview.png", RenderPreview(mesh, preview));
       }
       if (mesh.triangles.empty()) log::Warn("the map is empty: mesh.ply has no triangles");
-      log::Info("map: ", tsdf_->num_blocks(), " blocks, mesh ", mesh.vertices.size(),
-                " vertices, ", mesh.triangles.size(), " triangles");
+      log::Info("map: ", tsdf_->num_blocks(), " blocks, mesh ", mesh.vertices.size(), " vertices, ",
+                mesh.triangles.size(), " triangles");
     }
     if (o_.output.write_cloud) {
       io::Mesh cloud;
@@ -494,14 +510,15 @@ InferSummary FrameLoop::Run() {
 
   std::string per_stage;
   for (const char* stage : kInferStages)
-    per_stage += Str(" ", stage, " ", std::lround(10000.0 * timer_.TotalSeconds(stage) /
-                                                  summary_.frames) / 10.0, " ms");
+    per_stage +=
+        Str(" ", stage, " ",
+            std::lround(10000.0 * timer_.TotalSeconds(stage) / summary_.frames) / 10.0, " ms");
   log::Info("done: ", summary_.frames, " frames in ", summary_.seconds, " s (", summary_.fps,
             " fps); per frame:", per_stage);
-  log::Info("scale measurements on ", summary_.measurements, " of ", std::max(0, summary_.frames - 1),
-            " frame pairs; ", summary_.keyframes, " keyframes, ", summary_.loop_edges,
-            " loop edges, ", summary_.optimizations, " optimisations, ", summary_.reintegrations,
-            " re-integrations");
+  log::Info("scale measurements on ", summary_.measurements, " of ",
+            std::max(0, summary_.frames - 1), " frame pairs; ", summary_.keyframes, " keyframes, ",
+            summary_.loop_edges, " loop edges, ", summary_.optimizations, " optimisations, ",
+            summary_.reintegrations, " re-integrations");
   if (!summary_.skipped.empty()) {
     std::string names;
     for (const std::string& name : summary_.skipped_names)
@@ -564,9 +581,8 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
       // (F9): the rotation, fused with the measured one or the network's as it is.
       const Eigen::Matrix3d R_meas =
           measured ? Eigen::Matrix3d(measured->linear()) : Eigen::Matrix3d::Identity();
-      const RotationFusionResult rot =
-          FuseRotation(o_.ukf, R_k, measured ? &R_meas : nullptr, z ? z->inliers : 0,
-                       z ? z->rmse_px : 0.0);
+      const RotationFusionResult rot = rotation_->Step(R_k, measured ? &R_meas : nullptr,
+                                                       z ? z->inliers : 0, z ? z->rmse_px : 0.0);
       // The graph edge's rotation std: the fused rotation's own, or graph's
       // odometry_rotation_sigma_deg for the network's rotation as it is.
       step_rotation_sigma_ = fusion_ == "ukf" && o_.ukf.rotation != "network"
@@ -590,6 +606,16 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
       } else if (fusion_ == "ukf") {
         R_k = rot.R;
         const ScaleFilterResult r = filter_->Step(u, z);
+        if (r.recovered)
+          log::Warn(seq_.FrameName(k), ": scale filter: ", o_.ukf.max_rejections,
+                    " measurements in a row rejected by the gate (ukf.gate_chi2 ", o_.ukf.gate_chi2,
+                    "): the prediction is taken to be wrong, restarted from the measurement");
+        if (r.prediction_outlier)
+          log::Debug(seq_.FrameName(k), ": scale filter: measurement outside the gate (NIS ", r.nis,
+                     ") but consistent with the ones before it: applied");
+        if (r.noise_restart)
+          log::Debug(seq_.FrameName(k),
+                     ": scale filter: a noise level changed (estimates restarted)");
         t_k = r.t_corrected;
         t_cov = r.covariance;
         scale_after = r.scale;
@@ -642,7 +668,8 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
     if (o_.scale_wait_frames > 0 && pending_.size() >= static_cast<size_t>(o_.scale_wait_frames)) {
       log::Warn(seq_.FrameName(k), ": no scale measurement in the first ", pending_.size(),
                 " frames (scale_wait_frames): going on with ukf.initial_scale (",
-                o_.ukf.initial_scale, "); translations stay in the pose source's units times "
+                o_.ukf.initial_scale,
+                "); translations stay in the pose source's units times "
                 "that until a measurement comes");
       scale_wait_over_ = true;
       FlushPending(1.0);
@@ -666,8 +693,7 @@ void FrameLoop::FlushPending(double ratio) {
     p.M.translation() *= ratio;
     p.t_cov *= ratio * ratio;
     if (p.frame != first_)
-      world_from_cam_[p.frame] =
-          geometry::Orthonormalize(world_from_cam_[prev_of_[p.frame]] * p.M);
+      world_from_cam_[p.frame] = geometry::Orthonormalize(world_from_cam_[prev_of_[p.frame]] * p.M);
     PostPose(p.frame, p.bgr, p.depth, p.M, p.t_cov, p.rotation_sigma);
   }
   pending_.clear();
@@ -688,8 +714,8 @@ void FrameLoop::PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, con
       Keyframe(k, bgr, depth);  // sets the anchor of k (itself) before any optimisation
     } else {
       anchor_[k] = static_cast<int>(keyframe_frames_.size()) - 1;
-      kf_from_frame_[k] = geometry::InversePose(world_from_cam_[keyframe_frames_.back()]) *
-                          world_from_cam_[k];
+      kf_from_frame_[k] =
+          geometry::InversePose(world_from_cam_[keyframe_frames_.back()]) * world_from_cam_[k];
     }
   }
 
@@ -802,7 +828,8 @@ void FrameLoop::Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
     // Past scale_wait_frames without a measurement the poses are in the pose source's units: a
     // map fused with them would not be metric (and spreads over far more blocks than the scene).
     if (summary_.frames_not_fused_unscaled++ == 0)
-      log::Warn(seq_.FrameName(k), ": not fused into the map: no scale measurement yet (the map "
+      log::Warn(seq_.FrameName(k),
+                ": not fused into the map: no scale measurement yet (the map "
                 "is fused only with metric poses; frames are fused again from the first "
                 "measurement on)");
     return;

@@ -1,0 +1,100 @@
+// The real default pipeline (issue 17): configs/infer.yaml as shipped, i.e. the shipped network
+// checkpoints/cyclevo_synth.pt, oracle depth (depth.backend: sequence), the scale UKF with its
+// default noise, pose graph and map, on a short synthetic sequence whose light changes (slow
+// gain drift and auto-exposure-like jumps, sim.gain_*). Not oracle poses with white noise.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "bodyslam/core/config.h"
+#include "bodyslam/eval/trajectory_metrics.h"
+#include "bodyslam/io/sequence.h"
+#include "bodyslam/sim/synth.h"
+#include "bodyslam/slam/loop/frame_loop.h"
+#include "support/test_support.h"
+
+namespace bodyslam::slam {
+namespace {
+namespace fs = std::filesystem;
+
+// 60 frames at 160x128 (fx 90: the field of view of the default 320x256 / fx 180 camera, at a
+// quarter of the rendering time), seed 61 (never used for tuning anything), the light gain
+// drifting and jumping between 0.52 and 1.13.
+fs::path LightingChangeSequence() {
+  const fs::path dir = fs::path(BODYSLAM_BINARY_DIR) / "test_data" / "default_pipeline_gain_s61";
+  if (fs::exists(dir / "intrinsics.yaml")) return dir;
+  sim::SynthOptions o;
+  o.frames = 60;
+  o.width = 160;
+  o.height = 128;
+  o.fx = o.fy = 90;
+  o.seed = 61;
+  o.gain_drift = 0.3;
+  o.gain_jumps = 2;
+  const fs::path tmp = dir.string() + ".tmp." + std::to_string(::getpid());
+  sim::RenderSynthetic(o, tmp);
+  std::error_code ec;
+  fs::rename(tmp, dir, ec);  // another process may have won the race: fine
+  if (ec) fs::remove_all(tmp);
+  return dir;
+}
+
+InferOptions DefaultOptions() {
+  InferOptions o = LoadOptions<InferOptions>(
+      ConfigSource::FromFile(bodyslam::testing::SourceDir() / "configs" / "infer.yaml"));
+  o.output.write_depth = false;
+  o.map.preview_width = 0;
+  o.runtime.threads = 2;
+  return o;
+}
+
+double SimAte(const io::Sequence& seq, const io::Trajectory& est) {
+  eval::TrajectoryEvalOptions eo;
+  eo.align = "sim3";
+  return eval::EvaluateTrajectory(seq.groundtruth(), est, eo).ate_stats.rmse;
+}
+
+// The fused loop must be no worse than its own measurement alone (the feature odometry,
+// pose.source: feature): at most 1.05x its Sim3 ATE (issue 17: "at most 1.05 x the better of
+// the two inputs alone with today's network"; CycleVO alone is far worse here). Before the
+// adaptive noise (fixed constants calibrated on one seed), the default loop gave 4.23 mm against
+// the feature odometry's 3.25 mm on this sequence: 1.30x.
+TEST(DefaultPipeline, FusedLoopIsNoWorseThanItsMeasurementUnderALightingChange) {
+  const fs::path seq_dir = LightingChangeSequence();
+  const io::Sequence seq = io::Sequence::Open(seq_dir);
+  double path = 0;
+  for (size_t i = 1; i < seq.size(); ++i)
+    path += (seq.groundtruth()[i].world_from_cam.translation() -
+             seq.groundtruth()[i - 1].world_from_cam.translation())
+                .norm();
+
+  const InferOptions fused = DefaultOptions();
+  ASSERT_EQ(fused.pose.source, "cyclevo");
+  ASSERT_EQ(fused.depth.backend, "sequence");
+  const InferSummary s_fused = RunInfer(fused, seq_dir, bodyslam::testing::TempDir("fused"));
+  InferOptions feature = DefaultOptions();
+  feature.pose.source = "feature";
+  feature.map.enabled = false;
+  const InferSummary s_feature = RunInfer(feature, seq_dir, bodyslam::testing::TempDir("feature"));
+  InferOptions cyclevo = DefaultOptions();
+  cyclevo.depth.backend = "none";
+  cyclevo.map.enabled = false;
+  const InferSummary s_cyclevo = RunInfer(cyclevo, seq_dir, bodyslam::testing::TempDir("cyclevo"));
+
+  const double ate_fused = SimAte(seq, s_fused.trajectory);
+  const double ate_feature = SimAte(seq, s_feature.trajectory);
+  const double ate_cyclevo = SimAte(seq, s_cyclevo.trajectory);
+  std::printf(
+      "path %.1f mm, %d/%d measurements; Sim3 ATE: default loop %.3f mm (%.2f%% of path), "
+      "feature odometry alone %.3f mm, CycleVO alone %.3f mm; ratio %.3f\n",
+      path * 1e3, s_fused.measurements, s_fused.frames - 1, ate_fused * 1e3, 100 * ate_fused / path,
+      ate_feature * 1e3, ate_cyclevo * 1e3, ate_fused / std::min(ate_feature, ate_cyclevo));
+  EXPECT_GT(s_fused.measurements, (s_fused.frames - 1) * 3 / 4);
+  EXPECT_LT(ate_fused, 1.05 * std::min(ate_feature, ate_cyclevo));
+  EXPECT_GT(s_fused.mesh_triangles, 0u);
+}
+
+}  // namespace
+}  // namespace bodyslam::slam
