@@ -98,9 +98,13 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
 
   ScaleFilterResult r;
   if (adaptive) {
+    const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
+    // The first measurement sets the noise estimates' prior (errors as large as the motion).
+    if (z && !estimator_.initialized())
+      estimator_.Initialize(z->t_metric_prev_from_cur, z->t_metric_prev_from_cur - s * u,
+                            options_.min_translation_norm * options_.min_translation_norm);
     if (!estimator_.initialized()) {
       // No measurement yet: errors as large as the predicted motion itself.
-      const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
       const double var = std::max((s * u).squaredNorm() / 3.0,
                                   options_.min_translation_norm * options_.min_translation_norm);
       r.process_noise = var * Eigen::Matrix3d::Identity();
@@ -115,13 +119,9 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
   }
   // (F12)'s P_x: the predicted covariance that is not process noise.
   const Eigen::Matrix3d P_x = state_.P.topLeftCorner<3, 3>() - r.process_noise;
-  const Eigen::Vector3d t_pred = state_.x.head<3>();
 
   if (z) {
     const double c = QualityFactor(options_, z->inliers, z->rmse_px);
-    if (adaptive && !estimator_.initialized())
-      estimator_.Initialize(z->t_metric_prev_from_cur, z->t_metric_prev_from_cur - t_pred,
-                            options_.min_translation_norm * options_.min_translation_norm);
     r.measurement_noise = adaptive ? estimator_.MeasurementNoise(c) : updater_.MeasurementNoise(*z);
     // (F17) before the update: is the measurement consistent with the ones before it?
     const std::optional<double> consistency =
