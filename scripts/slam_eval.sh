@@ -187,7 +187,9 @@ out = {
 print(json.dumps(out, indent=2))
 PY
 cat "$out/noise.json"
-noise_sets=(--set ukf.translation_sigma_rel=0)
+# ukf.noise=fixed: these runs use the calibrated constants (the default, adaptive, estimates
+# the noise online and ignores them; scripts/slam_compare.sh runs the default).
+noise_sets=(--set ukf.noise=fixed --set ukf.translation_sigma_rel=0)
 for key in rotation_sigma_deg translation_sigma_abs measurement_sigma measurement_rotation_sigma_deg; do
   value="$("$py" -c "import json,sys; print('%.6g' % json.load(open(sys.argv[1]))[sys.argv[2]])" \
     "$out/noise.json" "$key")"
