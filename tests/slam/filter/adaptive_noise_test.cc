@@ -237,6 +237,46 @@ TEST(AdaptiveNoise, NetworkWithoutInformationFallsBackToTheMeasurement) {
   }
 }
 
+// Frames without a measurement (30% here): the feature odometry alone repeats the last measured
+// step there. The fused output (F18) gives way to that constant-velocity prediction when the
+// network carries no information, and beats it when the network is good.
+TEST(AdaptiveNoise, WithoutAMeasurementTheFusedStepIsNoWorseThanTheLastMotion) {
+  for (int good = 0; good < 2; ++good) {
+    Stream s = MakeStream(
+        600, 10, [](int) { return 0.1e-3; }, [](int) { return 0.3e-3; }, 0.3);
+    std::mt19937 rng(41);
+    std::normal_distribution<double> g(0, 1);
+    if (!good)
+      for (Eigen::Vector3d& u : s.u) u = 0.6 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    const FilterRun adaptive = RunFilter(Options("adaptive"), s);
+    const FilterRun fixed = RunFilter(Options("fixed"), s);
+    double e_fused = 0, e_fixed = 0, e_cv = 0;
+    int n = 0;
+    Eigen::Vector3d last = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < s.u.size(); ++k) {
+      if (s.z[k]) last = s.z[k]->t_metric_prev_from_cur;
+      if (k < 50 || s.z[k]) continue;
+      e_fused += (adaptive.steps[k].t_corrected - s.truth[k]).squaredNorm();
+      e_fixed += (fixed.steps[k].t_corrected - s.truth[k]).squaredNorm();
+      e_cv += (last - s.truth[k]).squaredNorm();
+      ++n;
+    }
+    e_fused = std::sqrt(e_fused / n);
+    e_fixed = std::sqrt(e_fixed / n);
+    e_cv = std::sqrt(e_cv / n);
+    std::printf(
+        "[ %s network, frames without a measurement ] fused %.3f mm (fixed %.3f mm), last "
+        "measured step %.3f mm\n",
+        good ? "good" : "random", e_fused * 1e3, e_fixed * 1e3, e_cv * 1e3);
+    if (good) {
+      EXPECT_LT(e_fused, 0.8 * e_cv);
+    } else {
+      EXPECT_LT(e_fused, 1.05 * e_cv);
+      EXPECT_GT(e_fixed, 2 * e_cv);
+    }
+  }
+}
+
 // A good network and a noisy measurement: the fused result beats both, without being told
 // which is better (the noise levels are the adaptive filter's own estimates).
 TEST(AdaptiveNoise, GoodNetworkAndNoisyMeasurementBeatsBoth) {

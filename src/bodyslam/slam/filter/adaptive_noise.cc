@@ -81,7 +81,7 @@ void NoiseEstimator::Detector::Clear() {
 }
 
 NoiseEstimator::NoiseEstimator(double forgetting)
-    : forgetting_(forgetting), sigma_(forgetting), q_(forgetting) {}
+    : forgetting_(forgetting), sigma_(forgetting), q_(forgetting), motion_(forgetting) {}
 
 void NoiseEstimator::Initialize(const Eigen::Vector3d& m0, const Eigen::Vector3d& nu0,
                                 double min_variance) {
@@ -97,6 +97,15 @@ void NoiseEstimator::Initialize(const Eigen::Vector3d& m0, const Eigen::Vector3d
 Eigen::Matrix3d NoiseEstimator::PredictionNoise() const {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(
       Sym(q_.value() - c_mean_ * sigma_.value()));
+  const double floor = kMinPredictionRatio * std::max(sigma_.value().trace() / 3.0, 0.0);
+  const Eigen::Vector3d lambda = eig.eigenvalues().cwiseMax(floor);
+  return Sym(eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose());
+}
+
+Eigen::Matrix3d NoiseEstimator::MotionNoise() const {
+  if (motion_.weight() <= 0) return Eigen::Matrix3d::Zero();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(
+      Sym(motion_.value() - motion_c_mean_ * sigma_.value()));
   const double floor = kMinPredictionRatio * std::max(sigma_.value().trace() / 3.0, 0.0);
   const Eigen::Vector3d lambda = eig.eigenvalues().cwiseMax(floor);
   return Sym(eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose());
@@ -158,6 +167,15 @@ NoiseEvents NoiseEstimator::Observe(const std::optional<Eigen::Vector3d>& m, dou
     } else {
       sigma_.Add(norm > kClipChi2 ? Eigen::Matrix3d(raw * (kClipChi2 / norm)) : raw);
     }
+  }
+  // (F18): the constant-velocity predictor's error from consecutive measurements.
+  if (!outlier && chain_ > 0 && step_ - t1_ == 1) {
+    const Eigen::Vector3d d1 = *m - m1_;
+    const Eigen::Matrix3d raw = d1 * d1.transpose();
+    const double norm = Mahalanobis(d1, MotionNoise() + (c + c1_) * sigma_.value());
+    motion_.Add(motion_.weight() > 0 && norm > kClipChi2 ? Eigen::Matrix3d(raw * (kClipChi2 / norm))
+                                                         : raw);
+    motion_c_mean_ += (c + c1_ - motion_c_mean_) / motion_.weight();
   }
   if (!outlier) {
     // A measurement too far from the last one starts a new chain.

@@ -35,6 +35,11 @@
 //       drops Q's recent samples (they were matched against the old Sigma).
 // (F15) Q is read with its eigenvalues clamped at 1e-6 of Sigma's mean variance (the prediction
 //       is never trusted more than a million times the measurement, and Q stays positive).
+// (F18) The constant-velocity predictor x_k = x_{k-1}: its error covariance A from consecutive
+//       measurements, E[(m_k - m_{k-1})(..)^T] = A + (c_k + c_{k-1}) Sigma, averaged as (F13).
+//       Frames without a measurement fuse the network's prediction with the last measured frame's
+//       value (covariance g^2 A + its own, g frames back) by their covariances: a network worse
+//       than repeating the last motion gives way to it (scale_filter.h, rotation_fusion.h).
 // Before the first measurement the estimates are a prior "errors as large as the motion":
 // (|m_0|^2 / 3) I for both (weight 3, forgotten like any sample).
 #pragma once
@@ -87,6 +92,12 @@ class NoiseEstimator {
   // Q (F15) and c Sigma. Only after Initialize().
   Eigen::Matrix3d PredictionNoise() const;
   Eigen::Matrix3d MeasurementNoise(double c) const;
+  // (F18) The error covariance of the constant-velocity predictor x_k = x_{k-1} (the last
+  // frame's value for this one): E[(m_k - m_{k-1})(m_k - m_{k-1})^T] - (c_k + c_{k-1}) Sigma over
+  // consecutive measurements, clamped like Q. False from has_motion_noise() before two
+  // consecutive measurements.
+  Eigen::Matrix3d MotionNoise() const;
+  bool has_motion_noise() const { return motion_.weight() > 0; }
 
   // (F17) The measurement's consistency with the two before it: D^T (w Sigma)^-1 D of (F11)
   // for a measurement m with quality factor c (chi-square, 3 dof, when m's error is like the
@@ -126,6 +137,9 @@ class NoiseEstimator {
   // that it always matches the current Sigma), with mean(c) the quality factors' mean.
   FadingCovariance sigma_, q_;
   double c_mean_ = 1.0;
+  // (F18): E[(m_k - m_{k-1})(m_k - m_{k-1})^T] and the mean of c_k + c_{k-1}.
+  FadingCovariance motion_;
+  double motion_c_mean_ = 2.0;
   Detector sigma_detector_, q_detector_;
   // The last two measurements and their quality factors, for (F11); count = how many of them
   // are consecutive with the next one (0..2).

@@ -66,9 +66,22 @@ RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eige
   if (!R_n.allFinite()) throw Error("RotationFusion: non-finite CycleVO rotation");
   RotationFusionResult r;
   r.R = R_n;
+  ++steps_;
   if (R_m == nullptr) {
     r.sigma_rad = estimator_.initialized() ? MeanSigma(estimator_.PredictionNoise())
                                            : options_.rotation_sigma_deg * M_PI / 180.0;
+    if (mode_ != RotationMode::kNetwork && last_step_ > 0 && estimator_.has_motion_noise()) {
+      // (F18): CycleVO's rotation fused with the last measured frame's.
+      const double g = static_cast<double>(steps_ - last_step_);
+      const Eigen::Matrix3d Q = estimator_.PredictionNoise();
+      const Eigen::Matrix3d A = g * g * estimator_.MotionNoise() + last_cov_;
+      // Mean variances (the two covariances are often near-singular in different directions).
+      const double k = Q.trace() / std::max(Q.trace() + A.trace(), 1e-300);
+      r.R = geometry::ProjectToSO3(
+          geometry::ExpSO3(k * geometry::LogSO3(last_R_ * R_n.transpose())) * R_n);
+      r.gain = k;
+      r.sigma_rad = std::sqrt(1.0 - k) * MeanSigma(Q);
+    }
     estimator_.Observe(std::nullopt, 1.0, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
     return r;
   }
@@ -97,6 +110,9 @@ RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eige
       break;
     }
   }
+  last_R_ = r.R;
+  last_cov_ = Eigen::Matrix3d::Identity() * r.sigma_rad * r.sigma_rad;
+  last_step_ = steps_;
   estimator_.Observe(m, c, z, Eigen::Matrix3d::Zero());
   return r;
 }

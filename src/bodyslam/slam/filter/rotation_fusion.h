@@ -21,9 +21,13 @@
 //      innovation Log(R_m R_n^T) (F12): K = Q_r (Q_r + c Sigma_r)^-1, delta+ = K z,
 //      P+ = (I - K) Q_r; sigma_rad = sqrt(trace(P+) / 3) (network: of Q_r, measured: of
 //      c Sigma_r). Before the first measurement the network's sigma is rotation_sigma_deg.
+//      Without a measurement (fused and measured): CycleVO's R_n fused in the same way with the
+//      last measured frame's rotation, of covariance g^2 A_r + its own (F18, g frames back),
+//      with the scalar gain tr(Q_r) / (tr(Q_r) + tr(A')).
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 
 #include "bodyslam/slam/filter/adaptive_noise.h"
@@ -67,6 +71,10 @@ class RotationFusion {
   RotationMode mode_;
   NoiseMode noise_;
   NoiseEstimator estimator_;
+  // The last step with a measurement (F18): its rotation and covariance.
+  Eigen::Matrix3d last_R_ = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d last_cov_ = Eigen::Matrix3d::Zero();
+  int64_t steps_ = 0, last_step_ = 0;
 };
 
 }  // namespace bodyslam::slam

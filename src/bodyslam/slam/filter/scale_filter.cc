@@ -179,6 +179,22 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
   }
   r.t_corrected = state_.x.head<3>();
   r.covariance = state_.P.topLeftCorner<3, 3>();
+  if (z && r.updated) {
+    last_measured_t_ = r.t_corrected;
+    last_measured_P_ = r.covariance;
+    last_measured_step_ = state_.steps;
+  } else if (!z && adaptive && state_.scale_initialized && last_measured_step_ > 0 &&
+             estimator_.has_motion_noise()) {
+    // (F18): the network's prediction fused with the last measured frame's translation.
+    const double g = static_cast<double>(state_.steps - last_measured_step_);
+    const Eigen::Matrix3d A = g * g * estimator_.MotionNoise() + last_measured_P_;
+    // Mean variances (the two covariances are often near-singular in different directions).
+    const double p = r.covariance.trace(), a = A.trace();
+    const double k = p / std::max(p + a, 1e-300);
+    r.t_corrected += k * (last_measured_t_ - r.t_corrected);
+    r.covariance = (1.0 - k) * r.covariance;
+    r.motion_fallback = k;
+  }
   r.scale = state_.scale;
   return r;
 }

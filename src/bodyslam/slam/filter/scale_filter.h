@@ -20,6 +20,10 @@
 // initial_log_scale_sigma), and the adaptive Q restarts from its latest samples (F14); the
 // fixed Q is multiplied by the rejected run's mean NIS / 3 (a factor that decays back to 1 by
 // ukf.forgetting per applied measurement).
+// Adaptive only (F18): a step without a measurement fuses the network's prediction with the last
+// measured step's translation (constant velocity, error g^2 A + its covariance, g steps back)
+// with the scalar gain tr(P) / (tr(P) + tr(A')) (both are often near-singular in different
+// directions): the output only, the state (scale) is the network's prediction.
 // Adaptive only (F17): a gated measurement that agrees with the two before it (its second
 // difference within chi2_3(99.9%)) is taken as it is: the prediction was the outlier.
 #pragma once
@@ -51,6 +55,9 @@ struct ScaleFilterResult {
   // The gate rejected the measurement but it agreed with the measurements before it (F17): the
   // prediction was the outlier and the step took the measurement (updated is true).
   bool prediction_outlier = false;
+  // Without a measurement (adaptive, F18): the mean gain given to the last measured frame's
+  // translation against the network's prediction (0: the network's, 1: the last motion).
+  double motion_fallback = 0;
   // The adaptive estimator restarted Sigma or Q on a detected change (F14).
   bool noise_restart = false;
   // The noise this step used (m^2): Q on the predicted translation and R of the measurement
@@ -91,6 +98,10 @@ class ScaleFilter {
   int consecutive_rejections_ = 0;
   double rejected_nis_sum_ = 0;  // NIS summed over the current run of gated measurements
   double q_inflation_ = 1.0;     // fixed noise: Q's factor after a lock-out recovery
+  // The last step with an applied measurement: its corrected translation and covariance (F18).
+  Eigen::Vector3d last_measured_t_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d last_measured_P_ = Eigen::Matrix3d::Zero();
+  int64_t last_measured_step_ = 0;
 };
 
 }  // namespace bodyslam::slam
