@@ -30,6 +30,9 @@ TEST(UkfInformation, LoopCorrectionGoesToPredictionOnlyFrames) {
   // The filter: CycleVO-like input u (network units, exact direction), a measurement on every
   // frame but 10..17. Its covariance is small with a measurement, large without.
   UkfOptions uo;
+  // Fixed noise: the measurements here are exact, and the adaptive estimates would (rightly)
+  // find both inputs noise-free; this test is about the graph using the filter's covariance.
+  uo.noise = "fixed";
   uo.measurement_sigma = 0.3e-3;
   ScaleFilter filter(uo);
   std::vector<Eigen::Matrix3d> cov;
