@@ -87,7 +87,21 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   cyclevo.map.enabled = false;
   const InferSummary s_cyclevo = RunInfer(cyclevo, seq_dir, bodyslam::testing::TempDir("cyclevo"));
 
+  // The filter as it was (fixed constants calibrated on one seed, no lock-out recovery): the
+  // bound must tell the two apart.
+  InferOptions old = DefaultOptions();
+  old.map.enabled = false;
+  old.ukf.noise = "fixed";
+  old.ukf.rotation_sigma_deg = 0.73;
+  old.ukf.translation_sigma_rel = 0.0;
+  old.ukf.translation_sigma_abs = 0.00028;
+  old.ukf.measurement_sigma = 0.00035;
+  old.ukf.measurement_rotation_sigma_deg = 0.37;
+  old.ukf.max_rejections = 0;
+  const InferSummary s_old = RunInfer(old, seq_dir, bodyslam::testing::TempDir("old"));
+
   const double ate_fused = SimAte(seq, s_fused.trajectory);
+  const double ate_old = SimAte(seq, s_old.trajectory);
   const double ate_feature = SimAte(seq, s_feature.trajectory);
   const double ate_cyclevo = SimAte(seq, s_cyclevo.trajectory);
   std::printf(
@@ -98,6 +112,7 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   // The feature odometry measures only a third of the pairs here (fast motion, changing light).
   EXPECT_GT(s_fused.measurements, (s_fused.frames - 1) / 4);
   EXPECT_LT(ate_fused, 0.7 * std::min(ate_feature, ate_cyclevo));
+  EXPECT_GT(ate_old, 0.7 * std::min(ate_feature, ate_cyclevo));
   EXPECT_GT(s_fused.mesh_triangles, 0u);
 }
 
