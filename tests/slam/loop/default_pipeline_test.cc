@@ -106,9 +106,11 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   const double ate_cyclevo = SimAte(seq, s_cyclevo.trajectory);
   std::printf(
       "path %.1f mm, %d/%d measurements; Sim3 ATE: default loop %.3f mm (%.2f%% of path), "
-      "feature odometry alone %.3f mm, CycleVO alone %.3f mm; ratio %.3f\n",
+      "feature odometry alone %.3f mm, CycleVO alone %.3f mm; ratio %.3f; the old fixed filter "
+      "%.3f mm, ratio %.3f\n",
       path * 1e3, s_fused.measurements, s_fused.frames - 1, ate_fused * 1e3, 100 * ate_fused / path,
-      ate_feature * 1e3, ate_cyclevo * 1e3, ate_fused / std::min(ate_feature, ate_cyclevo));
+      ate_feature * 1e3, ate_cyclevo * 1e3, ate_fused / std::min(ate_feature, ate_cyclevo),
+      ate_old * 1e3, ate_old / std::min(ate_feature, ate_cyclevo));
   // The feature odometry measures only a third of the pairs here (fast motion, changing light).
   EXPECT_GT(s_fused.measurements, (s_fused.frames - 1) / 4);
   EXPECT_LT(ate_fused, 0.7 * std::min(ate_feature, ate_cyclevo));
