@@ -5,7 +5,9 @@
 #   fixed    the same with the filter of before the adaptive noise (ukf.noise=fixed with the
 #            constants configs/infer.yaml carried, calibrated on one seed, and no lock-out
 #            recovery), no map
-#   cyclevo  CycleVO alone (depth.backend=none: pose-only, unscaled; Sim3 gives it its scale)
+#   netrot   the default loop with ukf.rotation=network (the paper's formulation: the rotation is
+#            CycleVO's, the filter corrects the translation), no map
+#   cyclevo  CycleVO alone (depth.backend=none: pose-only; Sim3 gives it its scale)
 #   feature  the feature odometry alone (pose.source=feature), no map
 #   open3d   the peer: Open3D's hybrid RGB-D odometry chained frame to frame
 #            (scripts/open3d_rgbd_odometry.py), the authors' translation source
@@ -21,7 +23,8 @@
 #                  and the light changing: sim.gain_drift=0.3, sim.gain_jumps=3, sim.gain_jump=0.3
 #   colon_eval_a..c  ../shared/data/colon_eval (an independent renderer; EVALUATION ONLY)
 # Environment: SEEDS ("51 52 53"), FRAMES (300), BODYSLAM (build/bodyslam), COLON
-# (../shared/data/colon_eval; skipped when absent), MODES ("default fixed cyclevo feature open3d").
+# (../shared/data/colon_eval; skipped when absent), MODES ("default fixed netrot cyclevo feature
+# open3d").
 # Runs whose trajectory.txt exists are not run again (delete OUT/<run> to redo one).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -30,7 +33,7 @@ out="${1:-$root/runs/compare}"
 seeds="${SEEDS:-51 52 53}"
 frames="${FRAMES:-300}"
 colon="${COLON:-$root/../shared/data/colon_eval}"
-modes="${MODES:-default fixed cyclevo feature open3d}"
+modes="${MODES:-default fixed netrot cyclevo feature open3d}"
 config="$root/configs/infer.yaml"
 py=/usr/bin/python3  # Debian's, with python3-open3d
 [ -x "$bin" ] || { echo "no bodyslam binary at $bin (build first, or set BODYSLAM)" >&2; exit 1; }
@@ -74,6 +77,8 @@ run() {  # mode seq run_dir
                --set output.write_depth=false > "$run.log" 2>&1 ;;
     fixed) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
              --set output.write_depth=false "${old_filter[@]}" > "$run.log" 2>&1 ;;
+    netrot) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
+              --set ukf.rotation=network --set output.write_depth=false > "$run.log" 2>&1 ;;
     cyclevo) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
                --set depth.backend=none > "$run.log" 2>&1 ;;
     feature) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \

@@ -1,7 +1,6 @@
 // bodyslam ablate --config F --sweep k=v1,v2[,...] [--seeds N] [--test SEQ...] --out DIR
 //                 [--samples runs|frames] [--set k=v]...
 #include <CLI/CLI.hpp>
-
 #include <iostream>
 
 #include "bodyslam/exe/commands.h"
@@ -13,7 +12,8 @@ void RegisterAblate(CLI::App& app) {
   auto request = std::make_shared<training::AblationRequest>();
   CLI::App* cmd = app.add_subcommand(
       "ablate", "Train a parameter sweep x seeds, score each run and write the comparison report");
-  cmd->add_option("--config", request->config, "Base training config (e.g. configs/cyclevo_tiny.yaml)");
+  cmd->add_option("--config", request->config,
+                  "Base training config (e.g. configs/cyclevo_tiny.yaml)");
   cmd->add_option("--set", request->sets, "Base override key.path=value (repeatable)")->take_all();
   cmd->add_option("--sweep", request->sweeps,
                   "key.path=v1,v2[,...]; repeat for a grid (every combination is one setting)")

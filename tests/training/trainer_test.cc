@@ -1,8 +1,6 @@
 #include "bodyslam/training/trainer.h"
-#include "bodyslam/training/ablation.h"
 
 #include <torch/torch.h>
-
 #include <unistd.h>
 
 #include <fstream>
@@ -14,6 +12,7 @@
 #include "bodyslam/io/video.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/sim/synth.h"
+#include "bodyslam/training/ablation.h"
 #include "support/test_support.h"
 #include "support/tiny_training_data.h"
 
@@ -89,10 +88,13 @@ TEST(Trainer, ResumeContinuesExactly) {
   const auto a = CsvRows(straight / "metrics.csv");
   const auto b = CsvRows(split / "metrics.csv");
   ASSERT_EQ(a.size(), b.size());
-  for (size_t i = 1; i < a.size(); ++i) EXPECT_EQ(LossColumns(a[i]), LossColumns(b[i])) << "row " << i;
+  for (size_t i = 1; i < a.size(); ++i)
+    EXPECT_EQ(LossColumns(a[i]), LossColumns(b[i])) << "row " << i;
   // Same final pose network: identical validation.
-  const ValidationScore va = ValidatePoseFile(straight / "checkpoints" / "last.pt", {SyntheticSequence()});
-  const ValidationScore vb = ValidatePoseFile(split / "checkpoints" / "last.pt", {SyntheticSequence()});
+  const ValidationScore va =
+      ValidatePoseFile(straight / "checkpoints" / "last.pt", {SyntheticSequence()});
+  const ValidationScore vb =
+      ValidatePoseFile(split / "checkpoints" / "last.pt", {SyntheticSequence()});
   EXPECT_DOUBLE_EQ(va.ate, vb.ate);
   EXPECT_DOUBLE_EQ(va.rre_deg, vb.rre_deg);
 }
@@ -159,7 +161,8 @@ TEST(Export, PoseFileMatchesTheCheckpointAndRejectsForeignFiles) {
   c.train.steps = 2;
   TrainCycleVo(c, TrainRequest{dir / "run"});
   models::ExportPoseNetwork(dir / "run" / "best.pt", dir / "pose.pt", false);
-  const ValidationScore from_ckpt = ValidatePoseFile(dir / "run" / "best.pt", {SyntheticSequence()});
+  const ValidationScore from_ckpt =
+      ValidatePoseFile(dir / "run" / "best.pt", {SyntheticSequence()});
   const ValidationScore from_export = ValidatePoseFile(dir / "pose.pt", {SyntheticSequence()});
   EXPECT_DOUBLE_EQ(from_ckpt.ate, from_export.ate);
   // A file that is not a checkpoint.

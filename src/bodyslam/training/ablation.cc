@@ -42,8 +42,11 @@ namespace {
 // A folder name for a setting label: keeps it readable, replaces what file systems dislike.
 std::string FolderName(const std::string& label) {
   std::string out;
-  for (char c : label) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '=' ||
-                               c == '-' || c == '_') ? c : '_';
+  for (char c : label)
+    out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '=' || c == '-' ||
+            c == '_')
+               ? c
+               : '_';
   return out;
 }
 
@@ -78,8 +81,9 @@ AblationSummary RunAblation(const AblationRequest& request) {
   }
   EnsureDirectory(request.out);
   if (request.test.empty())
-    log::Warn("ablate: no --test sequences; the runs are scored on data.val, the sequences that "
-              "chose each best.pt (a biased score)");
+    log::Warn(
+        "ablate: no --test sequences; the runs are scored on data.val, the sequences that "
+        "chose each best.pt (a biased score)");
   AblationSummary summary;
   std::vector<eval::MethodSamples> methods;
   for (const auto& assignments : settings) {
@@ -89,7 +93,8 @@ AblationSummary RunAblation(const AblationRequest& request) {
     eval::MethodSamples method;
     method.label = label;
     for (int seed = 0; seed < request.seeds; ++seed) {
-      ConfigSource source = request.config.empty() ? ConfigSource() : ConfigSource::FromFile(request.config);
+      ConfigSource source =
+          request.config.empty() ? ConfigSource() : ConfigSource::FromFile(request.config);
       source.ApplyOverrides(request.sets);
       source.ApplyOverrides(assignments);
       CycleVoTrainConfig base = LoadOptions<CycleVoTrainConfig>(source);
@@ -114,21 +119,23 @@ AblationSummary RunAblation(const AblationRequest& request) {
         TrainRequest train{run, /*resume=*/fs::exists(run / "checkpoints" / "last.pt")};
         TrainCycleVo(config, train);
       }
-      models::PoseEstimator estimator = models::PoseEstimator::Load(run / "best.pt", config.runtime.device);
+      models::PoseEstimator estimator =
+          models::PoseEstimator::Load(run / "best.pt", config.runtime.device);
       const ValidationSet val(request.test.empty() ? config.data.val : request.test,
                               estimator.input());
       std::vector<fs::path> paths;
-      const auto results = val.Evaluate(
-          [&](const uint8_t* prev, const uint8_t* cur, int n) {
-            return estimator.EstimateCropped(prev, cur, n);
-          },
-          &paths);
+      const auto results =
+          val.Evaluate([&](const uint8_t* prev, const uint8_t* cur,
+                           int n) { return estimator.EstimateCropped(prev, cur, n); },
+                       &paths);
       for (size_t i = 0; i < results.size(); ++i) {
         const auto& r = results[i];
         auto add = [&](const char* key, const std::vector<double>& frames, double rmse) {
           auto& v = method.metrics[key];
-          if (request.samples == "frames") v.insert(v.end(), frames.begin(), frames.end());
-          else v.push_back(rmse);
+          if (request.samples == "frames")
+            v.insert(v.end(), frames.begin(), frames.end());
+          else
+            v.push_back(rmse);
         };
         add("ate", r.ate, r.ate_stats.rmse);
         add("rte", r.rte, r.rte_stats.rmse);
@@ -150,13 +157,16 @@ AblationSummary RunAblation(const AblationRequest& request) {
     methods.push_back(method);
   }
   eval::ReportOptions options;
-  options.title = "BodySLAM ablation: " + [&] {
-    std::string s;
-    for (const auto& sweep : request.sweeps) s += (s.empty() ? "" : " x ") + sweep;
-    return s;
-  }() + Str(" (", request.seeds, " seed(s), ", request.samples, " samples, scored on ",
-             request.test.empty() ? std::string("data.val: biased") : Str(request.test.size(), " test sequence(s)"),
-             ")");
+  options.title = "BodySLAM ablation: " +
+                  [&] {
+                    std::string s;
+                    for (const auto& sweep : request.sweeps) s += (s.empty() ? "" : " x ") + sweep;
+                    return s;
+                  }() +
+                  Str(" (", request.seeds, " seed(s), ", request.samples, " samples, scored on ",
+                      request.test.empty() ? std::string("data.val: biased")
+                                           : Str(request.test.size(), " test sequence(s)"),
+                      ")");
   eval::WriteComparisonReport(request.out, methods, options);
   summary.report = request.out / "report.html";
   return summary;

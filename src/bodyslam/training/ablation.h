@@ -1,6 +1,7 @@
 // `bodyslam ablate`: trains every setting of a parameter sweep for several seeds, scores each run's
-// best.pt on the --test sequences (data.val when none are given) and writes the comparison report (box plots of ATE / RTE / RRE per setting,
-// pairwise t-tests) — the paper's Fig. 5 for any parameter. Torch-free header.
+// best.pt on the --test sequences (data.val when none are given) and writes the comparison report
+// (box plots of ATE / RTE / RRE per setting, pairwise t-tests) — the paper's Fig. 5 for any
+// parameter. Torch-free header.
 #pragma once
 
 #include <filesystem>
@@ -10,11 +11,11 @@
 namespace bodyslam::training {
 
 struct AblationRequest {
-  std::filesystem::path config;        // base config file (may be empty)
-  std::vector<std::string> sets;       // base overrides (`--set`)
-  std::vector<std::string> sweeps;     // "key=v1,v2[,...]": every combination is one setting
-  int seeds = 3;                       // runs per setting: train.seed = base seed + 0 .. seeds-1
-  std::filesystem::path out;           // OUT/<setting>/seed_<i>/ per run, OUT/report.html
+  std::filesystem::path config;     // base config file (may be empty)
+  std::vector<std::string> sets;    // base overrides (`--set`)
+  std::vector<std::string> sweeps;  // "key=v1,v2[,...]": every combination is one setting
+  int seeds = 3;                    // runs per setting: train.seed = base seed + 0 .. seeds-1
+  std::filesystem::path out;        // OUT/<setting>/seed_<i>/ per run, OUT/report.html
   // Samples of the statistics: `frames` (per-pose / per-pair errors pooled over seeds and
   // sequences) or `runs` (one rmse per run and validation sequence; seeds are the independent
   // units, the statistically cleaner choice when there are enough of them).
@@ -25,7 +26,7 @@ struct AblationRequest {
 };
 
 struct AblationSummary {
-  std::vector<std::string> settings;   // labels, e.g. "loss.lambda2=0"
+  std::vector<std::string> settings;  // labels, e.g. "loss.lambda2=0"
   std::vector<std::filesystem::path> runs;
   std::filesystem::path report;
 };

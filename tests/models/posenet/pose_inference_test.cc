@@ -1,18 +1,18 @@
 // The inference path of PoseEstimator (pose_inference.h) computes what the modules compute:
 // the padded input, the fused instance norm + ReLU, the whole forward for each norm, and the
 // poses PoseEstimator returns (chunked batches included).
+#include "bodyslam/models/posenet/pose_inference.h"
+
+#include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <cmath>
 #include <optional>
 
-#include <gtest/gtest.h>
-
 #include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
-#include "bodyslam/models/posenet/pose_inference.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
 #include "pose_test_network.h"
@@ -57,11 +57,11 @@ TEST(PoseInference, PaddedPairInputIsTheModulesInput) {
   const int n = 3, crop = 20, pad = 3;
   const auto prev = RandomBytes(static_cast<size_t>(n) * crop * crop * 3);
   const auto cur = RandomBytes(prev.size());
-  const torch::Tensor expected = torch::reflection_pad2d(
-      torch::cat({CropsToTensor(prev.data(), n, crop, crop, torch::kCPU),
-                  CropsToTensor(cur.data(), n, crop, crop, torch::kCPU)},
-                 1),
-      {pad, pad, pad, pad});
+  const torch::Tensor expected =
+      torch::reflection_pad2d(torch::cat({CropsToTensor(prev.data(), n, crop, crop, torch::kCPU),
+                                          CropsToTensor(cur.data(), n, crop, crop, torch::kCPU)},
+                                         1),
+                              {pad, pad, pad, pad});
   const torch::Tensor got = PaddedPairInput(prev.data(), cur.data(), n, crop, pad);
   ASSERT_EQ(got.sizes(), expected.sizes());
   EXPECT_TRUE(got.is_contiguous(torch::MemoryFormat::ChannelsLast));
@@ -71,10 +71,10 @@ TEST(PoseInference, PaddedPairInputIsTheModulesInput) {
 TEST(PoseInference, InstanceNormReluMatchesInstanceNormThenRelu) {
   torch::manual_seed(2);
   // A large offset and a small spread per channel: the variance must not cancel.
-  const torch::Tensor x = torch::randn({2, 24, 33, 17}) * 0.05 +
-                          torch::linspace(-40, 60, 24).view({1, 24, 1, 1});
-  const torch::Tensor expected = torch::relu(torch::instance_norm(
-      x, {}, {}, {}, {}, /*use_input_stats=*/true, 0.1, 1e-5, false));
+  const torch::Tensor x =
+      torch::randn({2, 24, 33, 17}) * 0.05 + torch::linspace(-40, 60, 24).view({1, 24, 1, 1});
+  const torch::Tensor expected = torch::relu(
+      torch::instance_norm(x, {}, {}, {}, {}, /*use_input_stats=*/true, 0.1, 1e-5, false));
   torch::Tensor y = x.contiguous(torch::MemoryFormat::ChannelsLast);
   InstanceNormReluInPlace(y, 1e-5);
   EXPECT_LT(MaxAbs(y - expected), 2e-4);
@@ -103,8 +103,7 @@ TEST_P(PoseInferenceNorm, ForwardMatchesTheModules) {
   EXPECT_GT(MaxAbs(expected[0] - expected[1]), 1e-3);
 }
 
-INSTANTIATE_TEST_SUITE_P(Norms, PoseInferenceNorm,
-                         ::testing::Values("instance", "batch", "none"));
+INSTANTIATE_TEST_SUITE_P(Norms, PoseInferenceNorm, ::testing::Values("instance", "batch", "none"));
 
 fs::path MakePoseFile(const fs::path& dir, const cyclevo::NetworkOptions& o) {
   Net net(o);
@@ -211,8 +210,8 @@ TEST(PoseInference, Bf16IsCloseToFp32) {
   const auto expected = fp32.EstimateCropped(prev.data(), cur.data(), 2);
   for (int i = 0; i < 2; ++i) {
     const double d = PoseDistance(got[i], expected[i]);
-    EXPECT_LT(d, 0.05) << i;   // bf16 keeps 8 mantissa bits
-    EXPECT_GT(d, 1e-7) << i;   // and the convolutions really ran in bf16
+    EXPECT_LT(d, 0.05) << i;  // bf16 keeps 8 mantissa bits
+    EXPECT_GT(d, 1e-7) << i;  // and the convolutions really ran in bf16
   }
 }
 
