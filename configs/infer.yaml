@@ -44,6 +44,9 @@ keyframes:
 graph:
   enabled: true
   optimize_every: 10     # keyframes between pose-graph optimisations
+  # Periodic optimisations move only the newest 100 keyframes (older ones are held), so their cost
+  # does not grow with the sequence; a loop closure and the end of the sequence optimise them all.
+  window: 100
   loops:
     enabled: true
     # Search revisits only among keyframes within this distance (by the current estimates):

@@ -290,3 +290,63 @@ TEST(EdgeCovariance, ChainedCovarianceMatchesMonteCarlo) {
 
 }  // namespace
 }  // namespace bodyslam::slam
+
+namespace bodyslam::slam {
+namespace {
+
+// A chain of poses along x with odometry edges that all say "1 m further, and 0.1 rad about z":
+// the initial poses (straight, no rotation) disagree with every edge.
+PoseGraph BentChain(int n) {
+  PoseGraph graph;
+  for (int i = 0; i < n; ++i)
+    graph.AddPose(i, geometry::MakePose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(i, 0, 0)));
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (int i = 0; i + 1 < n; ++i) {
+    PoseGraphEdge e;
+    e.from = i;
+    e.to = i + 1;
+    e.from_from_to = geometry::MakePose(R, Eigen::Vector3d(1, 0, 0));
+    graph.AddEdge(e);
+  }
+  return graph;
+}
+
+TEST(PoseGraphWindow, OnlyTheNewestPosesMoveAndTheOldOnesAreTheGauge) {
+  PoseGraph graph = BentChain(30);
+  const std::map<int, geometry::Pose3> before = graph.Poses();
+  PoseGraphOptions o;
+  o.window = 8;
+  const PoseGraphSummary s = graph.Optimize(o, OptimizeScope::kWindow);
+  ASSERT_TRUE(s.usable);
+  EXPECT_EQ(s.first_free_id, 22);
+  EXPECT_EQ(s.free_poses, 8);
+  EXPECT_EQ(s.gauge_id, 21);  // the only older pose with an edge into the window
+  const std::map<int, geometry::Pose3> after = graph.Poses();
+  for (int i = 0; i < 22; ++i)
+    EXPECT_TRUE(after.at(i).isApprox(before.at(i), 0)) << "pose " << i << " moved";
+  // The window follows its edges from the held pose 21: pose 22 is 0.1 rad further round.
+  const geometry::Pose3 rel = geometry::InversePose(after.at(21)) * after.at(22);
+  EXPECT_NEAR(Eigen::AngleAxisd(rel.linear()).angle(), 0.1, 1e-6);
+  EXPECT_NEAR(Eigen::AngleAxisd(after.at(29).linear()).angle(), 0.8, 1e-6);
+  // The whole graph: every pose but the first moves (the edges are consistent, so it bends the
+  // chain exactly).
+  PoseGraph whole = BentChain(30);
+  const PoseGraphSummary w = whole.Optimize(o, OptimizeScope::kWholeGraph);
+  EXPECT_EQ(w.first_free_id, 0);
+  EXPECT_EQ(w.free_poses, 29);
+  EXPECT_NEAR(Eigen::AngleAxisd(whole.Poses().at(29).linear()).angle(), 2.9, 1e-6);
+}
+
+TEST(PoseGraphWindow, ZeroWindowIsTheWholeGraph) {
+  PoseGraph a = BentChain(12), b = BentChain(12);
+  PoseGraphOptions o;
+  o.window = 0;
+  a.Optimize(o, OptimizeScope::kWindow);
+  b.Optimize(o, OptimizeScope::kWholeGraph);
+  for (int i = 0; i < 12; ++i) EXPECT_TRUE(a.Pose(i).isApprox(b.Pose(i), 0)) << i;
+  o.window = -1;
+  EXPECT_THROW(a.Optimize(o), ConfigError);
+}
+
+}  // namespace
+}  // namespace bodyslam::slam

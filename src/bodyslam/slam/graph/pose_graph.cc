@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <iterator>
 #include <optional>
 #include <unordered_map>
 
@@ -24,6 +25,9 @@ void PoseGraphOptions::Visit(OptionVisitor& v) {
   v.Field("loop_gate_chi2", loop_gate_chi2,
           "Chi-square (6 dof) gate of a loop against the odometry chain (0 = no gate).");
   v.Field("optimize_every", optimize_every, "Optimise the graph every this many keyframes.");
+  v.Field("window", window,
+          "Periodic optimisations free only the newest this many keyframes (0 = all); loop "
+          "closures always optimise the whole graph.");
   v.Field("odometry_rotation_sigma_deg", odometry_rotation_sigma_deg,
           "Per-frame rotation std (degrees) of the odometry, for the odometry edges' information.");
   v.Field("min_translation_sigma", min_translation_sigma,
@@ -40,6 +44,7 @@ void PoseGraphOptions::Check() const {
   CheckOption(loop_loss_scale > 0, "loop_loss_scale", "must be > 0");
   CheckOption(loop_gate_chi2 >= 0, "loop_gate_chi2", "must be >= 0 (0 = no gate)");
   CheckOption(optimize_every >= 1, "optimize_every", "must be >= 1");
+  CheckOption(window >= 0, "window", Str("must be >= 0 (0 = the whole graph), got ", window));
   CheckOption(odometry_rotation_sigma_deg > 0, "odometry_rotation_sigma_deg", "must be > 0");
   CheckOption(min_translation_sigma >= 0, "min_translation_sigma", "must be >= 0");
   CheckOption(min_rotation_sigma_deg >= 0, "min_rotation_sigma_deg", "must be >= 0");
@@ -245,7 +250,7 @@ int PoseGraph::num_poses() const { return static_cast<int>(impl_->poses.size());
 int PoseGraph::num_edges() const { return static_cast<int>(impl_->edges.size()); }
 int PoseGraph::num_loop_edges() const { return impl_->loop_edges; }
 
-PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options) {
+PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options, OptimizeScope scope) {
   options.Check();
   Stopwatch watch;
   PoseGraphSummary s;
@@ -260,10 +265,18 @@ PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options) {
     return s;
   }
 
+  // Poses with an id below first_free stay where they are; edges among them are left out.
+  int first_free = impl_->poses.begin()->first;
+  if (scope == OptimizeScope::kWindow && options.window > 0 &&
+      impl_->poses.size() > static_cast<size_t>(options.window))
+    first_free = std::prev(impl_->poses.end(), options.window)->first;
+  s.first_free_id = first_free;
+
   ceres::Problem problem;  // owns the cost functions, losses and the manifold given to it
   ceres::Manifold* quaternion_manifold = new ceres::EigenQuaternionManifold;
   for (size_t index = 0; index < impl_->edges.size(); ++index) {
     const PoseGraphEdge& e = impl_->edges[index];
+    if (e.from < first_free && e.to < first_free) continue;
     PoseData& pa = impl_->Get(e.from, "Optimize");
     PoseData& pb = impl_->Get(e.to, "Optimize");
     ceres::LossFunction* loss = nullptr;
@@ -323,13 +336,18 @@ PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options) {
     s.seconds = watch.Seconds();
     return s;
   }
-  // Gauge: the first pose (smallest id) that takes part in an edge stays where it is.
+  // Gauge: the poses older than the window that take part (a window's edges reach them), or else
+  // the first pose (smallest id) that takes part in an edge, stay where they are.
+  s.gauge_id = -1;
   for (auto& [id, d] : impl_->poses) {
     if (!problem.HasParameterBlock(d.p.data())) continue;
+    if (s.gauge_id >= 0 && id >= first_free) {
+      ++s.free_poses;
+      continue;
+    }
     problem.SetParameterBlockConstant(d.p.data());
     problem.SetParameterBlockConstant(d.q.coeffs().data());
-    s.gauge_id = id;
-    break;
+    if (s.gauge_id < 0) s.gauge_id = id;
   }
 
   ceres::Solver::Options solver;

@@ -48,6 +48,11 @@ struct PoseGraphOptions {
   // 3%-per-step drift has chi2 133, a loop to a place 10 cm away 30000. 0 = no gate.
   double loop_gate_chi2 = 200;
   int optimize_every = 10;  // the frame loop optimises every this many keyframes
+  // Sliding window (OptimizeScope::kWindow): only the `window` newest poses (by id) are free;
+  // older poses with an edge into the window are held constant, edges among older poses are left
+  // out. So a periodic optimisation costs the same at frame 500 and at frame 50,000. 0 = the whole
+  // graph every time. Loop closures optimise the whole graph whatever this is.
+  int window = 0;
   // Per-frame rotation standard deviation (degrees) of the odometry (CycleVO's rotation), for the
   // odometry edges' information: StepCovariance(ukf covariance, this) chained over the frames
   // between two keyframes (EdgeCovarianceAccumulator). Used by the frame loop.
@@ -62,6 +67,9 @@ struct PoseGraphOptions {
 };
 
 enum class EdgeKind { kOdometry, kLoop };
+
+// What an optimisation covers: the newest PoseGraphOptions::window poses, or every pose.
+enum class OptimizeScope { kWindow, kWholeGraph };
 
 struct PoseGraphEdge {
   int from = 0, to = 0;                                        // pose ids
@@ -78,7 +86,9 @@ struct PoseGraphSummary {
   int poses = 0, edges = 0, loop_edges = 0;
   int loop_edges_rejected = 0;    // loops left out by the gate
   std::vector<double> loop_chi2;  // per loop edge (in edge order): chi2 against its chain, or -1
-  int gauge_id = -1;              // the pose held constant
+  int gauge_id = -1;              // the pose held constant (the oldest one held constant)
+  int free_poses = 0;             // poses the optimisation could move
+  int first_free_id = -1;         // the oldest of them
   std::string ceres_report;       // Ceres's BriefReport()
   // One readable paragraph: sizes, costs, iterations, time, Ceres's report.
   std::string Report() const;
@@ -109,9 +119,12 @@ class PoseGraph {
   int num_edges() const;
   int num_loop_edges() const;
 
-  // Optimises all poses but the gauge (the smallest id with an edge). With no edges it does
-  // nothing and returns a summary with usable = true. Throws ConfigError on invalid options.
-  PoseGraphSummary Optimize(const PoseGraphOptions& options);
+  // Optimises all poses but the gauge (the smallest id with an edge), or with kWindow (and
+  // options.window > 0) the newest options.window poses, the older ones with edges into them held
+  // constant (they are the gauge). With no edges it does nothing and returns a summary with usable
+  // = true. Throws ConfigError on invalid options.
+  PoseGraphSummary Optimize(const PoseGraphOptions& options,
+                            OptimizeScope scope = OptimizeScope::kWholeGraph);
 
  private:
   struct Impl;

@@ -159,7 +159,9 @@ class FrameLoop {
   // Whether the poses are metric: the scale came from a measurement (or needs none).
   bool ScaleKnown() const;
   void Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
-  void Optimize(const char* why);
+  // A pose-graph optimisation (`scope`: the sliding window, or the whole graph), then the poses of
+  // the frames that hang from the keyframes it could move.
+  void Optimize(const char* why, OptimizeScope scope);
   void Integrate(size_t k, const cv::Mat& bgr, const cv::Mat& depth);
 
   const InferOptions& o_;
@@ -403,7 +405,8 @@ InferSummary FrameLoop::Run() {
   }
 
   // Final optimisation of what the periodic ones left over.
-  if (use_graph_ && (keyframes_since_opt_ > 0 || loop_since_opt_)) Optimize("end of sequence");
+  if (use_graph_ && (keyframes_since_opt_ > 0 || loop_since_opt_))
+    Optimize("end of sequence", OptimizeScope::kWholeGraph);
 
   // Trajectory: the good frames.
   summary_.frames = static_cast<int>(n - summary_.skipped.size());
@@ -763,17 +766,17 @@ void FrameLoop::Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
   }
   ++keyframes_since_opt_;
   if (loop_since_opt_) {
-    Optimize("loop closure");
+    Optimize("loop closure", OptimizeScope::kWholeGraph);
   } else if (keyframes_since_opt_ >= o_.graph.pose_graph.optimize_every) {
-    Optimize("periodic");
+    Optimize("periodic", OptimizeScope::kWindow);
   }
 }
 
-void FrameLoop::Optimize(const char* why) {
+void FrameLoop::Optimize(const char* why, OptimizeScope scope) {
   PoseGraphSummary s;
   {
     StageTimer::Scoped t(timer_, "posegraph");
-    s = graph_.Optimize(o_.graph.pose_graph);
+    s = graph_.Optimize(o_.graph.pose_graph, scope);
   }
   keyframes_since_opt_ = 0;
   loop_since_opt_ = false;
@@ -794,8 +797,14 @@ void FrameLoop::Optimize(const char* why) {
   {
     StageTimer::Scoped t(timer_, "posegraph");
     // Every processed frame follows its keyframe (the current frame included: it is a keyframe
-    // or hangs from the last one, so the next step composes onto the corrected pose).
-    for (size_t j = 0; j <= processed_; ++j)
+    // or hangs from the last one, so the next step composes onto the corrected pose). Frames hang
+    // from keyframes in order, so only those from the first keyframe the optimisation could move
+    // on can have changed.
+    const size_t first_moved =
+        s.first_free_id > 0 && static_cast<size_t>(s.first_free_id) < keyframe_frames_.size()
+            ? keyframe_frames_[s.first_free_id]
+            : 0;
+    for (size_t j = first_moved; j <= processed_; ++j)
       world_from_cam_[j] = geometry::Orthonormalize(kf_pose[anchor_[j]] * kf_from_frame_[j]);
     selector_->UpdateLastKeyframePose(kf_pose.back());
     if (loops_) loops_->UpdatePoses(poses);
