@@ -15,14 +15,20 @@ namespace {
 namespace fs = std::filesystem;
 
 // The data of scripts/make_data.sh at a quarter of its area (80x64, fx 45: the field of view of
-// its 160x128 frames).
-fs::path Render(const fs::path& dir, int64_t seed, int frames) {
+// its 160x128 frames). `rotating`: strong rotation (sim.wobble_deg 20, period 20: 2-6 degrees per
+// frame) and a light-gain drift, the sequences of configs/cyclevo_vs_tiny.yaml.
+fs::path Render(const fs::path& dir, int64_t seed, int frames, bool rotating = false) {
   sim::SynthOptions o;
   o.frames = frames;
   o.width = 80;
   o.height = 64;
   o.fx = o.fy = 45;
   o.seed = seed;
+  if (rotating) {
+    o.wobble_deg = 20;
+    o.wobble_period = 20;
+    o.gain_drift = 0.2;
+  }
   sim::RenderSynthetic(o, dir);
   return dir;
 }
@@ -89,22 +95,8 @@ TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
   EXPECT_LT(net.rte, 1.05 * first_step.rte);
 }
 
-// The view-synthesis preset (configs/cyclevo_vs.yaml's objective) at test size: sequences with
-// strong rotation (sim.wobble_deg 20, period 20: 2-6 degrees per frame), 80x64 at fx 45, crop 48.
-fs::path RenderRotating(const fs::path& dir, int64_t seed, int frames) {
-  sim::SynthOptions o;
-  o.frames = frames;
-  o.width = 80;
-  o.height = 64;
-  o.fx = o.fy = 45;
-  o.seed = seed;
-  o.wobble_deg = 20;
-  o.wobble_period = 20;
-  o.gain_drift = 0.2;
-  sim::RenderSynthetic(o, dir);
-  return dir;
-}
-
+// The view-synthesis preset (configs/cyclevo_vs.yaml's objective) at test size: configs/
+// cyclevo_vs_tiny.yaml, crop 48.
 CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path& val) {
   CycleVoTrainConfig c;
   c.data.train = {train};
@@ -145,8 +137,8 @@ CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path
 TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
   torch::manual_seed(0);
   const fs::path dir = bodyslam::testing::TempDir();
-  const fs::path train = RenderRotating(dir / "train", 301, 160);
-  const fs::path val = RenderRotating(dir / "val", 302, 80);
+  const fs::path train = Render(dir / "train", 301, 160, /*rotating=*/true);
+  const fs::path val = Render(dir / "val", 302, 80, /*rotating=*/true);
   const CycleVoTrainConfig config = TinyViewSynthesisConfig(train, val);
   TrainRequest request;
   request.run_dir = dir / "run";
