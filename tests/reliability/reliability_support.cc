@@ -15,9 +15,12 @@ fs::path TinySequence(const fs::path& dir) {
   // Rendered once per build tree and shared (read-only) by every test process: rendered into a
   // private folder, then renamed into place (a concurrent test that lost the race uses the
   // winner's). Tests that damage a sequence work on a CopySequence().
-  const fs::path seq = fs::path(BODYSLAM_BINARY_DIR) / "tests" / "reliability" / "tiny_seq_64x48_14";
+  const fs::path seq =
+      fs::path(BODYSLAM_BINARY_DIR) / "tests" / "reliability" / "tiny_seq_64x48_14";
   if (fs::exists(seq / "intrinsics.yaml")) return seq;
-  const fs::path mine = dir / "seq";
+  // Not dir / "seq": callers copy the shared sequence there (CopySequence), and a render that
+  // lost the race below would still be in the way.
+  const fs::path mine = dir / "tiny_seq_render";
   const auto r = testing::RunBodyslam({"synth", "--out", mine.string(), "--frames", "14", "--width",
                                        "64", "--height", "48", "--seed", "3"},
                                       dir / "synth.log");
@@ -28,7 +31,9 @@ fs::path TinySequence(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(seq.parent_path(), ec);
   fs::rename(mine, seq, ec);
-  return fs::exists(seq / "intrinsics.yaml") ? seq : mine;
+  if (!fs::exists(seq / "intrinsics.yaml")) return mine;
+  fs::remove_all(mine, ec);  // lost the race: the winner's copy is used, ours is left over
+  return seq;
 }
 
 fs::path WriteTinyTrainConfig(const fs::path& dir, const fs::path& sequence, int64_t steps,
