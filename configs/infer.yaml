@@ -17,7 +17,10 @@ depth:
   zoe:
     precision: fp32      # fp32 | bf16 (AVX512-BF16 CPUs: BEiT + decoder in bfloat16, depth within ~2 %)
 scale:
-  method: orb            # orb | sift (features + PnP RANSAC) | rgbd (dense RGB-D odometry)
+  # dense: direct alignment of intensity (with the exposure and light falloff estimated per pair)
+  # and depth, frame to keyframe (slam/odometry/dense_alignment.h); orb | sift: features + PnP
+  # RANSAC; rgbd: OpenCV's dense RGB-D odometry.
+  method: dense
   max_depth: 0.3
 # ukf (fuse CycleVO's translation with the metric measurement) | measurement | network
 fusion: ukf

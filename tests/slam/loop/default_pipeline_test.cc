@@ -59,13 +59,11 @@ double SimAte(const io::Sequence& seq, const io::Trajectory& est) {
   return eval::EvaluateTrajectory(seq.groundtruth(), est, eo).ate_stats.rmse;
 }
 
-// The fused loop must beat both of its inputs alone: CycleVO alone (pose-only, Sim3-scaled) and
-// the feature odometry alone (pose.source: feature), by a margin: at most 0.7x the better one's
-// Sim3 ATE. Measured before the adaptive noise (the fixed constants calibrated on one seed, no
-// lock-out recovery; commit 6b409d5's configs/infer.yaml) on this sequence: default loop 6.18 mm,
-// CycleVO alone 7.84 mm, feature odometry alone 15.9 mm: 0.79x, so it fails; with adaptive noise
-// 4.30 mm, 0.55x. (On seed 61 at the default speed both fail: 4.23 / 4.15 mm against the feature
-// odometry's 3.25 mm; see docs/slam_results.md.)
+// The fused loop must be at least as good as the better of its inputs alone (CycleVO alone:
+// pose-only, Sim3-scaled; the measurement alone: pose.source: feature), within 1.05x, and reach
+// issue 17's ATE target of 0.25 % of the path. The pipeline shipped before the dense tracker
+// (ORB + PnP measurements, the fixed filter constants calibrated on one seed, no lock-out
+// recovery: commit 6b409d5's configs/infer.yaml) must fail the target: the bound tells them apart.
 TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion) {
   const fs::path seq_dir = LightingChangeSequence();
   const io::Sequence seq = io::Sequence::Open(seq_dir);
@@ -88,10 +86,11 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   cyclevo.map.enabled = false;
   const InferSummary s_cyclevo = RunInfer(cyclevo, seq_dir, bodyslam::testing::TempDir("cyclevo"));
 
-  // The filter as it was (fixed constants calibrated on one seed, no lock-out recovery): the
-  // bound must tell the two apart.
+  // The pipeline as it was: ORB + PnP, fixed constants calibrated on one seed, no lock-out
+  // recovery.
   InferOptions old = DefaultOptions();
   old.map.enabled = false;
+  old.scale.method = "orb";
   old.ukf.noise = "fixed";
   old.ukf.rotation_sigma_deg = 0.73;
   old.ukf.translation_sigma_rel = 0.0;
@@ -108,19 +107,20 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   std::printf(
       "path %.1f mm, %d/%d measurements; Sim3 ATE: default loop %.3f mm (%.2f%% of path), "
       "feature odometry alone %.3f mm, CycleVO alone %.3f mm; ratio %.3f; the old fixed filter "
-      "%.3f mm, ratio %.3f\n",
+      "%.3f mm (%.2f%% of path)\n",
       path * 1e3, s_fused.measurements, s_fused.frames - 1, ate_fused * 1e3, 100 * ate_fused / path,
       ate_feature * 1e3, ate_cyclevo * 1e3, ate_fused / std::min(ate_feature, ate_cyclevo),
-      ate_old * 1e3, ate_old / std::min(ate_feature, ate_cyclevo));
-  // The feature odometry measures only a third of the pairs here (fast motion, changing light).
-  EXPECT_GT(s_fused.measurements, (s_fused.frames - 1) / 4);
-  // The fusion never hurts: at most 1.05x the better input alone (issue 17). Measured
-  // (2026-12-18) with the view-synthesis network shipped that day: 4.253 mm against CycleVO alone
-  // 4.230 mm (ratio 1.006) and the feature odometry alone 15.9 mm; the old fixed filter 5.123 mm
-  // (ratio 1.21) fails it. (With the previous network, CycleVO alone 7.84 mm: fused 4.30 mm, 0.55x;
-  // old filter 6.18 mm, 0.79x.) The issue's 0.9x for a network that learns pose does not hold.
+      ate_old * 1e3, 100 * ate_old / path);
+  // The dense tracker measures every pair (ORB + PnP: a third of them, fast motion and
+  // changing light).
+  EXPECT_EQ(s_fused.measurements, s_fused.frames - 1);
+  // Measured (2026-12-18, the dense tracker): default loop 0.039 mm (0.013 % of the path), the
+  // tracker alone 1.153 mm (its first pair, 5 mm from identity with no motion to start from and
+  // no PnP pose, lands in a wrong minimum; in the loop the network's step starts it), CycleVO
+  // alone 4.230 mm; the old pipeline 5.123 mm (1.7 %).
   EXPECT_LT(ate_fused, 1.05 * std::min(ate_feature, ate_cyclevo));
-  EXPECT_GT(ate_old, 1.05 * std::min(ate_feature, ate_cyclevo));
+  EXPECT_LT(ate_fused, 0.0025 * path);
+  EXPECT_GT(ate_old, 0.0025 * path);
   EXPECT_GT(s_fused.mesh_triangles, 0u);
 }
 

@@ -1,4 +1,5 @@
-set(_odometry_test_sources features_test.cc scale_estimator_test.cc test_scene.cc)
+set(_odometry_test_sources dense_alignment_test.cc features_test.cc scale_estimator_test.cc
+                            test_scene.cc)
 set(_odometry_test_deps bodyslam::slam_odometry)
 # Frames of `bodyslam synth` when the renderer (module sim) is built.
 if(TARGET bodyslam::sim)

@@ -131,6 +131,12 @@ std::optional<double> NoiseEstimator::Consistency(const Eigen::Vector3d& m, doub
   return Mahalanobis(d->D, d->w * sigma_.value());
 }
 
+std::optional<double> NoiseEstimator::MotionConsistency(const Eigen::Vector3d& m, double c) const {
+  if (!initialized_ || chain_ == 0 || step_ + 1 - t1_ != 1 || motion_.weight() <= 0)
+    return std::nullopt;
+  return Mahalanobis(m - m1_, MotionNoise() + (c + c1_) * sigma_.value());
+}
+
 std::optional<NoiseEstimator::SecondDifference> NoiseEstimator::Difference(const Eigen::Vector3d& m,
                                                                            double c,
                                                                            int64_t now) const {

@@ -103,6 +103,12 @@ class NoiseEstimator {
   // for a measurement m with quality factor c (chi-square, 3 dof, when m's error is like the
   // others'), or nullopt when the two measurements before it are not both there.
   std::optional<double> Consistency(const Eigen::Vector3d& m, double c) const;
+  // (F19) The measurement's consistency with the one of the frame before under the
+  // constant-velocity predictor of (F18): d^T (A + (c + c_1) Sigma)^-1 d with d = m - m_1
+  // (chi-square, 3 dof), or nullopt when the frame before has no measurement or A is not
+  // estimated yet. A second opinion for (F17), whose second difference spikes where the motion's
+  // own jerk does (a measurement far more precise than the motion is smooth).
+  std::optional<double> MotionConsistency(const Eigen::Vector3d& m, double c) const;
 
   // After a step: the measurement m (nullopt: none; breaks the chain of (F11)), its quality
   // factor c, the innovation nu = m - p, and P_x of (F12) (the predicted covariance less the

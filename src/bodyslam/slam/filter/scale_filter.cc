@@ -123,15 +123,22 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
   if (z) {
     const double c = QualityFactor(options_, z->inliers, z->rmse_px);
     r.measurement_noise = adaptive ? estimator_.MeasurementNoise(c) : updater_.MeasurementNoise(*z);
+    if (adaptive && z->covariance.trace() > 0) r.measurement_noise = z->covariance;
     // (F17) before the update: is the measurement consistent with the ones before it?
     const std::optional<double> consistency =
         adaptive ? estimator_.Consistency(z->t_metric_prev_from_cur, c) : std::nullopt;
+    // (F19) ... or with the one before under constant velocity.
+    const std::optional<double> motion_consistency =
+        adaptive ? estimator_.MotionConsistency(z->t_metric_prev_from_cur, c) : std::nullopt;
+    const bool consistent = (consistency && *consistency <= kConsistentChi2) ||
+                            (motion_consistency && *motion_consistency <= kConsistentChi2) ||
+                            z->beats_prediction;
     UpdateOutcome o = updater_.Update(state_, *z, u, r.measurement_noise);
     r.innovation = o.innovation;
     r.innovation_covariance = o.S;
     bool outlier = false;
-    if (!o.applied && consistency) {
-      if (*consistency <= kConsistentChi2) {
+    if (!o.applied && (consistency || motion_consistency || z->beats_prediction)) {
+      if (consistent) {
         // The measurement agrees with its neighbours: the prediction is the outlier. Its
         // covariance is inflated by NIS / gate (so that the innovation is at the gate) and the
         // measurement applied.

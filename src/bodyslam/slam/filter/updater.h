@@ -28,6 +28,13 @@ struct Measurement {
   int inliers = 0;            // inlier correspondences (0 = unknown quality)
   double inlier_ratio = 1.0;  // inliers / candidate correspondences (informational)
   double rmse_px = 0.0;       // inliers' reprojection RMSE, pixels
+  // The pair's images are explained better by the measurement than by the filter's prediction
+  // (scale.method: dense, which can compare the two): a gated measurement is then applied over
+  // the prediction (the prediction is the outlier), like one consistent with its neighbours.
+  bool beats_prediction = false;
+  // The estimator's own covariance of t_metric_prev_from_cur (zero = none): with ukf.noise
+  // adaptive it replaces c Sigma as the update's measurement noise.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
 };
 
 struct UpdateOutcome {

@@ -676,13 +676,26 @@ void FrameLoop::ProcessFrame(size_t k, const cv::Mat& bgr, const Pose3& prev_fro
     if (measure) {
       StageTimer::Scoped t(timer_, "scale");
       PreparedFrame cur = estimator_->Prepare(bgr, depth);
-      const ScaleResult r = estimator_->Estimate(prev_prepared_, cur);
+      // The network's step at the filter's scale: where a dense track starts, a guess.
+      const Pose3 prior_cur_from_prev = geometry::InversePose(
+          geometry::MakePose(prev_from_cur_net.linear(), fusion_->Scale() * u));
+      const ScaleResult r = estimator_->Estimate(prev_prepared_, cur, &prior_cur_from_prev);
       if (r.measurement) {
         Measurement m;
         m.t_metric_prev_from_cur = r.measurement->prev_from_cur.translation();
         m.inliers = r.quality.inliers;
         m.inlier_ratio = r.quality.inlier_ratio;
         m.rmse_px = r.quality.rmse_px;
+        // Where the estimator can compare poses on the images (dense): does the measurement
+        // explain them better than the filter's prediction (its scale times the network's
+        // translation, with the measured rotation)?
+        const Pose3 predicted_prev_from_cur =
+            geometry::MakePose(r.measurement->prev_from_cur.linear(), fusion_->Scale() * u);
+        if (const auto costs =
+                estimator_->ComparePoses(prev_prepared_, cur, r.measurement->cur_from_prev,
+                                         geometry::InversePose(predicted_prev_from_cur)))
+          m.beats_prediction = costs->a < costs->b;
+        m.covariance = r.measurement->translation_covariance;
         z = m;
         measured = r.measurement->prev_from_cur;
         ++summary_.measurements;

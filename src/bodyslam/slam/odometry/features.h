@@ -2,6 +2,7 @@
 // matching with Lowe's ratio test. Shared by the scale estimator and the loop detector.
 #pragma once
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <string>
@@ -11,6 +12,8 @@
 #include "bodyslam/io/sequence.h"
 
 namespace bodyslam::slam {
+
+struct DensePyramid;  // dense_alignment.h
 
 struct FeatureOptions {
   int max_features = 1000;  // keypoints kept per frame (strongest first)
@@ -46,6 +49,9 @@ struct PreparedFrame {
   int points_with_depth = 0;               // finite entries of points_in_cam
   double texture = 0;                      // LocalContrast(gray) on valid-depth pixels
   double valid_depth_fraction = 0;         // pixels with min_depth < depth < max_depth
+  // scale.method: dense: the frame's image and depth pyramids (shared: a keyframe outlives its
+  // PreparedFrame in the tracker).
+  std::shared_ptr<const DensePyramid> dense;
 };
 
 // Standard deviation of gray - box9x9(gray) (gray levels) over `mask` (all pixels when empty):

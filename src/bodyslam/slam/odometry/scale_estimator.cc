@@ -33,9 +33,10 @@ void RgbdOdometryOptions::Check() const {
 }
 
 void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
-  v.Choice("method", method, {"orb", "sift", "rgbd"},
-           "Scale source: ORB or SIFT features + PnP RANSAC on the previous depth, or OpenCV's "
-           "dense RGB-D odometry.");
+  v.Choice("method", method, {"orb", "sift", "rgbd", "dense"},
+           "Scale source: ORB or SIFT features + PnP RANSAC on the previous depth, OpenCV's "
+           "dense RGB-D odometry, or dense direct alignment (intensity with exposure and light "
+           "falloff, and depth) tracked frame to keyframe.");
   v.Field("min_depth", min_depth, "Smallest usable depth (metres).");
   v.Field("max_depth", max_depth, "Largest usable depth (metres).");
   v.Field("min_texture", min_texture,
@@ -51,11 +52,12 @@ void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
   v.Section("features", features, "Keypoints and matching (orb/sift; rgbd's scoring).");
   v.Section("pnp", pnp, "PnP RANSAC.");
   v.Section("rgbd", rgbd, "Dense RGB-D odometry.");
+  v.Section("dense", dense, "Dense direct alignment (method: dense).");
 }
 
 void ScaleEstimatorOptions::Check() const {
-  CheckOption(method == "orb" || method == "sift" || method == "rgbd", "method",
-              "must be orb, sift or rgbd");
+  CheckOption(method == "orb" || method == "sift" || method == "rgbd" || method == "dense",
+              "method", "must be orb, sift, rgbd or dense");
   CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
   CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
   CheckOption(min_texture >= 0, "min_texture", "must be >= 0");
@@ -66,11 +68,21 @@ void ScaleEstimatorOptions::Check() const {
   CheckSection("features", features);
   CheckSection("pnp", pnp);
   CheckSection("rgbd", rgbd);
+  CheckSection("dense", dense);
 }
+
+// method dense: the track of frame-to-keyframe alignment.
+struct DenseTrack {
+  std::shared_ptr<const DensePyramid> keyframe;  // the reference of the next alignment
+  std::shared_ptr<const DensePyramid> last;      // the frame the last alignment ended at
+  geometry::Pose3 last_from_keyframe = geometry::Pose3::Identity();
+  geometry::Pose3 velocity = geometry::Pose3::Identity();  // cur_from_prev of the last pair
+};
 
 struct ScaleEstimator::Impl {
   std::unique_ptr<FeatureExtractor> features;
   cv::Ptr<cv::rgbd::Odometry> odometry;  // rgbd only
+  DenseTrack track;                      // dense only
 };
 
 namespace {
@@ -125,7 +137,12 @@ PreparedFrame ScaleEstimator::Prepare(const cv::Mat& image, const cv::Mat& depth
   if (image.cols != intrinsics_.width || image.rows != intrinsics_.height)
     throw Error(Str("ScaleEstimator: image is ", image.cols, "x", image.rows,
                     " but the intrinsics say ", intrinsics_.width, "x", intrinsics_.height));
-  return impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
+  PreparedFrame frame =
+      impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
+  if (options_.method == "dense")
+    frame.dense = std::make_shared<const DensePyramid>(BuildDensePyramid(
+        frame.gray, depth_m, intrinsics_, options_.dense, options_.min_depth, options_.max_depth));
+  return frame;
 }
 
 ScaleResult ScaleEstimator::Estimate(const cv::Mat& prev_image, const cv::Mat& prev_depth_m,
@@ -144,7 +161,8 @@ ScaleMeasurement MeasurementFrom(const geometry::Pose3& cur_from_prev) {
 
 }  // namespace
 
-ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFrame& cur) const {
+ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFrame& cur,
+                                     const geometry::Pose3* prior_cur_from_prev) const {
   Stopwatch watch;
   ScaleResult r;
   const auto finish = [&](ScaleResult& res) -> ScaleResult {
@@ -157,7 +175,10 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
                    "% (min_valid_depth_fraction)");
     return finish(r);
   }
-  if (prev.texture < options_.min_texture || cur.texture < options_.min_texture) {
+  // The dense method's depth term needs no texture.
+  const bool needs_texture = options_.method != "dense";
+  if (needs_texture &&
+      (prev.texture < options_.min_texture || cur.texture < options_.min_texture)) {
     const bool p = prev.texture < options_.min_texture;
     r.reason = Str("texture-less ", p ? "previous" : "current", " frame: local contrast ",
                    p ? prev.texture : cur.texture, " < ", options_.min_texture, " (min_texture)");
@@ -165,6 +186,8 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
   }
   if (options_.method == "rgbd") {
     r = EstimateRgbd(prev, cur);
+  } else if (options_.method == "dense") {
+    r = EstimateDense(prev, cur, prior_cur_from_prev);
   } else {
     const PnpResult pnp = SolveFramePnp(prev, cur, impl_->features->norm_type(),
                                         options_.features.ratio_test, intrinsics_, options_.pnp);
@@ -227,6 +250,122 @@ ScaleResult ScaleEstimator::EstimateRgbd(const PreparedFrame& prev,
                         intrinsics_, r.measurement->cur_from_prev, options_.pnp.reprojection_px);
   r.quality.inliers = std::max(r.quality.inliers, 1);
   return r;
+}
+
+namespace {
+
+// The alignment from each guess; of those that succeed, the one whose pose explains the pair
+// better (ComparePoses).
+DenseAlignment AlignFromBest(const DensePyramid& ref, const DensePyramid& cur,
+                             const std::vector<geometry::Pose3>& guesses,
+                             const DenseAlignmentOptions& options) {
+  DenseAlignment best;
+  for (const geometry::Pose3& guess : guesses) {
+    DenseAlignment a = AlignDense(ref, cur, guess, options);
+    if (!a.ok) {
+      if (!best.ok) best = std::move(a);
+      continue;
+    }
+    if (!best.ok || ComparePoses(ref, cur, best.cur_from_ref, a.cur_from_ref, options).b <
+                        ComparePoses(ref, cur, best.cur_from_ref, best.cur_from_ref, options).a)
+      best = std::move(a);
+  }
+  return best;
+}
+
+}  // namespace
+
+ScaleResult ScaleEstimator::EstimateDense(const PreparedFrame& prev, const PreparedFrame& cur,
+                                          const geometry::Pose3* prior_cur_from_prev) const {
+  ScaleResult r;
+  if (!prev.dense || !cur.dense) {
+    r.reason = "frames not prepared by a dense estimator";
+    return r;
+  }
+  DenseTrack& track = impl_->track;
+  const bool new_track = track.last != prev.dense;  // first pair, a gap, or after a failure
+  if (new_track) {
+    track.keyframe = prev.dense;
+    track.last_from_keyframe = geometry::Pose3::Identity();
+  }
+  // The pair's step from an alignment of the current frame with the reference.
+  geometry::Pose3 prev_from_reference = track.last_from_keyframe;
+  const auto step_of = [&](const DenseAlignment& a) {
+    return a.cur_from_ref * geometry::InversePose(prev_from_reference);
+  };
+  const auto plausible = [&](const DenseAlignment& a) {
+    return a.ok && step_of(a).translation().norm() <= options_.max_translation;
+  };
+  // Guesses of cur_from_prev: the last pair's motion, and where a track starts or the keyframe
+  // failed, the wide guesses below.
+  std::vector<geometry::Pose3> steps = {track.velocity};
+  const auto guesses = [&] {
+    std::vector<geometry::Pose3> g;
+    for (const geometry::Pose3& step : steps) g.push_back(step * prev_from_reference);
+    return g;
+  };
+  // Where a track starts: the prior, and the feature matches' PnP pose (a wide basin: the
+  // features do not need the motion to be small).
+  const auto add_wide_guesses = [&] {
+    if (prior_cur_from_prev) steps.push_back(*prior_cur_from_prev);
+    const PnpResult pnp = SolveFramePnp(prev, cur, impl_->features->norm_type(),
+                                        options_.features.ratio_test, intrinsics_, options_.pnp);
+    if (pnp.ok) steps.push_back(pnp.query_from_ref);
+  };
+  if (new_track) add_wide_guesses();
+  DenseAlignment a = AlignFromBest(*track.keyframe, *cur.dense, guesses(), options_.dense);
+  if (!plausible(a) && track.keyframe != prev.dense) {
+    // The keyframe failed: the previous frame becomes the reference.
+    track.keyframe = prev.dense;
+    prev_from_reference = geometry::Pose3::Identity();
+    if (!new_track) add_wide_guesses();
+    a = AlignFromBest(*track.keyframe, *cur.dense, guesses(), options_.dense);
+  }
+  r.quality.candidates = a.correspondences;
+  r.quality.inliers = a.inliers;
+  r.quality.inlier_ratio =
+      a.correspondences > 0 ? static_cast<double>(a.inliers) / a.correspondences : 0.0;
+  if (!a.ok) {
+    track.last.reset();
+    r.reason = a.reason;
+    return r;
+  }
+  const geometry::Pose3 cur_from_prev = step_of(a);
+  r.measurement = MeasurementFrom(cur_from_prev);
+  {
+    // prev_from_cur = (exp(d) cur_from_prev)^-1 moves its translation by -R^T rho; against a
+    // keyframe the previous frame's alignment error enters the step too (twice the variance).
+    const Eigen::Matrix3d Rt = cur_from_prev.linear().transpose();
+    const double pairs = track.keyframe == prev.dense ? 1.0 : 2.0;
+    r.measurement->translation_covariance =
+        pairs * Rt * a.covariance.topLeftCorner<3, 3>() * Rt.transpose();
+  }
+  if (!(cur_from_prev.translation().norm() <= options_.max_translation)) {
+    track.last.reset();
+    return r;  // Estimate() gives the reason
+  }
+  track.velocity = r.measurement->cur_from_prev;
+  if (cur.dense->valid_depth_pixels == 0) {  // (scale.every > 1) it cannot be a reference
+    track.last.reset();
+    return r;
+  }
+  track.last = cur.dense;
+  track.last_from_keyframe = a.cur_from_ref;
+  if (std::min(a.overlap, a.coverage) < options_.dense.keyframe_overlap) {
+    track.keyframe = cur.dense;
+    track.last_from_keyframe = geometry::Pose3::Identity();
+  }
+  return r;
+}
+
+std::optional<DensePoseCosts> ScaleEstimator::ComparePoses(
+    const PreparedFrame& prev, const PreparedFrame& cur, const geometry::Pose3& a_cur_from_prev,
+    const geometry::Pose3& b_cur_from_prev) const {
+  if (options_.method != "dense" || !prev.dense || !cur.dense ||
+      prev.dense->valid_depth_pixels == 0)
+    return std::nullopt;
+  return slam::ComparePoses(*prev.dense, *cur.dense, a_cur_from_prev, b_cur_from_prev,
+                            options_.dense);
 }
 
 }  // namespace bodyslam::slam

@@ -3,9 +3,17 @@
 //   orb | sift: features matched with the ratio test, the previous frame's keypoints
 //               back-projected with its depth, cv::solvePnPRansac against the current keypoints;
 //   rgbd:       OpenCV contrib's dense RGB-D odometry (cv::rgbd::RgbdOdometry, Steinbruecker et
-//               al. 2011; or its ICP / RGB-D+ICP variants), scored on ORB matches.
+//               al. 2011; or its ICP / RGB-D+ICP variants), scored on ORB matches;
+//   dense:      our dense direct alignment (dense_alignment.h: log intensity with the pair's
+//               exposure and light falloff, and depth), tracked frame to keyframe: each frame is
+//               aligned with the last keyframe (starting from the last pair's motion), so that
+//               within a keyframe the measured steps add up to one alignment instead of drifting;
+//               a new keyframe when the overlap falls below dense.keyframe_overlap, and the
+//               previous frame as the reference when the keyframe fails.
 // Both give cur_from_prev; the result also carries prev_from_cur (its inverse), which is what the
-// scale filter fuses. Every failure is a clean "no measurement" with a reason.
+// scale filter fuses. Every failure is a clean "no measurement" with a reason. `dense` keeps
+// the tracking state (keyframe, last motion) in the estimator: Estimate(prev, cur) continues
+// the track when prev is the frame the last call ended at, and restarts from prev otherwise.
 // Lens distortion (io::Intrinsics::distortion) is undone for the feature methods (back-projection
 // and PnP); the dense `rgbd` method assumes undistorted images. An estimator is not thread-safe
 // (OpenCV's detectors keep state): use one per thread.
@@ -26,6 +34,7 @@
 #include "bodyslam/core/options.h"
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/io/sequence.h"
+#include "bodyslam/slam/odometry/dense_alignment.h"
 #include "bodyslam/slam/odometry/features.h"
 #include "bodyslam/slam/odometry/pnp.h"
 
@@ -45,7 +54,7 @@ struct RgbdOdometryOptions {
 };
 
 struct ScaleEstimatorOptions {
-  std::string method = "orb";  // orb | sift | rgbd
+  std::string method = "orb";  // orb | sift | rgbd | dense
   double min_depth = 1e-3;     // usable depth range (metres)
   double max_depth = 1.0;
   // Frames whose LocalContrast (gray levels) is below this are texture-less: no measurement.
@@ -61,6 +70,7 @@ struct ScaleEstimatorOptions {
   FeatureOptions features;  // orb/sift; for rgbd, the ORB features that score the pose
   PnpOptions pnp;           // orb/sift (min_inliers etc.); rgbd uses reprojection_px to score
   RgbdOdometryOptions rgbd;
+  DenseAlignmentOptions dense;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;
@@ -69,6 +79,9 @@ struct ScaleEstimatorOptions {
 struct ScaleMeasurement {
   geometry::Pose3 cur_from_prev = geometry::Pose3::Identity();  // as PnP / OpenCV give it
   geometry::Pose3 prev_from_cur = geometry::Pose3::Identity();  // its inverse (what the UKF fuses)
+  // The estimator's own covariance of prev_from_cur's translation (m^2), where it has one
+  // (dense: from the alignments' Gauss-Newton Hessians); zero = none.
+  Eigen::Matrix3d translation_covariance = Eigen::Matrix3d::Zero();
 };
 
 struct ScaleResult {
@@ -77,6 +90,8 @@ struct ScaleResult {
   // Quality (filled as far as the estimator got). For rgbd: matches/candidates from ORB, inliers
   // = matches whose reprojection under the dense pose is within pnp.reprojection_px (at least 1
   // when there is a measurement, so that an unconfirmed pose gets the filter's largest R).
+  // For dense: candidates = the finest level's correspondences, inliers = those inside the
+  // Huber threshold of either term, rmse_px = 0 (the information grows with the pixel count).
   PoseQuality quality;
   double seconds = 0;  // wall time of Estimate()
 };
@@ -92,15 +107,27 @@ class ScaleEstimator {
   // image: CV_8UC3 BGR or CV_8UC1; depth_m: CV_32FC1 metres (0 / NaN invalid), the image's size.
   PreparedFrame Prepare(const cv::Mat& image, const cv::Mat& depth_m) const;
 
-  // prev/cur prepared by this estimator.
-  ScaleResult Estimate(const PreparedFrame& prev, const PreparedFrame& cur) const;
+  // prev/cur prepared by this estimator. prior_cur_from_prev: an initial guess from elsewhere
+  // (the pose network's step); dense aligns from it, and from the feature matches' PnP pose, too
+  // where a track starts (no motion of a last pair to start from) or the keyframe fails, and
+  // keeps the result that explains the images best.
+  ScaleResult Estimate(const PreparedFrame& prev, const PreparedFrame& cur,
+                       const geometry::Pose3* prior_cur_from_prev = nullptr) const;
   ScaleResult Estimate(const cv::Mat& prev_image, const cv::Mat& prev_depth_m,
                        const cv::Mat& cur_image, const cv::Mat& cur_depth_m) const;
+
+  // method dense: which of two relative poses (cur_from_prev) explains the pair's images
+  // better (dense_alignment.h ComparePoses); nullopt for the other methods.
+  std::optional<DensePoseCosts> ComparePoses(const PreparedFrame& prev, const PreparedFrame& cur,
+                                             const geometry::Pose3& a_cur_from_prev,
+                                             const geometry::Pose3& b_cur_from_prev) const;
 
   const ScaleEstimatorOptions& options() const { return options_; }
 
  private:
   ScaleResult EstimateRgbd(const PreparedFrame& prev, const PreparedFrame& cur) const;
+  ScaleResult EstimateDense(const PreparedFrame& prev, const PreparedFrame& cur,
+                            const geometry::Pose3* prior_cur_from_prev) const;
   struct Impl;
   ScaleEstimatorOptions options_;
   io::Intrinsics intrinsics_;
