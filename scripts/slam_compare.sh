@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # Side by side on the same sequences and the same (oracle) depth (issue 17, item 5):
 #   default  the default loop: bodyslam infer --config configs/infer.yaml (shipped CycleVO,
-#            depth.backend: sequence, scale UKF with adaptive noise, pose graph, map)
+#            depth.backend: sequence, the dense tracker's measurements, scale UKF with adaptive
+#            noise, pose graph, map); its map is scored against SEQ/mesh.ply too (report.html)
+#   orb      the default loop with the previous front end (scale.method=orb: ORB + PnP frame to
+#            frame), no map
 #   fixed    the same with the filter of before the adaptive noise (ukf.noise=fixed with the
 #            constants configs/infer.yaml carried, calibrated on one seed, and no lock-out
 #            recovery), no map
 #   netrot   the default loop with ukf.rotation=network (the paper's formulation: the rotation is
 #            CycleVO's, the filter corrects the translation), no map
 #   cyclevo  CycleVO alone (depth.backend=none: pose-only; Sim3 gives it its scale)
-#   feature  the feature odometry alone (pose.source=feature), no map
+#   feature  the measurement alone (pose.source=feature: the dense tracker), no map
 #   open3d   the peer: Open3D's hybrid RGB-D odometry chained frame to frame
 #            (scripts/open3d_rgbd_odometry.py), the authors' translation source
 # each scored with `bodyslam eval traj --align sim3` (evo's definitions): ATE RMSE in % of the
@@ -33,7 +36,7 @@ out="${1:-$root/runs/compare}"
 seeds="${SEEDS:-51 52 53}"
 frames="${FRAMES:-300}"
 colon="${COLON:-$root/../shared/data/colon_eval}"
-modes="${MODES:-default fixed netrot cyclevo feature open3d}"
+modes="${MODES:-default orb fixed netrot cyclevo feature open3d}"
 config="$root/configs/infer.yaml"
 py=/usr/bin/python3  # Debian's, with python3-open3d
 [ -x "$bin" ] || { echo "no bodyslam binary at $bin (build first, or set BODYSLAM)" >&2; exit 1; }
@@ -75,6 +78,8 @@ run() {  # mode seq run_dir
   case "$mode" in
     default) "$bin" infer --config "$config" --sequence "$seq" --out "$run" \
                --set output.write_depth=false > "$run.log" 2>&1 ;;
+    orb) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
+           --set scale.method=orb --set output.write_depth=false > "$run.log" 2>&1 ;;
     fixed) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
              --set output.write_depth=false "${old_filter[@]}" > "$run.log" 2>&1 ;;
     netrot) "$bin" infer --config "$config" --sequence "$seq" --out "$run" --no-map \
@@ -139,6 +144,24 @@ for seq in seqs:
     res[name] = row
     lines.append(f"| {name} | {len(gt)} | {1e3 * path:.0f} | {row['rotation_deg_median']:.2f} / "
                  f"{row['rotation_deg_p90']:.2f} | " + " | ".join(cells) + " |")
+# The default loop's map against the true surface: report.html's table (placed by the
+# trajectory's Sim3 alignment): median distance, and the true surface within 1 mm of the map.
+import re
+lines += ["", "| sequence | map median (mm) | map p90 (mm) | map within 1 mm | true surface within 1 mm "
+          "of the map |", "|---|---|---|---|---|"]
+for seq in seqs:
+    name = os.path.basename(seq)
+    report = os.path.join(out, name, "default", "report.html")
+    if "default" not in modes or not os.path.exists(report):
+        continue
+    m = re.search(r"the trajectory's Sim3 alignment</td><td>([0-9.]+)</td><td>([0-9.]+)</td>"
+                  r"<td>([0-9.]+) %</td><td>[0-9]+</td><td>([0-9.]+) %", open(report).read())
+    if not m:
+        continue
+    med, p90, within, covered = (float(x) for x in m.groups())
+    res[name]["map"] = {"median_mm": med, "p90_mm": p90, "within_1mm_pct": within,
+                        "true_surface_covered_pct": covered}
+    lines.append(f"| {name} | {med:.3f} | {p90:.3f} | {within:.1f} % | {covered:.1f} % |")
 json.dump(res, open(os.path.join(out, "results.json"), "w"), indent=2)
 open(os.path.join(out, "results.md"), "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))

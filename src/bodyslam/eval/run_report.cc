@@ -297,7 +297,7 @@ std::string MeshAccuracySection(const io::Mesh& est, const io::Sequence& sequenc
   std::ostringstream h;
   h << "<h3>Accuracy against the ground-truth surface</h3><table><tr><th class=\"l\">map "
        "placed by</th><th>median (mm)</th><th>90th percentile (mm)</th><th>within 1 mm</th>"
-       "<th>vertices</th></tr>";
+       "<th>vertices</th><th>true surface within 1 mm of the map</th></tr>";
   const geometry::Pose3 gt_from_est = sequence.groundtruth().front().world_from_cam;
   for (int mode = 0; mode < 2; ++mode) {
     std::vector<Eigen::Vector3f> points;
@@ -306,6 +306,22 @@ std::string MeshAccuracySection(const io::Mesh& est, const io::Sequence& sequenc
       points.push_back((mode == 0 ? gt_from_est * p : est_to_gt->Apply(p)).cast<float>());
     }
     std::vector<double> d = distance.Distances(points);
+    // Completeness: the true surface's vertices that have a map triangle within 1 mm (gaps in
+    // the map, and parts never mapped, count against it).
+    io::Mesh placed = est;
+    for (Eigen::Vector3f& v : placed.vertices) {
+      const Eigen::Vector3d p = v.cast<double>();
+      v = (mode == 0 ? gt_from_est * p : est_to_gt->Apply(p)).cast<float>();
+    }
+    const slam::MeshDistance to_map(placed, kMax);
+    std::vector<Eigen::Vector3f> truth_points;
+    const size_t truth_step = std::max<size_t>(1, gt.vertices.size() / 200000);
+    for (size_t i = 0; i < gt.vertices.size(); i += truth_step)
+      truth_points.push_back(gt.vertices[i]);
+    const std::vector<double> back = to_map.Distances(truth_points);
+    const double covered = static_cast<double>(std::count_if(back.begin(), back.end(),
+                                                             [](double x) { return x <= 1e-3; })) /
+                           static_cast<double>(std::max<size_t>(1, back.size()));
     std::sort(d.begin(), d.end());
     const double within =
         static_cast<double>(std::upper_bound(d.begin(), d.end(), 1e-3) - d.begin()) /
@@ -314,10 +330,13 @@ std::string MeshAccuracySection(const io::Mesh& est, const io::Sequence& sequenc
       << (mode == 0 ? "the first frame's true pose" : "the trajectory's Sim3 alignment")
       << "</td><td>" << Fixed(d[d.size() / 2] * 1e3, 3) << "</td><td>"
       << Fixed(d[d.size() * 9 / 10] * 1e3, 3) << "</td><td>" << Fixed(100 * within, 1)
-      << " %</td><td>" << d.size() << "</td></tr>";
+      << " %</td><td>" << d.size() << "</td><td>" << Fixed(100 * covered, 1) << " %</td></tr>";
   }
   h << "</table><p class=\"note\">Distance of each mesh.ply vertex to the nearest triangle of "
-    << XmlEscape(truth.string()) << " (capped at " << kMax * 1e3 << " mm).</p>";
+    << XmlEscape(truth.string()) << " (capped at " << kMax * 1e3
+    << " mm); the last column: the fraction of that surface's vertices with a map triangle "
+       "within 1 mm (completeness: gaps and unmapped parts count against it; the true surface "
+       "may extend beyond map.max_depth).</p>";
   return h.str();
 }
 

@@ -41,9 +41,9 @@ struct Errors {
 
 Errors ErrorsOf(const Pose3& cur_from_ref, const Pose3& truth_ref_from_cur) {
   const Pose3 ref_from_cur = geometry::InversePose(cur_from_ref);
-  return {(ref_from_cur.translation() - truth_ref_from_cur.translation()).norm() * 1e3,
-          geometry::RotationAngleBetween(ref_from_cur.linear(), truth_ref_from_cur.linear()) /
-              kDeg};
+  return {
+      (ref_from_cur.translation() - truth_ref_from_cur.translation()).norm() * 1e3,
+      geometry::RotationAngleBetween(ref_from_cur.linear(), truth_ref_from_cur.linear()) / kDeg};
 }
 
 DenseAlignment AlignPair(const DenseAlignmentOptions& o, double cur_gain, bool textured = true) {
@@ -63,9 +63,10 @@ TEST(DenseAlignment, RecoversAKnownMotionFromIdentity) {
     const DenseAlignment a = AlignPair(o, 1.0);
     ASSERT_TRUE(a.ok) << terms << ": " << a.reason;
     const Errors e = ErrorsOf(a.cur_from_ref, TrueRefFromCur());
-    std::printf("[ %s ] translation error %.4f mm, rotation error %.4f deg, overlap %.3f, "
-                "%d iterations\n",
-                terms.c_str(), e.t_mm, e.r_deg, a.overlap, a.iterations);
+    std::printf(
+        "[ %s ] translation error %.4f mm, rotation error %.4f deg, overlap %.3f, "
+        "%d iterations\n",
+        terms.c_str(), e.t_mm, e.r_deg, a.overlap, a.iterations);
     // ORB + PnP on this pair: ~0.05 mm and ~0.03 deg (scale_estimator_test.cc).
     EXPECT_LT(e.t_mm, 0.02) << terms;
     EXPECT_LT(e.r_deg, 0.01) << terms;
@@ -148,8 +149,8 @@ TEST(DenseTracking, KeyframesKeepTheChainFromDrifting) {
     // Out for 12 frames, back for 12, with a rotation wobble of ~1.5 deg per frame.
     const double s = k < kFrames / 2 ? k : kFrames - 1 - k;
     const Eigen::Vector3d w(0.012 * std::sin(0.5 * k), 0.02 * std::sin(0.3 * k), 0.01 * k / 3.0);
-    world_from_cam.push_back(
-        geometry::MakePose(geometry::ExpSO3(w), Eigen::Vector3d(0.6e-3 * s, 0.3e-3 * s, 0.4e-3 * s)));
+    world_from_cam.push_back(geometry::MakePose(
+        geometry::ExpSO3(w), Eigen::Vector3d(0.6e-3 * s, 0.3e-3 * s, 0.4e-3 * s)));
     views.push_back(surface.Render(world_from_cam.back(), in, 1.0));
   }
   const auto end_error = [&](double keyframe_overlap) {

@@ -6,7 +6,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-
 #include <opencv2/core/utility.hpp>
 
 #include "bodyslam/core/error.h"
@@ -191,7 +190,10 @@ class Aligner {
  public:
   Aligner(const DensePyramid::Level& ref, const DensePyramid::Level& cur, bool photometric,
           bool geometric)
-      : ref_(ref), cur_(cur), photometric_(photometric), geometric_(geometric && !cur.depth.empty()) {}
+      : ref_(ref),
+        cur_(cur),
+        photometric_(photometric),
+        geometric_(geometric && !cur.depth.empty()) {}
 
   // Residuals at T under `model`; with `jacobian` the normal equations too; with `stats` the
   // samples for the next model. Rows in kChunks fixed blocks, in parallel, summed in block order
@@ -222,8 +224,8 @@ class Aligner {
   }
 
   // Rows [y0, y1) into e (e.cost: the sum of the robust costs).
-  void EvaluateRows(const geometry::Pose3& T, const Model& model, bool jacobian, bool stats,
-                    int y0, int y1, Evaluation& e) const {
+  void EvaluateRows(const geometry::Pose3& T, const Model& model, bool jacobian, bool stats, int y0,
+                    int y1, Evaluation& e) const {
     const Eigen::Matrix3d R = T.linear();
     const Eigen::Vector3d t = T.translation();
     const double umax = cur_.width - 1.001, vmax = cur_.height - 1.001;
@@ -320,8 +322,8 @@ class Aligner {
   }
 
  private:
-  static void Accumulate(const Eigen::Vector3d& dr_dY, const Eigen::Vector3d& Y, double r,
-                         double w, Evaluation& e) {
+  static void Accumulate(const Eigen::Vector3d& dr_dY, const Eigen::Vector3d& Y, double r, double w,
+                         Evaluation& e) {
     // dY/d(rho, phi) = [I, -[Y]x]: J = [dr_dY, Y x dr_dY].
     Vec6 J;
     J.head<3>() = dr_dY;
@@ -494,8 +496,8 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
   out.overlap = static_cast<double>(e.correspondences) / ref.valid_depth_pixels;
   if (!cur.levels[0].depth.empty()) {
     const size_t half = std::min<size_t>(1, levels - 1);
-    out.coverage = SeenFraction(cur.levels[half], ref.levels[half],
-                                geometry::InversePose(out.cur_from_ref));
+    out.coverage =
+        SeenFraction(cur.levels[half], ref.levels[half], geometry::InversePose(out.cur_from_ref));
   }
   out.photometric_sigma = photometric ? model.sigma_i : 0;
   out.depth_sigma_m = geometric ? model.sigma_z : 0;

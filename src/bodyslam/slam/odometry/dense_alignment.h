@@ -67,7 +67,7 @@ struct DensePyramid {
     cv::Mat dzx, dzy;  // depth gradient; NaN at edges and depth discontinuities
     cv::Mat points;    // CV_32FC4: the back-projected point X and log|X| (where depth > 0)
   };
-  std::vector<Level> levels;  // levels[0] = full resolution
+  std::vector<Level> levels;   // levels[0] = full resolution
   int valid_depth_pixels = 0;  // at the finest level
   double median_depth = 0;     // of those pixels (metres; 0 without depth)
 };
@@ -87,8 +87,8 @@ struct DenseAlignment {
   // Fraction of the current frame's depth pixels that the reference sees (at half resolution):
   // small when the camera has moved back from the reference (overlap stays ~1 then).
   double coverage = 0;
-  int correspondences = 0;  // finest level
-  int inliers = 0;          // finest-level correspondences inside the Huber threshold
+  int correspondences = 0;       // finest level
+  int inliers = 0;               // finest-level correspondences inside the Huber threshold
   double photometric_sigma = 0;  // robust scales of the residuals at the end (finest level)
   double depth_sigma_m = 0;
   double exposure_offset = 0;  // a of (D1): log of the brightness ratio cur / ref
