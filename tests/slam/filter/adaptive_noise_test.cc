@@ -343,6 +343,55 @@ TEST(AdaptiveNoise, PersistentRejectionRecovers) {
   }
 }
 
+// A precise measurement (1 um, the dense tracker's level) and a network that misses an abrupt
+// reversal of the motion (an endoscope pulled back): from frame 200 the truth is -TrueStep, the
+// network still predicts TrueStep. The gate rejects the first reversed measurements, and they
+// are inconsistent with the measurements before them (the reversal is a jump), so without more
+// the loop takes the wrong prediction until the lock-out recovery. A measurement flagged
+// beats_prediction (the images are explained better by it: ScaleEstimator::ComparePoses) is
+// applied at once.
+TEST(AdaptiveNoise, AMeasurementThatExplainsTheImagesBetterIsAppliedOverAWrongPrediction) {
+  const int n = 260, reversal = 200;
+  Stream s = MakeStream(
+      n, 11, [](int) { return 0.3e-3; }, [](int) { return 1e-6; });
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  for (int k = reversal; k < n; ++k) {
+    s.truth[k] = -TrueStep(k);
+    s.z[k]->t_metric_prev_from_cur = s.truth[k] + 1e-6 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+  }
+  const auto worst_after_reversal = [&](bool flag) {
+    Stream flagged = s;
+    for (int k = reversal; k < n; ++k) flagged.z[k]->beats_prediction = flag;
+    const FilterRun run = RunFilter(Options("adaptive"), flagged);
+    double worst = 0;
+    for (int k = reversal; k < reversal + 10; ++k)
+      worst = std::max(worst, (run.steps[k].t_corrected - s.truth[k]).norm());
+    return worst;
+  };
+  const double with_flag = worst_after_reversal(true), without = worst_after_reversal(false);
+  std::printf("largest error in the 10 frames after the reversal: %.4f mm flagged, %.4f mm not\n",
+              with_flag * 1e3, without * 1e3);
+  EXPECT_GT(without, 1e-3);      // the wrong prediction taken: millimetres
+  EXPECT_LT(with_flag, 0.02e-3);  // the measurement taken
+}
+
+// The estimator's own covariance (Measurement::covariance, the dense tracker's) is the update's
+// measurement noise in adaptive mode; without one, c Sigma.
+TEST(AdaptiveNoise, TheMeasurementsOwnCovarianceIsItsNoise) {
+  Stream s = MakeStream(
+      40, 3, [](int) { return 0.3e-3; }, [](int) { return 0.1e-3; });
+  const Eigen::Matrix3d given = Eigen::Vector3d(1e-12, 2e-12, 3e-12).asDiagonal();
+  Stream with = s;
+  for (auto& z : with.z) z->covariance = given;
+  const FilterRun a = RunFilter(Options("adaptive"), with);
+  const FilterRun b = RunFilter(Options("adaptive"), s);
+  EXPECT_TRUE(a.steps.back().measurement_noise.isApprox(given));
+  EXPECT_GT(b.steps.back().measurement_noise.trace(), 1e3 * given.trace());
+  // With the tiny covariance the fused step is the measurement.
+  EXPECT_LT((a.steps.back().t_corrected - s.z.back()->t_metric_prev_from_cur).norm(), 1e-7);
+}
+
 // The estimates themselves: Sigma and Q converge to the simulated levels (per-axis variances).
 TEST(AdaptiveNoise, EstimatesTheSimulatedNoiseLevels) {
   const double sq = 0.25e-3, sr = 0.5e-3;

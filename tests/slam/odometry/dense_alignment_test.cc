@@ -119,6 +119,25 @@ TEST(DenseAlignment, FailsCleanlyWithoutOverlapOrDepth) {
   EXPECT_NE(b.reason.find("no usable depth"), std::string::npos) << b.reason;
 }
 
+TEST(DenseAlignment, ComparePosesPrefersTheTrueMotion) {
+  // The true pose against the pose 1 mm off along the optical axis (what a network's wrong
+  // step looks like): the true one explains the pair better, whichever is fitted first.
+  const testing::TexturedSurface surface(42);
+  const io::Intrinsics in = testing::SceneIntrinsics();
+  DenseAlignmentOptions o;
+  const testing::SceneView ref = surface.Render(Pose3::Identity(), in, 1.0);
+  const testing::SceneView cur = surface.Render(TrueRefFromCur(), in, 1.0);
+  const DensePyramid pr = BuildDensePyramid(Gray(ref.bgr), ref.depth, in, o, 1e-3, 1.0);
+  const DensePyramid pc = BuildDensePyramid(Gray(cur.bgr), cur.depth, in, o, 1e-3, 1.0);
+  const Pose3 truth = geometry::InversePose(TrueRefFromCur());
+  Pose3 off = truth;
+  off.translation().z() += 1e-3;
+  const DensePoseCosts c1 = ComparePoses(pr, pc, truth, off, o);
+  const DensePoseCosts c2 = ComparePoses(pr, pc, off, truth, o);
+  EXPECT_LT(c1.a, c1.b);
+  EXPECT_GT(c2.a, c2.b);
+}
+
 TEST(DenseAlignment, OptionsNameTheBadKey) {
   EXPECT_THROW(
       {
