@@ -24,7 +24,14 @@ depth:
 # the first frame's depth (slam/loop/scene_lengths.h; OUT/config.yaml holds the values used).
 scene_lengths: first_depth
 scale:
-  method: orb
+  # The dense tracker on intensity alone, with ZoeDepth's depth of the keyframe: a network's depth
+  # changes from frame to frame by a few per cent, which the depth term (terms: both, the default
+  # with exact depth) would read as motion. On synthetic sequences whose depth maps were given
+  # such errors (5 % per-frame scale, 5 % tilt: docs/slam_results.md) it is 5-10x better than
+  # ORB + PnP and 1.4-2.5x better than both terms.
+  method: dense
+  dense:
+    terms: photometric
 fusion: ukf
 map:
   enabled: true

@@ -372,7 +372,7 @@ TEST(AdaptiveNoise, AMeasurementThatExplainsTheImagesBetterIsAppliedOverAWrongPr
   const double with_flag = worst_after_reversal(true), without = worst_after_reversal(false);
   std::printf("largest error in the 10 frames after the reversal: %.4f mm flagged, %.4f mm not\n",
               with_flag * 1e3, without * 1e3);
-  EXPECT_GT(without, 1e-3);      // the wrong prediction taken: millimetres
+  EXPECT_GT(without, 1e-3);       // the wrong prediction taken: millimetres
   EXPECT_LT(with_flag, 0.02e-3);  // the measurement taken
 }
 

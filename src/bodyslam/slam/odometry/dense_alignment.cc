@@ -453,7 +453,9 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
     const Aligner aligner(ref.levels[level], cur.levels[level], photometric, geometric);
     // The level's first model: from the residuals at the current pose (twice: the first pass's
     // scales give the Huber weights of the second's (a, b)).
-    for (int pass = 0; pass < 2; ++pass) {
+    // (twice on the coarsest level, where the first scales are guesses; once below it, where
+    // they come from the level above).
+    for (int pass = level == levels - 1 ? 0 : 1; pass < 2; ++pass) {
       aligner.Evaluate(T, model, false, true, e);
       model = Aligner::NextModel(e, model, photometric, geometric);
     }
@@ -525,7 +527,10 @@ DensePoseCosts ComparePoses(const DensePyramid& ref, const DensePyramid& cur,
     throw Error("ComparePoses: the reference frame needs depth");
   const bool photometric = options.terms != "geometric";
   const bool geometric = options.terms != "photometric" && !cur.levels[0].depth.empty();
-  const Aligner aligner(ref.levels[0], cur.levels[0], photometric, geometric);
+  // Half resolution (when there is one): a quarter of the pixels, enough to tell poses apart
+  // that differ by more than the noise.
+  const size_t level = std::min<size_t>({1, ref.levels.size() - 1, cur.levels.size() - 1});
+  const Aligner aligner(ref.levels[level], cur.levels[level], photometric, geometric);
   Model model;
   model.sigma_i = 0.05;
   model.sigma_z = 1e-3;

@@ -104,8 +104,8 @@ struct DenseAlignment {
 DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
                           const geometry::Pose3& guess, const DenseAlignmentOptions& options);
 
-// Which of two poses explains the pair better: the robust mean costs (D3) of both at the finest
-// level, under the photometric model and scales fitted at `a`. The SLAM loop asks it when a
+// Which of two poses explains the pair better: the robust mean costs (D3) of both at half
+// resolution, under the photometric model and scales fitted at `a`. The SLAM loop asks it when a
 // measurement disagrees with the filter's prediction: the images decide which one is wrong.
 struct DensePoseCosts {
   double a = 0, b = 0;
