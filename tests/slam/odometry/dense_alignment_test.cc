@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bodyslam/core/config.h"
@@ -153,6 +154,55 @@ TEST(DenseAlignment, OptionsNameTheBadKey) {
   DenseAlignmentOptions d;
   d.keyframe_overlap = 0.1;  // below min_overlap
   EXPECT_THROW(d.Check(), ConfigError);
+}
+
+// Frames through a lens with barrel distortion: for each distorted pixel, the pinhole render at
+// its undistorted position (image bilinear, depth nearest: z does not change).
+testing::SceneView Distort(const testing::SceneView& pinhole, const io::Intrinsics& in,
+                           const std::vector<double>& distortion) {
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1);
+  std::vector<cv::Point2f> pixels, undistorted;
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x) pixels.emplace_back(x, y);
+  cv::undistortPoints(pixels, undistorted, K, distortion, cv::noArray(), K);
+  cv::Mat map_x(in.height, in.width, CV_32FC1), map_y(in.height, in.width, CV_32FC1);
+  for (int i = 0; i < static_cast<int>(pixels.size()); ++i) {
+    map_x.at<float>(i / in.width, i % in.width) = undistorted[i].x;
+    map_y.at<float>(i / in.width, i % in.width) = undistorted[i].y;
+  }
+  testing::SceneView out;
+  cv::remap(pinhole.bgr, out.bgr, map_x, map_y, cv::INTER_LINEAR);
+  cv::remap(pinhole.depth, out.depth, map_x, map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+            cv::Scalar(0));
+  return out;
+}
+
+TEST(DenseTracking, UndoesLensDistortion) {
+  const testing::TexturedSurface surface(42);
+  const io::Intrinsics pinhole = testing::SceneIntrinsics();
+  const std::vector<double> distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
+  const testing::SceneView ref =
+      Distort(surface.Render(Pose3::Identity(), pinhole, 1.0), pinhole, distortion);
+  const testing::SceneView cur =
+      Distort(surface.Render(TrueRefFromCur(), pinhole, 1.0), pinhole, distortion);
+  const auto error_mm = [&](const io::Intrinsics& in) {
+    ScaleEstimatorOptions o;
+    o.method = "dense";
+    const ScaleEstimator est(o, in);
+    const ScaleResult r =
+        est.Estimate(est.Prepare(ref.bgr, ref.depth), est.Prepare(cur.bgr, cur.depth));
+    if (!r.measurement) return 1e9;
+    return (r.measurement->prev_from_cur.translation() - TrueRefFromCur().translation()).norm() *
+           1e3;
+  };
+  io::Intrinsics with = pinhole;
+  with.distortion = distortion;
+  const double undone = error_mm(with), ignored = error_mm(pinhole);
+  std::printf("translation error %.4f mm with the distortion undone, %.4f mm ignored\n", undone,
+              ignored);
+  // Measured: 0.0006 mm undone, 0.037 mm ignored.
+  EXPECT_LT(undone, 0.005);
+  EXPECT_GT(ignored, 3 * undone);
 }
 
 // A camera flying over the surface and back: frame-to-keyframe tracking keeps the error of the

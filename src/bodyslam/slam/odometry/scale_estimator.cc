@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/rgbd.hpp>
 
 #include "bodyslam/core/error.h"
@@ -83,6 +85,9 @@ struct ScaleEstimator::Impl {
   std::unique_ptr<FeatureExtractor> features;
   cv::Ptr<cv::rgbd::Odometry> odometry;  // rgbd only
   DenseTrack track;                      // dense only
+  // dense with lens distortion: the maps that undistort image and depth to the pinhole camera of
+  // the same K (the features undistort their keypoints instead).
+  cv::Mat undistort_x, undistort_y;
 };
 
 namespace {
@@ -98,6 +103,15 @@ ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
   intrinsics_.Check("ScaleEstimator intrinsics");
   const std::string type = options_.method == "sift" ? "sift" : "orb";
   impl_->features = std::make_unique<FeatureExtractor>(type, options_.features, intrinsics_);
+  const bool distorted = std::any_of(intrinsics_.distortion.begin(), intrinsics_.distortion.end(),
+                                     [](double d) { return d != 0.0; });
+  if (options_.method == "dense" && distorted) {
+    const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
+                       intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
+    cv::initUndistortRectifyMap(K, intrinsics_.distortion, cv::Mat(), K,
+                                cv::Size(intrinsics_.width, intrinsics_.height), CV_32FC1,
+                                impl_->undistort_x, impl_->undistort_y);
+  }
   if (options_.method == "rgbd") {
     const cv::Mat K = (cv::Mat_<float>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
                        intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
@@ -139,9 +153,17 @@ PreparedFrame ScaleEstimator::Prepare(const cv::Mat& image, const cv::Mat& depth
                     " but the intrinsics say ", intrinsics_.width, "x", intrinsics_.height));
   PreparedFrame frame =
       impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
-  if (options_.method == "dense")
+  if (options_.method == "dense") {
+    cv::Mat gray = frame.gray, depth = depth_m;
+    if (!impl_->undistort_x.empty()) {
+      cv::remap(frame.gray, gray, impl_->undistort_x, impl_->undistort_y, cv::INTER_LINEAR);
+      if (!depth_m.empty())
+        cv::remap(depth_m, depth, impl_->undistort_x, impl_->undistort_y, cv::INTER_NEAREST,
+                  cv::BORDER_CONSTANT, cv::Scalar(0));
+    }
     frame.dense = std::make_shared<const DensePyramid>(BuildDensePyramid(
-        frame.gray, depth_m, intrinsics_, options_.dense, options_.min_depth, options_.max_depth));
+        gray, depth, intrinsics_, options_.dense, options_.min_depth, options_.max_depth));
+  }
   return frame;
 }
 

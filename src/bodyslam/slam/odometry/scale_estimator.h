@@ -15,7 +15,8 @@
 // the tracking state (keyframe, last motion) in the estimator: Estimate(prev, cur) continues
 // the track when prev is the frame the last call ended at, and restarts from prev otherwise.
 // Lens distortion (io::Intrinsics::distortion) is undone for the feature methods (back-projection
-// and PnP); the dense `rgbd` method assumes undistorted images. An estimator is not thread-safe
+// and PnP) and for `dense` (image and depth remapped to the pinhole camera of the same K before
+// the pyramids); OpenCV's `rgbd` method assumes undistorted images. An estimator is not thread-safe
 // (OpenCV's detectors keep state): use one per thread.
 //
 //   ScaleEstimator estimator(options, intrinsics);
