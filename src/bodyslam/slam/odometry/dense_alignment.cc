@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <opencv2/core/utility.hpp>
+#include <utility>
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/geometry/rotation.h"
@@ -359,6 +360,13 @@ double SeenFraction(const DensePyramid::Level& from, const DensePyramid::Level& 
   return valid > 0 ? static_cast<double>(seen) / valid : 0.0;
 }
 
+// Which residuals (D1, D2) to use: as options.terms says, the geometric one only where the
+// current frame has depth.
+std::pair<bool, bool> TermsOf(const DenseAlignmentOptions& options, const DensePyramid& cur) {
+  return {options.terms != "geometric",
+          options.terms != "photometric" && !cur.levels[0].depth.empty()};
+}
+
 geometry::Pose3 ApplyStep(const Vec6& d, const geometry::Pose3& T) {
   const Eigen::Matrix3d dR = geometry::ExpSO3(d.tail<3>());
   return geometry::MakePose(dR * T.linear(), dR * T.translation() + d.head<3>());
@@ -437,8 +445,7 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
     out.reason = "the frames differ in size";
     return out;
   }
-  const bool photometric = options.terms != "geometric";
-  const bool geometric = options.terms != "photometric" && !cur.levels[0].depth.empty();
+  const auto [photometric, geometric] = TermsOf(options, cur);
   if (!photometric && !geometric) {
     out.reason = "geometric alignment needs the current frame's depth";
     return out;
@@ -525,8 +532,7 @@ DensePoseCosts ComparePoses(const DensePyramid& ref, const DensePyramid& cur,
                             const DenseAlignmentOptions& options) {
   if (ref.levels.empty() || cur.levels.empty() || ref.levels[0].depth.empty())
     throw Error("ComparePoses: the reference frame needs depth");
-  const bool photometric = options.terms != "geometric";
-  const bool geometric = options.terms != "photometric" && !cur.levels[0].depth.empty();
+  const auto [photometric, geometric] = TermsOf(options, cur);
   // Half resolution (when there is one): a quarter of the pixels, enough to tell poses apart
   // that differ by more than the noise.
   const size_t level = std::min<size_t>({1, ref.levels.size() - 1, cur.levels.size() - 1});

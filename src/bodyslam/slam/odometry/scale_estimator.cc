@@ -58,8 +58,7 @@ void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
 }
 
 void ScaleEstimatorOptions::Check() const {
-  CheckOption(method == "orb" || method == "sift" || method == "rgbd" || method == "dense",
-              "method", "must be orb, sift, rgbd or dense");
+  ParseScaleMethod(method);
   CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
   CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
   CheckOption(min_texture >= 0, "min_texture", "must be >= 0");
@@ -81,6 +80,14 @@ struct DenseTrack {
   geometry::Pose3 velocity = geometry::Pose3::Identity();  // cur_from_prev of the last pair
 };
 
+ScaleMethod ParseScaleMethod(const std::string& name) {
+  if (name == "orb") return ScaleMethod::kOrb;
+  if (name == "sift") return ScaleMethod::kSift;
+  if (name == "rgbd") return ScaleMethod::kRgbd;
+  if (name == "dense") return ScaleMethod::kDense;
+  throw ConfigError("method", Str("is '", name, "', expected orb, sift, rgbd or dense"));
+}
+
 struct ScaleEstimator::Impl {
   std::unique_ptr<FeatureExtractor> features;
   cv::Ptr<cv::rgbd::Odometry> odometry;  // rgbd only
@@ -99,20 +106,23 @@ const ScaleEstimatorOptions& Checked(const ScaleEstimatorOptions& o) {
 
 ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
                                const io::Intrinsics& intrinsics)
-    : options_(Checked(options)), intrinsics_(intrinsics), impl_(std::make_unique<Impl>()) {
+    : options_(Checked(options)),
+      method_(ParseScaleMethod(options_.method)),
+      intrinsics_(intrinsics),
+      impl_(std::make_unique<Impl>()) {
   intrinsics_.Check("ScaleEstimator intrinsics");
-  const std::string type = options_.method == "sift" ? "sift" : "orb";
+  const std::string type = method_ == ScaleMethod::kSift ? "sift" : "orb";
   impl_->features = std::make_unique<FeatureExtractor>(type, options_.features, intrinsics_);
   const bool distorted = std::any_of(intrinsics_.distortion.begin(), intrinsics_.distortion.end(),
                                      [](double d) { return d != 0.0; });
-  if (options_.method == "dense" && distorted) {
+  if (method_ == ScaleMethod::kDense && distorted) {
     const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
                        intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
     cv::initUndistortRectifyMap(K, intrinsics_.distortion, cv::Mat(), K,
                                 cv::Size(intrinsics_.width, intrinsics_.height), CV_32FC1,
                                 impl_->undistort_x, impl_->undistort_y);
   }
-  if (options_.method == "rgbd") {
+  if (method_ == ScaleMethod::kRgbd) {
     const cv::Mat K = (cv::Mat_<float>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
                        intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
     const auto& r = options_.rgbd;
@@ -153,7 +163,7 @@ PreparedFrame ScaleEstimator::Prepare(const cv::Mat& image, const cv::Mat& depth
                     " but the intrinsics say ", intrinsics_.width, "x", intrinsics_.height));
   PreparedFrame frame =
       impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
-  if (options_.method == "dense") {
+  if (method_ == ScaleMethod::kDense) {
     cv::Mat gray = frame.gray, depth = depth_m;
     if (!impl_->undistort_x.empty()) {
       cv::remap(frame.gray, gray, impl_->undistort_x, impl_->undistort_y, cv::INTER_LINEAR);
@@ -198,7 +208,7 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
     return finish(r);
   }
   // The dense method's depth term needs no texture.
-  const bool needs_texture = options_.method != "dense";
+  const bool needs_texture = method_ != ScaleMethod::kDense;
   if (needs_texture &&
       (prev.texture < options_.min_texture || cur.texture < options_.min_texture)) {
     const bool p = prev.texture < options_.min_texture;
@@ -206,9 +216,9 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
                    p ? prev.texture : cur.texture, " < ", options_.min_texture, " (min_texture)");
     return finish(r);
   }
-  if (options_.method == "rgbd") {
+  if (method_ == ScaleMethod::kRgbd) {
     r = EstimateRgbd(prev, cur);
-  } else if (options_.method == "dense") {
+  } else if (method_ == ScaleMethod::kDense) {
     r = EstimateDense(prev, cur, prior_cur_from_prev);
   } else {
     const PnpResult pnp = SolveFramePnp(prev, cur, impl_->features->norm_type(),
@@ -383,7 +393,7 @@ ScaleResult ScaleEstimator::EstimateDense(const PreparedFrame& prev, const Prepa
 std::optional<DensePoseCosts> ScaleEstimator::ComparePoses(
     const PreparedFrame& prev, const PreparedFrame& cur, const geometry::Pose3& a_cur_from_prev,
     const geometry::Pose3& b_cur_from_prev) const {
-  if (options_.method != "dense" || !prev.dense || !cur.dense ||
+  if (method_ != ScaleMethod::kDense || !prev.dense || !cur.dense ||
       prev.dense->valid_depth_pixels == 0)
     return std::nullopt;
   return slam::ComparePoses(*prev.dense, *cur.dense, a_cur_from_prev, b_cur_from_prev,

@@ -77,6 +77,11 @@ struct ScaleEstimatorOptions {
   void Check() const;
 };
 
+// scale.method, parsed once from its option string.
+enum class ScaleMethod { kOrb, kSift, kRgbd, kDense };
+// "orb" | "sift" | "rgbd" | "dense"; anything else throws ConfigError naming the key `method`.
+ScaleMethod ParseScaleMethod(const std::string& name);
+
 struct ScaleMeasurement {
   geometry::Pose3 cur_from_prev = geometry::Pose3::Identity();  // as PnP / OpenCV give it
   geometry::Pose3 prev_from_cur = geometry::Pose3::Identity();  // its inverse (what the UKF fuses)
@@ -131,6 +136,7 @@ class ScaleEstimator {
                             const geometry::Pose3* prior_cur_from_prev) const;
   struct Impl;
   ScaleEstimatorOptions options_;
+  ScaleMethod method_;
   io::Intrinsics intrinsics_;
   std::unique_ptr<Impl> impl_;
 };
