@@ -139,6 +139,33 @@ TEST(DenseAlignment, ComparePosesPrefersTheTrueMotion) {
   EXPECT_GT(c2.a, c2.b);
 }
 
+TEST(DenseAlignment, HalvesFramesWiderThanMaxWidth) {
+  // 1280x1024 frames (4x the scene camera): aligned at 640x512 (max_width 640), with the
+  // intrinsics halved, and the motion still recovered.
+  const testing::TexturedSurface surface(42);
+  io::Intrinsics in = testing::SceneIntrinsics();
+  in.width *= 4;
+  in.height *= 4;
+  in.fx *= 4;
+  in.fy *= 4;
+  in.cx = 0.5 * (in.width - 1);
+  in.cy = 0.5 * (in.height - 1);
+  DenseAlignmentOptions o;
+  const testing::SceneView ref = surface.Render(Pose3::Identity(), in, 1.0);
+  const testing::SceneView cur = surface.Render(TrueRefFromCur(), in, 1.0);
+  const DensePyramid pr = BuildDensePyramid(Gray(ref.bgr), ref.depth, in, o, 1e-3, 1.0);
+  const DensePyramid pc = BuildDensePyramid(Gray(cur.bgr), cur.depth, in, o, 1e-3, 1.0);
+  ASSERT_EQ(pr.levels[0].width, 640);
+  EXPECT_DOUBLE_EQ(pr.levels[0].fx, 0.5 * in.fx);
+  EXPECT_DOUBLE_EQ(pr.levels[0].cx, 0.5 * (in.cx + 0.5) - 0.5);
+  EXPECT_EQ(static_cast<int>(pr.levels.size()), o.levels);
+  const DenseAlignment a = AlignDense(pr, pc, Pose3::Identity(), o);
+  ASSERT_TRUE(a.ok) << a.reason;
+  const Errors e = ErrorsOf(a.cur_from_ref, TrueRefFromCur());
+  EXPECT_LT(e.t_mm, 0.02);
+  EXPECT_LT(e.r_deg, 0.01);
+}
+
 TEST(DenseAlignment, OptionsNameTheBadKey) {
   EXPECT_THROW(
       {

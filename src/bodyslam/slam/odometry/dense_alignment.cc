@@ -20,6 +20,9 @@ void DenseAlignmentOptions::Visit(OptionVisitor& v) {
            "estimated (photometric), the current depth against the predicted one (geometric), "
            "or both, each normalised by its own robust scale.");
   v.Field("levels", levels, "Pyramid levels, each half the size of the one before.");
+  v.Field("max_width", max_width,
+          "Wider frames are halved until they are at most this wide before the pyramid (the "
+          "alignment's finest level; 1920x1080 video runs at 480x270).");
   v.Field("iterations", iterations, "Most Gauss-Newton iterations per level.");
   v.Field("min_overlap", min_overlap,
           "Fraction of the reference's depth pixels that must be seen in the current frame.");
@@ -34,6 +37,7 @@ void DenseAlignmentOptions::Check() const {
               "must be photometric, geometric or both");
   CheckOption(levels >= 1 && levels <= 8, "levels", "must be in [1, 8]");
   CheckOption(iterations >= 1, "iterations", "must be >= 1");
+  CheckOption(max_width >= 32, "max_width", "must be >= 32");
   CheckOption(min_overlap > 0 && min_overlap < 1, "min_overlap", "must be in (0, 1)");
   CheckOption(keyframe_overlap >= min_overlap && keyframe_overlap <= 1, "keyframe_overlap",
               "must be in [min_overlap, 1]");
@@ -402,10 +406,19 @@ DensePyramid BuildDensePyramid(const cv::Mat& gray8, const cv::Mat& depth_m,
       for (int x = 0; x < depth_m.cols; ++x) {
         const bool ok = std::isfinite(d[x]) && d[x] > min_depth && d[x] < max_depth;
         o[x] = ok ? d[x] : 0.f;
-        p.valid_depth_pixels += ok;
       }
     }
   }
+  // Frames wider than max_width are halved until they fit: the alignment's finest level.
+  while (l0.log_gray.cols > options.max_width) {
+    l0.fx *= 0.5;
+    l0.fy *= 0.5;
+    l0.cx = 0.5 * (l0.cx + 0.5) - 0.5;
+    l0.cy = 0.5 * (l0.cy + 0.5) - 0.5;
+    l0.log_gray = HalveImage(l0.log_gray);
+    if (!l0.depth.empty()) l0.depth = HalveDepth(l0.depth);
+  }
+  if (!l0.depth.empty()) p.valid_depth_pixels = cv::countNonZero(l0.depth > 0);
   if (p.valid_depth_pixels > 0) {
     std::vector<float> valid;
     valid.reserve(p.valid_depth_pixels);

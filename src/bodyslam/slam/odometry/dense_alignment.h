@@ -42,6 +42,9 @@ struct DenseAlignmentOptions {
   std::string terms = "both";
   int levels = 4;       // pyramid levels, each half the size of the one before (1 = full only)
   int iterations = 20;  // most Gauss-Newton iterations per level
+  // Frames wider than this are halved until they fit before the pyramid is built: the finest
+  // level the alignment uses (the cost grows with the pixels; 1920x1080 video runs at 480x270).
+  int max_width = 640;
   // The reference is aligned with the current frame only where at least this fraction of its
   // pixels with depth is seen again (finest level); less: no measurement.
   double min_overlap = 0.3;
@@ -68,7 +71,7 @@ struct DensePyramid {
     cv::Mat points;    // CV_32FC4: the back-projected point X and log|X| (where depth > 0)
   };
   std::vector<Level> levels;   // levels[0] = full resolution
-  int valid_depth_pixels = 0;  // at the finest level
+  int valid_depth_pixels = 0;  // at levels[0]
   double median_depth = 0;     // of those pixels (metres; 0 without depth)
 };
 
