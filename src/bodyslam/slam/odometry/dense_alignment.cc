@@ -481,7 +481,9 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
     }
     // Converged: the step moves the points at the median depth by less than 0.01 pixel.
     const double f = ref.levels[level].fx, z = ref.median_depth;
-    aligner.Evaluate(T, model, true, false, e);
+    // With the samples (stats) too: on the finest level the evaluation at the final pose is the
+    // result's, so it is not repeated.
+    aligner.Evaluate(T, model, true, true, e);
     for (int it = 0; it < options.iterations && e.residuals >= 6; ++it) {
       Mat6 H = e.H.selfadjointView<Eigen::Upper>();
       H.diagonal() *= 1.0 + 1e-6;  // keeps an ill-conditioned direction from exploding
@@ -490,7 +492,7 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
       bool accepted = false;
       for (int halving = 0; halving < 5; ++halving, d *= 0.5) {
         const geometry::Pose3 candidate = ApplyStep(d, T);
-        aligner.Evaluate(candidate, model, true, false, trial);
+        aligner.Evaluate(candidate, model, true, true, trial);
         if (trial.cost <= e.cost) {
           T = candidate;
           std::swap(e, trial);
@@ -502,9 +504,8 @@ DenseAlignment AlignDense(const DensePyramid& ref, const DensePyramid& cur,
       if (!accepted || f * (d.tail<3>().norm() + d.head<3>().norm() / z) < 0.01) break;
     }
   }
-  // Final statistics at the finest level.
-  const Aligner finest(ref.levels[0], cur.levels[0], photometric, geometric);
-  finest.Evaluate(T, model, true, true, e);
+  // Final statistics: e is the finest level's evaluation at T (the last accepted step's, or the
+  // level's first), under the level's model.
   {
     const Mat6 H = e.H.selfadjointView<Eigen::Upper>();
     const Eigen::LDLT<Mat6> ldlt(H);
