@@ -23,9 +23,6 @@ namespace {
 namespace fs = std::filesystem;
 using testing::ProcessResult;
 
-#define EXPECT_MENTIONS(text, what) \
-  EXPECT_NE((text).find(what), std::string::npos) << "no '" << (what) << "' in:\n" << (text)
-
 constexpr double kOracleScale = 10.0;  // pose.groundtruth_scale: units per metre
 
 // infer with the exact ground-truth oracle: pose-only (depth.backend none, fast), or with the

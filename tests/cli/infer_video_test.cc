@@ -22,9 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using testing::ProcessResult;
 
-#define EXPECT_MENTIONS(text, what) \
-  EXPECT_NE((text).find(what), std::string::npos) << "no '" << (what) << "' in:\n" << (text)
-
 constexpr int kFrames = 10;
 
 // A synthetic sequence rendered as a video: DIR/colon.mp4 + DIR/colon.intrinsics.yaml, nothing

@@ -17,10 +17,6 @@ namespace fs = std::filesystem;
 using testing::ProcessResult;
 using testing::RunBodyslam;
 
-#define EXPECT_MENTIONS(result, text)                                                       \
-  EXPECT_NE((result).output.find(text), std::string::npos) << "no '" << (text) << "' in:\n" \
-                                                           << (result).output
-
 // `bodyslam infer` pose-only with the shipped pose checkpoint on `sequence`.
 ProcessResult Infer(const fs::path& sequence, const fs::path& out,
                     std::vector<std::string> extra = {}) {
@@ -52,21 +48,21 @@ TEST(BadInput, MissingAndCorruptVideo) {
   const fs::path missing = dir / "missing.mp4";
   ProcessResult r = Infer(missing, dir / "out_missing");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, missing.string());
+  EXPECT_MENTIONS(r.output, missing.string());
   // Not a video at all, with its intrinsics beside it.
   const fs::path corrupt = dir / "corrupt.mp4";
   std::ofstream(corrupt, std::ios::binary) << std::string(4096, '\x17') << "not a video";
   fs::copy_file(seq / "intrinsics.yaml", dir / "corrupt.mp4.intrinsics.yaml");
   r = Infer(corrupt, dir / "out_corrupt");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, corrupt.string());
+  EXPECT_MENTIONS(r.output, corrupt.string());
   const fs::path config = reliability::WriteTinyTrainConfig(dir, seq, 2, 2);
   r = Train(config, dir / "run_corrupt", {"--set", "data.train=[" + corrupt.string() + "]"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, corrupt.string());
+  EXPECT_MENTIONS(r.output, corrupt.string());
   r = Train(config, dir / "run_missing", {"--set", "data.train=[" + missing.string() + "]"});
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_MENTIONS(r, missing.string());
+  EXPECT_MENTIONS(r.output, missing.string());
 }
 
 TEST(BadInput, TruncatedFrameMidSequenceFailsOrIsSkippedNamingTheFrame) {
@@ -76,16 +72,16 @@ TEST(BadInput, TruncatedFrameMidSequenceFailsOrIsSkippedNamingTheFrame) {
   // infer: fails naming the frame.
   ProcessResult r = Infer(seq, dir / "infer");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, "rgb/000009.png");
+  EXPECT_MENTIONS(r.output, "rgb/000009.png");
   // train, data.bad_frames: fail (default). 8 steps of 2 pairs visit all 13 pairs.
   const fs::path config = reliability::WriteTinyTrainConfig(dir, seq, 8, 8);
   r = Train(config, dir / "run_fail");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, "rgb/000009.png");
+  EXPECT_MENTIONS(r.output, "rgb/000009.png");
   // train, data.bad_frames: skip: finishes, logs the frame and records it.
   r = Train(config, dir / "run_skip", {"--set", "data.bad_frames=skip"});
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_MENTIONS(r, "rgb/000009.png");
+  EXPECT_MENTIONS(r.output, "rgb/000009.png");
   ASSERT_TRUE(fs::exists(dir / "run_skip" / "skipped_frames.txt"));
   EXPECT_NE(ReadFileToString(dir / "run_skip" / "skipped_frames.txt").find("rgb/000009.png"),
             std::string::npos);
@@ -98,11 +94,11 @@ TEST(BadInput, FrameOfAnotherSizeIsNamed) {
               cv::Mat(60, 80, CV_8UC3, cv::Scalar(90, 60, 30)));
   ProcessResult r = Infer(seq, dir / "infer");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, "rgb/000005.png");
-  EXPECT_MENTIONS(r, "80x60");
+  EXPECT_MENTIONS(r.output, "rgb/000005.png");
+  EXPECT_MENTIONS(r.output, "80x60");
   r = Train(reliability::WriteTinyTrainConfig(dir, seq, 8, 8), dir / "run");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, "rgb/000005.png");
+  EXPECT_MENTIONS(r.output, "rgb/000005.png");
 }
 
 TEST(BadInput, MissingOrInvalidIntrinsicsNameTheFileAndKey) {
@@ -111,7 +107,7 @@ TEST(BadInput, MissingOrInvalidIntrinsicsNameTheFileAndKey) {
   fs::remove(seq / "intrinsics.yaml");
   ProcessResult r = Infer(seq, dir / "infer_missing");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, "intrinsics.yaml");
+  EXPECT_MENTIONS(r.output, "intrinsics.yaml");
   const fs::path bad = reliability::CopySequence(reliability::TinySequence(dir), dir / "bad_intr");
   std::string text = ReadFileToString(bad / "intrinsics.yaml");
   const size_t fx = text.find("fx:");
@@ -120,8 +116,8 @@ TEST(BadInput, MissingOrInvalidIntrinsicsNameTheFileAndKey) {
   std::ofstream(bad / "intrinsics.yaml", std::ios::trunc) << text;
   r = Infer(bad, dir / "infer_bad");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, (bad / "intrinsics.yaml").string());
-  EXPECT_MENTIONS(r, "fx");
+  EXPECT_MENTIONS(r.output, (bad / "intrinsics.yaml").string());
+  EXPECT_MENTIONS(r.output, "fx");
 }
 
 TEST(BadInput, MalformedTrajectoryLinesAndNonUnitQuaternionsNamePathAndLine) {
@@ -133,21 +129,21 @@ TEST(BadInput, MalformedTrajectoryLinesAndNonUnitQuaternionsNamePathAndLine) {
   ProcessResult r = RunBodyslam(
       {"eval", "traj", "--gt", good.string(), "--est", malformed.string()}, dir / "malformed.log");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, malformed.string() + ":3");
+  EXPECT_MENTIONS(r.output, malformed.string() + ":3");
   const fs::path nonunit = dir / "nonunit.txt";
   std::ofstream(nonunit) << "0 0 0 0 0 0 0 1\n0.1 0.1 0 0 0 0 0 2\n0.2 0.2 0 0 0 0 0 1\n";
   r = RunBodyslam({"eval", "traj", "--gt", nonunit.string(), "--est", good.string()},
                   dir / "nonunit.log");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, nonunit.string() + ":2");
-  EXPECT_MENTIONS(r, "non-unit quaternion");
+  EXPECT_MENTIONS(r.output, nonunit.string() + ":2");
+  EXPECT_MENTIONS(r.output, "non-unit quaternion");
   const fs::path kitti = dir / "kitti.txt";
   std::ofstream(kitti) << "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n";
   r = RunBodyslam(
       {"eval", "traj", "--gt", kitti.string(), "--est", kitti.string(), "--format", "kitti"},
       dir / "kitti.log");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, kitti.string() + ":2");
+  EXPECT_MENTIONS(r.output, kitti.string() + ":2");
   // A sequence's groundtruth.txt with a bad line: infer names it with its line.
   const fs::path seq = reliability::CopySequence(reliability::TinySequence(dir), dir / "bad_gt");
   std::string gt = ReadFileToString(seq / "groundtruth.txt");
@@ -157,7 +153,7 @@ TEST(BadInput, MalformedTrajectoryLinesAndNonUnitQuaternionsNamePathAndLine) {
   std::ofstream(seq / "groundtruth.txt", std::ios::trunc) << gt;
   r = Infer(seq, dir / "infer");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, (seq / "groundtruth.txt").string() + ":5");
+  EXPECT_MENTIONS(r.output, (seq / "groundtruth.txt").string() + ":5");
 }
 
 TEST(BadInput, YamlSyntaxErrorNamesFileAndLineWithExit2) {
@@ -166,8 +162,8 @@ TEST(BadInput, YamlSyntaxErrorNamesFileAndLineWithExit2) {
   std::ofstream(config) << "data:\n  crop: 32\ntrain:\n  steps: [1, 2\n  seed: 0\n";
   const ProcessResult r = Train(config, dir / "run");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_MENTIONS(r, config.string() + ":");
-  EXPECT_MENTIONS(r, "YAML syntax error");
+  EXPECT_MENTIONS(r.output, config.string() + ":");
+  EXPECT_MENTIONS(r.output, "YAML syntax error");
   EXPECT_FALSE(fs::exists(dir / "run" / "checkpoints"));
 }
 
@@ -181,16 +177,16 @@ TEST(BadInput, CheckpointOfAnotherModelListsTheMismatchedKeys) {
       Train(config, dir / "run",
             {"--resume", "--set", "train.steps=2", "--set", "model.encoder_widths=[8,8,16]"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, (dir / "run" / "checkpoints" / "last.pt").string());
-  EXPECT_MENTIONS(r, "does not fit the model");
-  EXPECT_MENTIONS(r, "mismatch G_AB.");
-  EXPECT_MENTIONS(r, "model expects [8");
+  EXPECT_MENTIONS(r.output, (dir / "run" / "checkpoints" / "last.pt").string());
+  EXPECT_MENTIONS(r.output, "does not fit the model");
+  EXPECT_MENTIONS(r.output, "mismatch G_AB.");
+  EXPECT_MENTIONS(r.output, "model expects [8");
   // A PyTorch state dict of some other network given as the pose checkpoint of infer.
   const fs::path foreign = testing::SourceDir() / "fuzz" / "corpus" / "checkpoint" / "linear.pt";
   r = Infer(reliability::TinySequence(dir), dir / "infer",
             {"--set", "pose.checkpoint=" + foreign.string()});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_MENTIONS(r, foreign.string());
+  EXPECT_MENTIONS(r.output, foreign.string());
 }
 
 TEST(BadInput, OutOfRangeConfigValuesNameTheKeyWithExit2) {
@@ -199,16 +195,16 @@ TEST(BadInput, OutOfRangeConfigValuesNameTheKeyWithExit2) {
   const fs::path config = reliability::WriteTinyTrainConfig(dir, seq, 2, 2);
   ProcessResult r = Train(config, dir / "run_lambda", {"--set", "loss.lambda2=-1"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_MENTIONS(r, "loss.lambda2");
-  EXPECT_MENTIONS(r, "--set loss.lambda2=-1");
+  EXPECT_MENTIONS(r.output, "loss.lambda2");
+  EXPECT_MENTIONS(r.output, "--set loss.lambda2=-1");
   // Crop larger than the 64x48 frames: names data.crop and the sequence.
   r = Train(config, dir / "run_crop", {"--set", "data.crop=128"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_MENTIONS(r, "data.crop");
-  EXPECT_MENTIONS(r, seq.string());
+  EXPECT_MENTIONS(r.output, "data.crop");
+  EXPECT_MENTIONS(r.output, seq.string());
   r = Infer(seq, dir / "infer", {"--set", "map.voxel_size=-0.001"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_MENTIONS(r, "map.voxel_size");
+  EXPECT_MENTIONS(r.output, "map.voxel_size");
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 
 namespace bodyslam::geometry {
 
+inline constexpr double kDegToRad = 3.14159265358979323846 / 180.0;  // radians per degree
+
 // The rotation nearest to `m` in the Frobenius norm (SVD: U diag(1, 1, det(U V^T)) V^T), so the
 // result always has determinant +1. Use it after composing many poses or after a network's output.
 Eigen::Matrix3d ProjectToSO3(const Eigen::Matrix3d& m);

@@ -17,6 +17,7 @@
 #include "bodyslam/core/log.h"
 #include "bodyslam/core/timer.h"
 #include "bodyslam/geometry/pose.h"
+#include "bodyslam/geometry/rotation.h"
 #include "bodyslam/io/image_io.h"
 #include "bodyslam/io/ply.h"
 #include "bodyslam/io/sequence.h"
@@ -159,7 +160,7 @@ void SynthOptions::Check() const {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
+using geometry::kDegToRad;
 
 // Removes frames (`NNNNNN.png`) a previous, longer render left in out/rgb and out/depth, so the
 // folder never mixes two sequences.

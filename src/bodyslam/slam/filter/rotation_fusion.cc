@@ -13,7 +13,7 @@ namespace bodyslam::slam {
 RotationFusionResult FuseRotation(const UkfOptions& o, const Eigen::Matrix3d& R_n,
                                   const Eigen::Matrix3d* R_m, int inliers, double rmse_px) {
   if (!R_n.allFinite()) throw Error("FuseRotation: non-finite CycleVO rotation");
-  constexpr double kDegToRad = M_PI / 180.0;
+  using geometry::kDegToRad;
   const double var_n = std::pow(o.rotation_sigma_deg * kDegToRad, 2);
   RotationFusionResult r;
   r.R = R_n;

@@ -44,7 +44,7 @@ using geometry::Pose3;
 
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
+using geometry::kDegToRad;
 
 struct LogFileGuard {
   explicit LogFileGuard(const fs::path& path) { log::OpenFile(path); }

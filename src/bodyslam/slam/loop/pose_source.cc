@@ -5,12 +5,13 @@
 #include <random>
 
 #include "bodyslam/core/error.h"
+#include "bodyslam/geometry/rotation.h"
 #include "bodyslam/models/posenet/pose_network.h"
 
 namespace bodyslam::slam {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
+using geometry::kDegToRad;
 
 // A rotation by a random axis and an angle ~ N(0, sigma) (radians).
 Eigen::Matrix3d RandomSmallRotation(std::mt19937_64& rng, double sigma_rad) {

@@ -4,13 +4,14 @@
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/log.h"
+#include "bodyslam/geometry/rotation.h"
 #include "bodyslam/slam/filter/updater.h"
 
 namespace bodyslam::slam {
 namespace {
 using geometry::Pose3;
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+using geometry::kDegToRad;
 
 Eigen::Matrix3d IsotropicCovariance(double sigma) {
   return Eigen::Matrix3d::Identity() * sigma * sigma;
