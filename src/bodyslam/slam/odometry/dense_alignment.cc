@@ -67,11 +67,10 @@ void Gradient(const cv::Mat& img, cv::Mat& gx, cv::Mat& gy) {
   }
 }
 
-// Depth gradient; NaN where a neighbour is invalid or the step exceeds 10 % of the depth (an
-// occluding edge, where the depth is not a smooth function of the pixel).
+// Depth gradient: Gradient(), and NaN where a neighbour is invalid (<= 0) or the step exceeds
+// 10 % of the depth (an occluding edge, where the depth is not a smooth function of the pixel).
 void DepthGradient(const cv::Mat& depth, cv::Mat& gx, cv::Mat& gy) {
-  gx = cv::Mat(depth.size(), CV_32FC1, cv::Scalar(kNaN));
-  gy = cv::Mat(depth.size(), CV_32FC1, cv::Scalar(kNaN));
+  Gradient(depth, gx, gy);
   for (int y = 1; y + 1 < depth.rows; ++y) {
     const float* up = depth.ptr<float>(y - 1);
     const float* row = depth.ptr<float>(y);
@@ -79,12 +78,9 @@ void DepthGradient(const cv::Mat& depth, cv::Mat& gx, cv::Mat& gy) {
     float* ox = gx.ptr<float>(y);
     float* oy = gy.ptr<float>(y);
     for (int x = 1; x + 1 < depth.cols; ++x) {
-      const float z = row[x], l = row[x - 1], r = row[x + 1], u = up[x], d = down[x];
-      if (!(z > 0 && l > 0 && r > 0 && u > 0 && d > 0)) continue;
-      const float dx = 0.5f * (r - l), dy = 0.5f * (d - u);
-      if (std::abs(dx) > 0.1f * z || std::abs(dy) > 0.1f * z) continue;
-      ox[x] = dx;
-      oy[x] = dy;
+      const float z = row[x];
+      const bool valid = z > 0 && row[x - 1] > 0 && row[x + 1] > 0 && up[x] > 0 && down[x] > 0;
+      if (!valid || std::abs(ox[x]) > 0.1f * z || std::abs(oy[x]) > 0.1f * z) ox[x] = oy[x] = kNaN;
     }
   }
 }

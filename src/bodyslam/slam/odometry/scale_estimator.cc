@@ -298,9 +298,12 @@ DenseAlignment AlignFromBest(const DensePyramid& ref, const DensePyramid& cur,
       if (!best.ok) best = std::move(a);
       continue;
     }
-    if (!best.ok || ComparePoses(ref, cur, best.cur_from_ref, a.cur_from_ref, options).b <
-                        ComparePoses(ref, cur, best.cur_from_ref, best.cur_from_ref, options).a)
+    if (!best.ok) {
       best = std::move(a);
+      continue;
+    }
+    const DensePoseCosts costs = ComparePoses(ref, cur, best.cur_from_ref, a.cur_from_ref, options);
+    if (costs.b < costs.a) best = std::move(a);
   }
   return best;
 }
