@@ -6,7 +6,7 @@
 # 160x128 with fx 90: the field of view of the default 320x256 / fx 180 camera, at a quarter of
 # the rendering cost; data.resize_shorter brings both to the same crop.
 #   scripts/make_vs_data.sh [FRAMES]        (default 300 per training sequence)
-# Seeds: training 101-106, selection (data.val) 121. Evaluation uses other seeds (131-133,
+# Seeds: training 101-112, selection (data.val) 121-122. Evaluation uses other seeds (131-133,
 # scripts/pose_eval.sh) and ../shared/data/colon_eval, never these.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -29,5 +29,29 @@ render train_4 105 "$frames" --set sim.speed=0.003 --set sim.wobble_deg=12 --set
   --set sim.gain_drift=0.2 --set sim.curvature=16
 render train_5 106 "$frames" --set sim.path=back_and_forth --set sim.speed=0.002 --set sim.wobble_deg=10 \
   --set sim.gain_jumps=2
+# Appearance and motion varied further (seeds 107-112): light falloff, highlights, vignetting,
+# tone curve, texture and vessels, sensor noise, fold shape, lumen size, roll of the scope.
+render train_6 107 "$frames" --set sim.light_falloff=1.5 --set sim.specular_strength=0.4 \
+  --set sim.vignetting=0.2 --set sim.gamma=1.8 --set sim.vessel_density=0.8 \
+  --set sim.texture_contrast=0.45 --set sim.wobble_deg=14 --set sim.wobble_period=25 \
+  --set sim.wobble_roll=1.2
+render train_7 108 "$frames" --set sim.light_falloff=2.5 --set sim.specular_strength=2.0 \
+  --set sim.specular_shininess=40 --set sim.vignetting=0.7 --set sim.gamma=2.6 \
+  --set sim.noise_sigma=0.012 --set sim.speed=0.0035 --set sim.gain_drift=0.4 --set sim.gain_jumps=3 \
+  --set sim.wobble_deg=10 --set sim.wobble_period=30
+render train_8 109 "$frames" --set sim.vessel_density=0.2 --set sim.vessel_contrast=0.3 \
+  --set sim.texture_contrast=0.2 --set sim.bump_strength=0.3 --set sim.fold_amplitude=0.35 \
+  --set sim.fold_spacing=0.018 --set sim.wobble_deg=25 --set sim.wobble_period=30 --set sim.wobble_roll=0.8
+render train_9 110 "$frames" --set sim.path=back_and_forth --set sim.speed=0.003 \
+  --set sim.radius_min=0.012 --set sim.radius_max=0.03 --set sim.light_intensity=6 \
+  --set sim.wobble_deg=15 --set sim.wobble_period=20 --set sim.wobble_roll=1.5
+render train_10 111 "$frames" --set sim.curvature=22 --set sim.bend_wavelength=0.18 --set sim.speed=0.002 \
+  --set sim.light_intensity=2.5 --set sim.gamma=2.0 --set sim.specular_strength=0.8 \
+  --set sim.vessel_contrast=0.8 --set sim.wobble_deg=18 --set sim.wobble_period=35 --set sim.wobble_roll=1.0
+render train_11 112 "$frames" --set sim.camera_offset=0.35 --set sim.wobble_deg=10 --set sim.wobble_period=15 \
+  --set sim.texture_contrast=0.4 --set sim.light_falloff=1.8 --set sim.gain_drift=0.3 --set sim.speed=0.0045 \
+  --set sim.wobble_roll=2.0
 render val_0 121 $((frames / 2)) --set sim.wobble_deg=12 --set sim.wobble_period=30 --set sim.gain_jumps=2
+render val_1 122 $((frames / 2)) --set sim.light_falloff=1.7 --set sim.specular_strength=1.8 \
+  --set sim.wobble_deg=16 --set sim.wobble_period=25 --set sim.wobble_roll=1.5 --set sim.gain_drift=0.2
 echo "synthetic data in $out"

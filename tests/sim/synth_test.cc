@@ -436,6 +436,7 @@ TEST(SynthOptions, CheckRejectsBadValuesNamingTheKey) {
       {"max_depth", [](SynthOptions& o) { o.max_depth = 1.0; }},  // > 65535 * 1e-5 m
       {"camera_offset", [](SynthOptions& o) { o.fold_amplitude = 0.6, o.camera_offset = 0.3; }},
       {"noise_sigma", [](SynthOptions& o) { o.noise_sigma = -1; }},
+      {"wobble_roll", [](SynthOptions& o) { o.wobble_roll = 3; }},
   };
   for (const Case& c : cases) {
     SynthOptions o;
@@ -490,6 +491,30 @@ TEST(MakeTrajectory, LongDefaultFlightStaysInTheColonMotionRange) {
   const double rot_mean = rot_sum / (cams.size() - 1);
   EXPECT_GT(rot_mean, 0.5);  // degrees per frame: the camera does turn...
   EXPECT_LT(rot_max, 5.0);   // ...within DESIGN.md's 1-5 degrees per frame
+}
+
+// sim.wobble_roll scales the wobble's rotation about the view axis (the scope twisted) alone.
+TEST(MakeTrajectory, WobbleRollTurnsAboutTheViewAxis) {
+  auto mean_abs_rates = [](double roll) {
+    SynthOptions o;
+    o.frames = 200;
+    o.wobble_deg = 12;
+    o.wobble_roll = roll;
+    const TubeScene scene(o, 2 * o.radius_max + 0.005 + o.frames * o.speed + 0.1);
+    const std::vector<CameraState> cams = MakeTrajectory(scene, o);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t k = 1; k < cams.size(); ++k) {
+      const Eigen::Matrix3d prev_from_cur =
+          cams[k - 1].scene_from_cam.linear().transpose() * cams[k].scene_from_cam.linear();
+      const Eigen::AngleAxisd aa(prev_from_cur);
+      sum += (aa.angle() * aa.axis()).cwiseAbs();
+    }
+    return Eigen::Vector3d(sum / (cams.size() - 1));
+  };
+  const Eigen::Vector3d none = mean_abs_rates(0), strong = mean_abs_rates(2);
+  EXPECT_GT(strong.z(), 4 * none.z()) << none.transpose() << " / " << strong.transpose();
+  EXPECT_NEAR(strong.x(), none.x(), 0.1 * none.x());  // pitch and yaw unchanged
+  EXPECT_NEAR(strong.y(), none.y(), 0.1 * none.y());
 }
 
 }  // namespace

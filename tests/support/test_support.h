@@ -22,11 +22,11 @@ std::filesystem::path SourceDir();
 
 }  // namespace bodyslam::testing
 
-// Skips the current test with a message when ../shared is absent; otherwise binds `var`.
 // Expects `what` to occur in the string `text`; prints the whole text when it does not.
 #define EXPECT_MENTIONS(text, what) \
   EXPECT_NE((text).find(what), std::string::npos) << "no '" << (what) << "' in:\n" << (text)
 
+// Skips the current test with a message when ../shared is absent; otherwise binds `var`.
 #define BODYSLAM_REQUIRE_SHARED(var)                                                \
   const auto var##_opt = ::bodyslam::testing::SharedDir();                          \
   if (!var##_opt) GTEST_SKIP() << "../shared is absent (a user's clone): skipping"; \

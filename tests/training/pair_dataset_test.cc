@@ -55,6 +55,55 @@ TEST(PairDataset, PairsAndCrops) {
   EXPECT_EQ(a[2], (3 * 7) % 256);
 }
 
+TEST(PairDataset, StepMaxAndReverseAddPairs) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 10);
+  DataOptions o = Small();
+  o.step = 1;
+  o.step_max = 3;
+  o.reverse = true;
+  PairDataset dataset({seq}, o);
+  // Steps 1, 2, 3 give 9 + 8 + 7 pairs, each also reversed.
+  ASSERT_EQ(dataset.size(), 2u * (9 + 8 + 7));
+  std::set<std::pair<int, int>> pairs;
+  std::vector<uint8_t> a(32 * 32 * 3), b(32 * 32 * 3);
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    dataset.Load(i, 0, a.data(), b.data());
+    pairs.insert({FrameOf(a.data()), FrameOf(b.data())});
+  }
+  EXPECT_EQ(pairs.size(), dataset.size());  // no pair twice
+  EXPECT_TRUE(pairs.count({2, 5}));
+  EXPECT_TRUE(pairs.count({5, 2}));   // reversed: the later frame as the previous one
+  EXPECT_FALSE(pairs.count({2, 6}));  // step 4 > step_max
+
+  o.step_max = 0;  // step only; reverse off: the original list
+  o.reverse = false;
+  EXPECT_EQ(PairDataset({seq}, o).size(), 9u);
+}
+
+// The key of the ConfigError that o.Check() throws ("" when it does not throw).
+std::string CheckedKey(const DataOptions& o) {
+  try {
+    o.Check();
+  } catch (const ConfigError& e) {
+    return e.key();
+  }
+  return "";
+}
+
+TEST(PairDataset, StepMaxAndColorJitterAreChecked) {
+  DataOptions o = Small();
+  o.step = 2;
+  o.step_max = 1;
+  EXPECT_EQ(CheckedKey(o), "step_max");
+  o.step_max = 0;
+  o.color_jitter = 0.1;  // without augment
+  EXPECT_EQ(CheckedKey(o), "color_jitter");
+  o.augment = true;
+  EXPECT_EQ(CheckedKey(o), "");
+  o.color_jitter = 0.9;
+  EXPECT_EQ(CheckedKey(o), "color_jitter");
+}
+
 TEST(PairDataset, CropLargerThanFrameIsConfigError) {
   const fs::path seq = MakeSequence(testing::TempDir() / "seq", 4);
   DataOptions o = Small();
@@ -175,6 +224,34 @@ TEST(PairLoader, AugmentationIsSeededAndSharedByThePair) {
     differs = a1 != a2;
   }
   EXPECT_TRUE(differs);
+}
+
+// Colour jitter changes the channels of a pair by a shared gain and gamma and each frame by its
+// own gain; without it the earlier augmentation is reproduced exactly.
+TEST(PairLoader, ColorJitterGivesEachFrameItsOwnGain) {
+  const fs::path seq = MakeSequence(testing::TempDir() / "seq", 6);
+  DataOptions o = Small();
+  o.augment = true;
+  PairDataset plain({seq}, o);
+  o.color_jitter = 0.3;
+  PairDataset jittered({seq}, o);
+  std::vector<uint8_t> a(32 * 32 * 3), b(32 * 32 * 3), ja(32 * 32 * 3), jb(32 * 32 * 3);
+  int changed = 0, frame_gains_differ = 0;
+  for (uint64_t seed = 0; seed < 16; ++seed) {
+    plain.Load(1, seed, a.data(), b.data());
+    jittered.Load(1, seed, ja.data(), jb.data());
+    changed += a != ja;
+    // Channel R holds 200 in both frames before jitter: a per-frame gain separates them.
+    frame_gains_differ += std::abs(int(ja[0]) - int(jb[0])) > std::abs(int(a[0]) - int(b[0]));
+  }
+  EXPECT_GE(changed, 14);
+  EXPECT_GE(frame_gains_differ, 8);
+  o.color_jitter = 0;
+  PairDataset again({seq}, o);
+  again.Load(1, 5, ja.data(), jb.data());
+  plain.Load(1, 5, a.data(), b.data());
+  EXPECT_EQ(a, ja);
+  EXPECT_EQ(b, jb);
 }
 
 }  // namespace

@@ -41,6 +41,8 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("speed", speed, "Camera motion along the centreline, metres per frame (1-4 mm typical).");
   v.Field("wobble_deg", wobble_deg, "Amplitude of the camera's slow rotation wobble, degrees.");
   v.Field("wobble_period", wobble_period, "Typical period of the rotation wobble, frames.");
+  v.Field("wobble_roll", wobble_roll,
+          "Amplitude of the roll about the view axis (the scope twisted), fraction of wobble_deg.");
   v.Field("camera_offset", camera_offset,
           "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
   v.Choice("path", path, {"forward", "back_and_forth"},
@@ -106,6 +108,7 @@ void SynthOptions::Check() const {
   CheckOption(speed > 0 && speed <= 0.05, "speed", "must be in (0, 0.05] m per frame");
   CheckOption(wobble_deg >= 0 && wobble_deg <= 30, "wobble_deg", "must be in [0, 30] degrees");
   CheckOption(wobble_period > 0, "wobble_period", "must be > 0 frames");
+  CheckOption(wobble_roll >= 0 && wobble_roll <= 2, "wobble_roll", "must be in [0, 2]");
   CheckOption(camera_offset >= 0 && camera_offset < 0.5, "camera_offset", "must be in [0, 0.5)");
   CheckOption(path == "forward" || path == "back_and_forth", "path",
               "must be forward or back_and_forth");
@@ -239,7 +242,8 @@ std::vector<CameraState> MakeTrajectory(const TubeScene& scene, const SynthOptio
     track.col(1) = f.b;  // camera y (= t x n, so x cross y = t)
     track.col(2) = f.t;  // camera z: along the lumen
     const double a = o.wobble_deg * kDegToRad;
-    const Eigen::Vector3d w(a * eval(wob_x, k), a * eval(wob_y, k), 0.5 * a * eval(wob_z, k));
+    const Eigen::Vector3d w(a * eval(wob_x, k), a * eval(wob_y, k),
+                            o.wobble_roll * a * eval(wob_z, k));
     Eigen::Matrix3d wobble = Eigen::Matrix3d::Identity();
     if (w.norm() > 0) wobble = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
     cam.scene_from_cam = geometry::MakePose(track * wobble, position);

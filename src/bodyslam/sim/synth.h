@@ -44,6 +44,7 @@ struct SynthOptions {
   double speed = 0.0025;      // camera motion along the centreline, metres per frame
   double wobble_deg = 8.0;    // amplitude of the camera's slow rotation wobble, degrees
   double wobble_period = 40.0;  // typical period of the wobble, frames
+  double wobble_roll = 0.5;     // roll (about the view axis) amplitude, fraction of wobble_deg
   double camera_offset = 0.2;   // camera's distance from the centreline, fraction of the radius
   // forward: the camera advances speed metres per frame for the whole sequence.
   // back_and_forth: it advances for the first half and withdraws along the same path for the

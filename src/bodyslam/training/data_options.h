@@ -21,8 +21,17 @@ struct DataOptions {
   int resize_shorter = 0;
   // Pair step: frame i is paired with frame i + step (1 = consecutive frames).
   int step = 1;
+  // Also pair frame i with every step up to step_max (0 = `step` only): faster motion from the
+  // same video.
+  int step_max = 0;
+  // Also train on every pair reversed (frame i + step as the previous frame): the camera's
+  // withdrawal, which forward-moving training video rarely shows.
+  bool reverse = false;
   // Random horizontal flip and brightness/contrast jitter, identical for both frames of a pair.
   bool augment = false;
+  // With augment: colour and exposure jitter of amplitude color_jitter (log scale): a gain per
+  // colour channel and a gamma for the pair, and a gain per frame (auto-exposure between frames).
+  double color_jitter = 0;
   // Background threads that decode and crop; the network never waits on I/O when > 0.
   int workers = 2;
   // Batches prepared ahead of the trainer.
@@ -46,8 +55,14 @@ struct DataOptions {
     v.Field("resize_shorter", resize_shorter,
             "Resize the shorter side to this before cropping (0 = crop the original frame).");
     v.Field("step", step, "Pair step: frame i with frame i + step.");
+    v.Field("step_max", step_max,
+            "Also pair frame i with i + s for every s from step to step_max (0 = step only).");
+    v.Field("reverse", reverse, "Also train on every pair reversed (the camera withdrawing).");
     v.Field("augment", augment,
             "Random flip and brightness/contrast jitter (same for both frames).");
+    v.Field("color_jitter", color_jitter,
+            "With augment: log-amplitude of a per-channel gain and gamma per pair and a gain per "
+            "frame (0 = off).");
     v.Field("workers", workers, "Background decode/crop threads (0 = in the training thread).");
     v.Field("prefetch", prefetch, "Batches prepared ahead.");
     v.Field("cache_mb", cache_mb, "MiB of cropped frames cached after first decode (0 = none).");
@@ -62,6 +77,12 @@ struct DataOptions {
     CheckOption(resize_shorter == 0 || resize_shorter >= crop, "resize_shorter",
                 Str("must be 0 or >= crop (", crop, "), got ", resize_shorter));
     CheckOption(step >= 1, "step", Str("must be >= 1, got ", step));
+    CheckOption(step_max == 0 || step_max >= step, "step_max",
+                Str("must be 0 or >= step (", step, "), got ", step_max));
+    CheckOption(color_jitter >= 0 && color_jitter <= 0.5, "color_jitter",
+                Str("must be in [0, 0.5], got ", color_jitter));
+    CheckOption(color_jitter == 0 || augment, "color_jitter",
+                "needs data.augment: true (it is part of the augmentation)");
     CheckOption(workers >= 0, "workers", "must be >= 0");
     CheckOption(prefetch >= 1, "prefetch", "must be >= 1");
     CheckOption(cache_mb >= 0, "cache_mb", "must be >= 0");

@@ -1,6 +1,7 @@
 #include "bodyslam/training/pair_dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <exception>
@@ -79,8 +80,13 @@ PairDataset::PairDataset(const std::vector<fs::path>& sources, const DataOptions
     crop_intrinsics_.push_back({static_cast<float>(k.fx), static_cast<float>(k.fy),
                                 static_cast<float>(k.cx), static_cast<float>(k.cy)});
     const int n = static_cast<int>(sequence->size());
-    for (int i = 0; i + options.step < n; ++i)
-      pairs_.push_back({static_cast<int>(s), i, i + options.step});
+    const int step_max = std::max(options.step, options.step_max);
+    for (int step = options.step; step <= step_max; ++step) {
+      for (int i = 0; i + step < n; ++i) {
+        pairs_.push_back({static_cast<int>(s), i, i + step});
+        if (options.reverse) pairs_.push_back({static_cast<int>(s), i + step, i});
+      }
+    }
     (*readers)[s] = std::move(sequence);
   }
   impl_->Return(std::move(readers));
@@ -112,8 +118,10 @@ void PrepareDepth(io::Sequence& sequence, int frame, const DataOptions& o, float
         Str(sequence.FrameName(frame), ": its depth map is smaller than data.crop ", o.crop));
 }
 
-// Random flip (frames, depth and principal point together) and a brightness/contrast jitter.
-void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b, const PairGeometry& geometry) {
+// Random flip (frames, depth and principal point together) and a brightness/contrast jitter;
+// with color_jitter > 0 also a gain per channel and a gamma for the pair and a gain per frame.
+void Augment(uint64_t seed, int crop, double color_jitter, uint8_t* a, uint8_t* b,
+             const PairGeometry& geometry) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<float> contrast(0.9f, 1.1f), brightness(-20.f, 20.f);
   const bool flip = (rng() & 1u) != 0;
@@ -125,6 +133,25 @@ void Augment(uint64_t seed, int crop, uint8_t* a, uint8_t* b, const PairGeometry
     cv::Mat m(crop, crop, CV_8UC3, img);
     if (flip) cv::flip(m, m, 1);
     for (size_t k = 0; k < static_cast<size_t>(crop) * crop * 3; ++k) img[k] = lut[img[k]];
+  }
+  if (color_jitter > 0) {
+    // Drawn after the above, so that color_jitter 0 reproduces the earlier augmentation exactly.
+    std::uniform_real_distribution<double> log_factor(-color_jitter, color_jitter);
+    double channel_gain[3];
+    for (double& g : channel_gain) g = std::exp(log_factor(rng));
+    const double gamma = std::exp(log_factor(rng));
+    for (uint8_t* img : {a, b}) {
+      const double frame_gain = std::exp(log_factor(rng));
+      uint8_t channel_lut[3][256];
+      for (int c = 0; c < 3; ++c) {
+        for (int v = 0; v < 256; ++v) {
+          const double x = std::min(1.0, frame_gain * channel_gain[c] * v / 255.0);
+          channel_lut[c][v] = cv::saturate_cast<uint8_t>(255.0 * std::pow(x, gamma));
+        }
+      }
+      for (size_t k = 0; k < static_cast<size_t>(crop) * crop * 3; ++k)
+        img[k] = channel_lut[k % 3][img[k]];
+    }
   }
   if (flip && geometry.intrinsics) {
     for (float* depth : {geometry.prev_depth, geometry.cur_depth}) {
@@ -185,7 +212,8 @@ void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* 
         std::copy(crop_intrinsics_[p.source].begin(), crop_intrinsics_[p.source].end(),
                   geometry.intrinsics);
       if (options_.augment)
-        Augment(aug_seed, options_.crop, prev_rgb, cur_rgb, with_depth ? geometry : PairGeometry{});
+        Augment(aug_seed, options_.crop, options_.color_jitter, prev_rgb, cur_rgb,
+                with_depth ? geometry : PairGeometry{});
       return;
     } catch (const Error& e) {
       if (options_.bad_frames != "skip") throw;
