@@ -200,8 +200,9 @@ class Generator(nn.Module):
         super().__init__()
         self.encoder = Encoder(o)
         self.pose_tail = PoseTail(o)
-        self.conditioning = PoseConditioning(o)
-        self.decoder = Decoder(o)
+        if o.translate == "decoder":  # translate `depth` has no decoder: G is the depth warp
+            self.conditioning = PoseConditioning(o)
+            self.decoder = Decoder(o)
         init_weights(self, o.init_gain)
         self.pose_tail.reset_output_bias()
 
@@ -300,6 +301,120 @@ def generator_losses(g_ab, g_ba, d_a, d_b, f1, f2, lambda1, lambda2, adversarial
     return total, fake1, fake2
 
 
+# View synthesis (mirror of ViewSynthesisLoss and WarpWithIntrinsics): model.translate depth
+
+
+def warp_with_intrinsics(source, target_depth, pose7, k):
+    """source [B, C, H, W] inversely warped into the target view; (image, valid [B, 1, H, W])."""
+    b, _, h, w = source.shape
+    t = pose7[:, 0:3]
+    R = quaternion_wxyz_to_rotation(pose7[:, 3:7])
+    fx, fy, cx, cy = k[:, 0:1], k[:, 1:2], k[:, 2:3], k[:, 3:4]
+    v, u = torch.meshgrid(torch.arange(h, dtype=source.dtype), torch.arange(w, dtype=source.dtype),
+                          indexing="ij")
+    u, v = u.reshape(1, -1), v.reshape(1, -1)
+    rays = torch.stack([(u - cx) / fx, (v - cy) / fy, torch.ones(b, h * w, dtype=source.dtype)], 1)
+    points = rays * target_depth.view(b, 1, -1)
+    moved = torch.bmm(R, points) + t.unsqueeze(2)
+    z = moved[:, 2].clamp_min(1e-3)
+    us = fx * moved[:, 0] / z + cx
+    vs = fy * moved[:, 1] / z + cy
+    grid = torch.stack([2.0 * us / max(w - 1, 1) - 1.0, 2.0 * vs / max(h - 1, 1) - 1.0], 2)
+    image = F.grid_sample(source, grid.view(b, h, w, 2), mode="bilinear", padding_mode="border",
+                          align_corners=True)
+    with torch.no_grad():
+        inside = ((us >= 0) & (us <= w - 1) & (vs >= 0) & (vs <= h - 1) & (moved[:, 2] > 1e-3) &
+                  (target_depth.view(b, -1) > 0))
+        valid = inside.to(source.dtype).view(b, 1, h, w)
+    return image, valid
+
+
+def ssim(a, b):
+    pa, pb = F.pad(a, (1, 1, 1, 1), mode="reflect"), F.pad(b, (1, 1, 1, 1), mode="reflect")
+    pool = lambda x: F.avg_pool2d(x, 3, 1)
+    mu_a, mu_b = pool(pa), pool(pb)
+    var_a = pool(pa * pa) - mu_a * mu_a
+    var_b = pool(pb * pb) - mu_b * mu_b
+    cov = pool(pa * pb) - mu_a * mu_b
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    num = (2 * mu_a * mu_b + c1) * (2 * cov + c2)
+    den = (mu_a * mu_a + mu_b * mu_b + c1) * (var_a + var_b + c2)
+    return (num / den).clamp(-1, 1)
+
+
+def photometric_error(a, b, ssim_weight):
+    l1 = (a - b).abs().mean(1, keepdim=True)
+    if ssim_weight == 0:
+        return l1
+    return ssim_weight * ((1 - ssim(a, b)) / 2).mean(1, keepdim=True) + (1 - ssim_weight) * l1
+
+
+def gain_ratio(image, target, mask):
+    num = (target * mask).sum((2, 3), keepdim=True)
+    den = (image * mask).sum((2, 3), keepdim=True)
+    return torch.where(den > 1e-6, num / den.clamp_min(1e-6), torch.ones_like(den))
+
+
+def view_synthesis_loss(source, target, target_depth, pose7, k, o):
+    src01, tgt01 = (source + 1) / 2, (target + 1) / 2
+    total = torch.zeros(())
+    warped_full = None
+    for s in range(o.scales):
+        f = 1 << s
+        src = src01 if s == 0 else F.avg_pool2d(src01, f)
+        tgt = tgt01 if s == 0 else F.avg_pool2d(tgt01, f)
+        depth, ks = target_depth, k
+        if s > 0:
+            with torch.no_grad():
+                has = (target_depth > 0).to(target_depth.dtype)
+                covered = F.avg_pool2d(has, f)
+                depth = torch.where(covered > 0.999,
+                                    F.avg_pool2d(target_depth * has, f) / covered.clamp_min(1e-6),
+                                    torch.zeros_like(covered))
+                ks = torch.cat([k[:, 0:2] / f, (k[:, 2:4] + 0.5) / f - 0.5], 1)
+        image, valid = warp_with_intrinsics(src, depth, pose7, ks)
+        if s == 0:
+            warped_full = image * 2 - 1
+        warped, unwarped = image, src
+        if o.gain_compensation:
+            with torch.no_grad():
+                ratio = gain_ratio(image, tgt, valid)
+                ratio_id = gain_ratio(src, tgt, torch.ones_like(valid))
+            warped, unwarped = image * ratio, src * ratio_id
+        error = photometric_error(warped, tgt, o.ssim_weight)
+        if o.automask:
+            with torch.no_grad():
+                identity = photometric_error(unwarped, tgt, o.ssim_weight)
+                valid = valid * (error < identity).to(error.dtype)
+        total = total + (error * valid).sum() / valid.sum().clamp_min(1.0)
+    return total / o.scales, warped_full
+
+
+def depth_generator_losses(g_ab, g_ba, f1, f2, geometry, o):
+    """ComputeGeneratorLosses with model.translate: depth (no discriminator terms at weight 0)."""
+    depth1, depth2, k = geometry
+    pose12 = g_ab.pose(f1, f2)
+    pose21 = g_ba.pose(f2, f1)
+    p12 = torch.cat([pose12["t"], pose12["q"]], 1)
+    p21 = torch.cat([pose21["t"], pose21["q"]], 1)
+    vs2, fake2 = view_synthesis_loss(f1, f2, depth2, p12, k, o)
+    vs1, fake1 = view_synthesis_loss(f2, f1, depth1, p21, k, o)
+    photometric = vs2 + vs1
+    with torch.set_grad_enabled(o.lambda1 != 0 or o.lambda2 != 0):
+        rec1 = warp_with_intrinsics(fake2, depth1, p21, k)[0]
+        rec2 = warp_with_intrinsics(fake1, depth2, p12, k)[0]
+    image_cycle = image_l1(rec1, f1) + image_l1(rec2, f2)
+    with torch.set_grad_enabled(o.lambda2 != 0):
+        pose12_hat = g_ab.pose(rec1, f2)
+        pose21_hat = g_ba.pose(rec2, f1)
+        pose_cycle = (chordal(pose12["R"], pose12_hat["R"]) + translation_l1(pose12["t"], pose12_hat["t"]) +
+                      chordal(pose21["R"], pose21_hat["R"]) + translation_l1(pose21["t"], pose21_hat["t"]))
+    total = o.lambda1 * image_cycle + o.photometric_weight * photometric
+    if o.lambda2 != 0:
+        total = total + o.lambda2 * pose_cycle
+    return total, fake1, fake2
+
+
 class ImagePool:
     """CycleGAN's image pool (capacity 50), as the trainer's."""
 
@@ -338,7 +453,7 @@ def run_train(o):
     torch.manual_seed(0)
     g_ab, g_ba = Generator(o), Generator(o)
     d_a, d_b = Discriminator(o), Discriminator(o)
-    adam = dict(lr=2e-4, betas=(0.5, 0.999))
+    adam = dict(lr=o.lr, betas=(o.beta1, o.beta2))
     opt_g = torch.optim.Adam(list(g_ab.parameters()) + list(g_ba.parameters()), **adam)
     opt_d_a = torch.optim.Adam(d_a.parameters(), **adam)
     opt_d_b = torch.optim.Adam(d_b.parameters(), **adam)
@@ -347,13 +462,25 @@ def run_train(o):
     d_params = list(d_a.parameters()) + list(d_b.parameters())
     f1 = torch.rand(o.batch, 3, o.crop, o.crop) * 2 - 1
     f2 = torch.rand(o.batch, 3, o.crop, o.crop) * 2 - 1
+    geometry = None
+    if o.translate == "depth":  # random depth of 3-8 cm in the model's unit, centred intrinsics
+        depth = lambda: (0.03 + 0.05 * torch.rand(o.batch, 1, o.crop, o.crop)) / o.translation_unit
+        f, c = 0.7 * o.crop, (o.crop - 1) / 2.0
+        geometry = (depth(), depth(), torch.tensor([[f, f, c, c]]).repeat(o.batch, 1))
 
     def step():
         opt_g.zero_grad()
-        total, fake1, fake2 = generator_losses(g_ab, g_ba, d_a, d_b, f1, f2, 10.0, 10.0, 1.0)
+        if geometry is None:
+            total, fake1, fake2 = generator_losses(g_ab, g_ba, d_a, d_b, f1, f2, o.lambda1, o.lambda2,
+                                                   o.adversarial_weight)
+        else:
+            total, fake1, fake2 = depth_generator_losses(g_ab, g_ba, f1, f2, geometry, o)
         assert np.isfinite(total.item())
         total.backward()
         all_finite(g_params)
+        if o.adversarial_weight == 0:  # the trainer skips the discriminator step
+            opt_g.step()
+            return
         opt_d_a.zero_grad()
         opt_d_b.zero_grad()
         fake2p = pool_b.query(fake2.detach())
@@ -446,6 +573,20 @@ def main():
     ap.add_argument("--norm", default="instance", choices=["instance", "batch", "none"])
     ap.add_argument("--init-gain", type=float, default=0.02)
     ap.add_argument("--pool", type=int, default=50)
+    ap.add_argument("--translate", default="decoder", choices=["decoder", "depth"],
+                    help="train: model.translate (depth = view synthesis with the data's depth)")
+    ap.add_argument("--lambda1", type=float, default=10.0)
+    ap.add_argument("--lambda2", type=float, default=10.0)
+    ap.add_argument("--adversarial-weight", type=float, default=1.0)
+    ap.add_argument("--photometric-weight", type=float, default=0.0)
+    ap.add_argument("--ssim-weight", type=float, default=0.85)
+    ap.add_argument("--scales", type=int, default=3)
+    ap.add_argument("--automask", type=int, default=1)
+    ap.add_argument("--gain-compensation", type=int, default=1)
+    ap.add_argument("--translation-unit", type=float, default=1.0)
+    ap.add_argument("--lr", type=float, default=2e-4)
+    ap.add_argument("--beta1", type=float, default=0.5)
+    ap.add_argument("--beta2", type=float, default=0.999)
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=0, help="0 = all cores")

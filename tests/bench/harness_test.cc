@@ -112,6 +112,28 @@ TEST(Harness, TinyTrainRunWritesTheReportSchema) {
                    train.at("speedup").get<double>());
 }
 
+// train.config: the step of a training config (here the view-synthesis preset at test size):
+// its crop, batch and objective, with random depth, and the peer running the same objective.
+TEST(Harness, TrainConfigTimesThatConfigsStep) {
+  const fs::path dir = testing::TempDir("bench_train_vs");
+  BenchRequest request;
+  request.stage = "train";
+  request.options = TinyOptions(dir / "work");
+  request.options.train.config = (testing::SourceDir() / "configs/cyclevo_vs_tiny.yaml").string();
+  request.peak_gflops = 1.0;
+  request.json_out = dir / "bench.json";
+  const Json report = RunBench(request);
+  const Json& train = report.at("stages").at("train");
+  EXPECT_EQ(train.at("objective"), "cyclevo_vs_tiny.yaml");
+  EXPECT_EQ(train.at("crop").get<int>(), 48);       // data.crop of the config
+  EXPECT_EQ(train.at("batch_size").get<int>(), 4);  // train.batch_size of the config
+  EXPECT_MENTIONS(train.at("what").get<std::string>(), "translate depth");
+  EXPECT_GT(train.at("ours").at("step_s").at("median").get<double>(), 0.0);
+  if (!request.options.bench.peers) GTEST_SKIP() << "/usr/bin/python3 has no torch/open3d";
+  EXPECT_TRUE(train.at("params_equal").get<bool>()) << train.dump(2);
+  EXPECT_GT(train.at("speedup").get<double>(), 0.0);
+}
+
 TEST(Harness, TinyPoseRunHasOneEntryPerBatch) {
   const fs::path dir = testing::TempDir("bench_pose");
   BenchRequest request;

@@ -18,6 +18,9 @@ void BenchCommonOptions::Visit(OptionVisitor& v) {
 void BenchCommonOptions::Check() const {}
 
 void TrainBenchOptions::Visit(OptionVisitor& v) {
+  v.Field("config", config,
+          "A training config whose step to time (its model, loss, data.crop, train.batch_size, "
+          "Adam); empty = the paper's step at crop and batch_size.");
   v.Field("crop", crop, "Crop side (paper: 128).");
   v.Field("batch_size", batch_size, "Pairs per step (paper: 4).");
   v.Field("pool_size", pool_size, "Image pool of the discriminators.");

@@ -38,6 +38,10 @@ struct BenchCommonOptions {
 // Section `train`: one CycleVO training step (both generators, both discriminators, three Adam
 // updates) at the paper's configuration, ours next to bench/cyclevo_peer.py.
 struct TrainBenchOptions {
+  // A training config (e.g. configs/cyclevo_vs.yaml) whose step to time instead: its model, loss,
+  // data.crop, train.batch_size and Adam settings replace crop, batch_size and the paper's
+  // defaults (its data is not read: frames and depth are random). Empty = the paper's step.
+  std::string config;
   int crop = 128;                    // paper: 128
   int batch_size = 4;                // paper: 4
   int pool_size = 50;                // image pool of the discriminators (CycleGAN)

@@ -21,6 +21,7 @@
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/runtime/torch_runtime.h"
 #include "bodyslam/training/image_pool.h"
+#include "bodyslam/training/train_options.h"
 #include "bodyslam/training/train_step.h"
 
 namespace bodyslam::bench {
@@ -62,10 +63,10 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
-  if (net.discriminator.variant != "patchgan" || net.init != "normal")
+  if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates)
     throw UsageError(
-        "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan and "
-        "model.init: normal only");
+        "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan, "
+        "model.init: normal and model.coordinates: false only");
 }
 
 // Times `fn` once per sample after `warmup` untimed calls; seconds per call.
@@ -182,14 +183,112 @@ Json RunPeakStage(StageContext& context) {
 
 // ---------------------------------------------------------------------------------------------
 
+// The training step `bench train` times: the paper's (this section's crop and batch, the loss
+// defaults, Adam 2e-4 (0.5, 0.999)), or that of the training config train.config names.
+struct BenchedStep {
+  std::string name;  // "paper" or the config's file name
+  cyclevo::NetworkOptions net;
+  cyclevo::LossOptions loss;
+  int batch_size = 0;
+  double lr = 2e-4, beta1 = 0.5, beta2 = 0.999;
+};
+
+BenchedStep StepToTime(const TrainBenchOptions& o, const cyclevo::NetworkOptions& model) {
+  BenchedStep step;
+  if (o.config.empty()) {
+    step.name = "paper";
+    step.net = model;
+    step.net.crop = o.crop;
+    step.batch_size = o.batch_size;
+    return step;
+  }
+  const auto config = LoadOptions<training::CycleVoTrainConfig>(ConfigSource::FromFile(o.config));
+  step.name = fs::path(o.config).filename().string();
+  step.net = config.model;
+  step.net.crop = config.data.crop;
+  step.loss = config.loss;
+  step.batch_size = config.train.batch_size;
+  step.lr = config.train.lr;
+  step.beta1 = config.train.beta1;
+  step.beta2 = config.train.beta2;
+  return step;
+}
+
+// Random frames in [-1, 1] and, for model.translate: depth, random depth (3-8 cm, in the model's
+// translation unit) and the crop's intrinsics (fx = fy = 0.7 crop, centred), as the peer makes.
+struct BenchBatch {
+  torch::Tensor f1, f2;
+  cyclevo::ViewGeometry geometry;
+};
+
+BenchBatch RandomBatch(const BenchedStep& step) {
+  const int b = step.batch_size, crop = step.net.crop;
+  BenchBatch batch;
+  batch.f1 = torch::rand({b, 3, crop, crop}) * 2 - 1;
+  batch.f2 = torch::rand({b, 3, crop, crop}) * 2 - 1;
+  if (!step.net.HasDecoder()) {
+    const double unit = step.net.translation_unit_m;
+    batch.geometry.depth1 = (0.03 + 0.05 * torch::rand({b, 1, crop, crop})) / unit;
+    batch.geometry.depth2 = (0.03 + 0.05 * torch::rand({b, 1, crop, crop})) / unit;
+    const double f = 0.7 * crop, c = (crop - 1) / 2.0;
+    batch.geometry.intrinsics =
+        torch::tensor({f, f, c, c}, torch::kFloat).view({1, 4}).repeat({b, 1});
+  }
+  return batch;
+}
+
+// The peer's objective flags (bench/cyclevo_peer.py train).
+std::vector<std::string> ObjectiveArgs(const BenchedStep& step) {
+  const cyclevo::LossOptions& l = step.loss;
+  return {"--translate",
+          step.net.translate,
+          "--lambda1",
+          std::to_string(l.lambda1),
+          "--lambda2",
+          std::to_string(l.lambda2),
+          "--adversarial-weight",
+          std::to_string(l.adversarial_weight),
+          "--photometric-weight",
+          std::to_string(l.photometric_weight),
+          "--ssim-weight",
+          std::to_string(l.ssim_weight),
+          "--scales",
+          std::to_string(l.photometric_scales),
+          "--automask",
+          l.automask ? "1" : "0",
+          "--gain-compensation",
+          l.gain_compensation ? "1" : "0",
+          "--translation-unit",
+          std::to_string(step.net.translation_unit_m),
+          "--lr",
+          std::to_string(step.lr),
+          "--beta1",
+          std::to_string(step.beta1),
+          "--beta2",
+          std::to_string(step.beta2)};
+}
+
+void RequirePeerObjective(const BenchedStep& step) {
+  const cyclevo::LossOptions& l = step.loss;
+  const cyclevo::LossOptions paper;
+  if (step.net.translate == "warp" || l.identity_weight != 0 || l.pair_weight != 0 ||
+      l.rotation_loss != paper.rotation_loss || l.translation_loss != paper.translation_loss ||
+      l.detach_targets != paper.detach_targets)
+    throw UsageError(
+        Str("bench: bench/cyclevo_peer.py mirrors model.translate decoder or depth "
+            "and the loss's default pose-cycle terms without the identity and pair "
+            "terms; ",
+            step.name, " sets others"));
+}
+
 Json RunTrainStage(StageContext& context) {
   const TrainBenchOptions& o = context.options.train;
-  cyclevo::NetworkOptions net = context.options.model;
-  net.crop = o.crop;
+  const BenchedStep step = StepToTime(o, context.options.model);
+  const cyclevo::NetworkOptions& net = step.net;
   RequirePeerMirrors(net);
-  cyclevo::LossOptions loss;  // the paper's objective (defaults)
-  log::Info("bench train: CycleVO step, crop ", o.crop, ", batch ", o.batch_size, ", ",
-            context.threads, " thread(s)");
+  RequirePeerObjective(step);
+  log::Info("bench train: CycleVO step (", step.name, "), crop ", net.crop, ", batch ",
+            step.batch_size, ", ", context.threads, " thread(s)");
 
   Json ours;
   double our_step_s = 0;
@@ -199,24 +298,23 @@ Json RunTrainStage(StageContext& context) {
     cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
     cyclevo::Generator g_ab(net), g_ba(net);
     cyclevo::Discriminator d_a(net), d_b(net);
-    const auto adam = torch::optim::AdamOptions(2e-4).betas({0.5, 0.999});
+    const auto adam = torch::optim::AdamOptions(step.lr).betas({step.beta1, step.beta2});
     std::vector<torch::Tensor> g_params = g_ab->parameters();
     for (const auto& p : g_ba->parameters()) g_params.push_back(p);
     torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
         opt_d_b(d_b->parameters(), adam);
     training::ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
-    const torch::Tensor f1 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
-    const torch::Tensor f2 = torch::rand({o.batch_size, 3, o.crop, o.crop}) * 2 - 1;
+    const BenchBatch batch = RandomBatch(step);
     // The trainer's step itself (training/train_step.h): generators with the discriminators
-    // frozen, backward, discriminators on pooled detached fakes, backward, three Adam updates,
-    // the same finiteness checks.
+    // frozen, backward, discriminators on pooled detached fakes (when the adversarial weight is
+    // not 0), backward, the Adam updates, the same finiteness checks.
     training::TrainStep step_runner(g_ab, g_ba, d_a, d_b, opt_g, opt_d_a, opt_d_b, pool_a, pool_b,
-                                    loss);
-    uint64_t step = 0;
+                                    step.loss);
+    uint64_t calls = 0;
     auto train_step = [&] {
-      if (!step_runner.Run(f1, f2, 2 * step).finite)
+      if (!step_runner.Run(batch.f1, batch.f2, 2 * calls, batch.geometry).finite)
         throw Error("bench train: non-finite loss or gradient");
-      ++step;
+      ++calls;
     };
     {
       // One untimed step, counted on the direct convolutions: the counter observes
@@ -233,7 +331,7 @@ Json RunTrainStage(StageContext& context) {
     const auto seconds = TimeCalls(std::max(0, o.warmup - 1), o.repeats, 1, train_step);
     our_step_s = Summarize(seconds).median;
     ours["step_s"] = StatsJson(seconds);
-    ours["pairs_per_s"] = o.batch_size / our_step_s;
+    ours["pairs_per_s"] = step.batch_size / our_step_s;
     ours["flops_per_step"] = flops;
     ours["gflops"] = flops / our_step_s / kGiga;
     ours["peak_fraction"] = PeakFraction(flops, our_step_s, context.peak_gflops);
@@ -251,7 +349,7 @@ Json RunTrainStage(StageContext& context) {
 
   std::vector<std::string> args = {"train",
                                    "--batch",
-                                   std::to_string(o.batch_size),
+                                   std::to_string(step.batch_size),
                                    "--pool",
                                    std::to_string(o.pool_size),
                                    "--warmup",
@@ -261,13 +359,18 @@ Json RunTrainStage(StageContext& context) {
                                    "--threads",
                                    std::to_string(context.threads)};
   for (const auto& a : ArchitectureArgs(net)) args.push_back(a);
+  for (const auto& a : ObjectiveArgs(step)) args.push_back(a);
   const PeerRun peer = RunPeer(context, "cyclevo_peer.py", args, "train_peer.json");
 
   Json out;
-  out["what"] =
-      Str("one CycleVO training step (G_AB, G_BA, D_A, D_B; paper losses; three Adam "
-          "updates) at crop ",
-          o.crop, ", batch ", o.batch_size, "; random frames");
+  out["what"] = Str("one CycleVO training step (", step.name, ": translate ", net.translate,
+                    ", lambda1 ", step.loss.lambda1, ", lambda2 ", step.loss.lambda2,
+                    ", adversarial ", step.loss.adversarial_weight, ", photometric ",
+                    step.loss.photometric_weight, "; Adam updates) at crop ", net.crop, ", batch ",
+                    step.batch_size, "; random frames", net.HasDecoder() ? "" : " and depth");
+  out["objective"] = step.name;
+  out["crop"] = net.crop;
+  out["batch_size"] = step.batch_size;
   out["threads"] = context.threads;
   out["ours"] = ours;
   Json peer_figures;
@@ -275,7 +378,7 @@ Json RunTrainStage(StageContext& context) {
     const std::vector<double> samples = peer.result.at("step_s_samples").get<std::vector<double>>();
     const double peer_step_s = Summarize(samples).median;
     peer_figures["step_s"] = StatsJson(samples);
-    peer_figures["pairs_per_s"] = o.batch_size / peer_step_s;
+    peer_figures["pairs_per_s"] = step.batch_size / peer_step_s;
     peer_figures["gflops"] = flops / peer_step_s / kGiga;
     peer_figures["peak_fraction"] = PeakFraction(flops, peer_step_s, context.peak_gflops);
     peer_figures["peak_rss_mb"] = peer.result.value("peak_rss_mb", 0.0);

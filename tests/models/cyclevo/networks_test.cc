@@ -38,6 +38,7 @@ TEST(CycleVOOptions, DefaultsAreThePapers) {
   EXPECT_EQ(net.discriminator.n_layers, 3);
   EXPECT_EQ(net.LatentSize(), 32);
   EXPECT_EQ(net.translate, "decoder");
+  EXPECT_FALSE(net.coordinates);
   EXPECT_NO_THROW(net.Check());
   const LossOptions loss;
   EXPECT_EQ(loss.rotation_loss, "chordal");
@@ -179,6 +180,36 @@ TEST(CycleVONetworks, ShapesAtASmallConfig) {
   EXPECT_EQ(g2->Translate(f, g2->Pose(f, f)).sizes(), f.sizes());
   EXPECT_EQ(g2->encoder->forward(torch::cat({f, f}, 1)).sizes(),
             (std::vector<int64_t>{2, 16, 12, 12}));
+}
+
+// model.coordinates: the encoder sees where each pixel is. On a uniform pair the features of a
+// plain encoder are the same at every interior position (convolutions cannot tell positions
+// apart); with coordinates they vary across the image.
+TEST(CycleVONetworks, CoordinatesTellTheEncoderWhereAPixelIs) {
+  const torch::Tensor xy = PixelCoordinates(torch::zeros({2, 3, 4, 5}));
+  ASSERT_EQ(xy.sizes(), (std::vector<int64_t>{2, 2, 4, 5}));
+  EXPECT_FLOAT_EQ(xy[1][0][3][0].item<float>(), -1.f);  // x at the first column
+  EXPECT_FLOAT_EQ(xy[1][0][0][4].item<float>(), 1.f);   // ... and at the last
+  EXPECT_FLOAT_EQ(xy[0][1][3][2].item<float>(), 1.f);   // y at the last row
+  EXPECT_NEAR(xy[0][0][2][2].item<float>(), 0.f, 1e-6);
+
+  torch::manual_seed(3);
+  torch::NoGradGuard no_grad;
+  NetworkOptions options = TinyNetworkOptions();
+  options.norm = "none";
+  const torch::Tensor uniform = torch::full({1, 6, 32, 32}, 0.25);
+  // Interior positions of the 8x8 feature map, away from the padded borders.
+  auto interior_spread = [&](Encoder& e) {
+    const torch::Tensor z = e->forward(uniform).slice(2, 3, 5).slice(3, 3, 5);
+    return (z.amax({2, 3}) - z.amin({2, 3})).max().item<double>();
+  };
+  Encoder plain(options);
+  options.coordinates = true;
+  Encoder with_xy(options);
+  EXPECT_TRUE(with_xy->coordinates());
+  EXPECT_LT(interior_spread(plain), 1e-6);
+  EXPECT_GT(interior_spread(with_xy), 1e-4);
+  EXPECT_EQ(with_xy->forward(uniform).sizes(), plain->forward(uniform).sizes());
 }
 
 TEST(CycleVONetworks, RejectsWrongInputs) {

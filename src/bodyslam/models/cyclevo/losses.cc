@@ -1,5 +1,7 @@
 #include "bodyslam/models/cyclevo/losses.h"
 
+#include <optional>
+
 namespace bodyslam::cyclevo {
 
 namespace {
@@ -185,6 +187,12 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   GeneratorLosses out;
   out.pose12 = g_ab->Pose(f1, f2);  // prev_from_cur
   out.pose21 = g_ba->Pose(f2, f1);  // cur_from_prev
+  // The recovered frames carry gradients only into the image and pose cycles; with both weights
+  // 0 they are only logged, and their warps build no graph.
+  std::optional<torch::NoGradGuard> no_cycle_graph;
+  const auto without_cycle_graph = [&] {
+    if (options.lambda1 == 0 && options.lambda2 == 0) no_cycle_graph.emplace();
+  };
   if (geometry.defined()) {
     // Translate `depth`: G is the warp with the data's depth (view synthesis of the real frame).
     const auto warp = [&](const torch::Tensor& source, const torch::Tensor& target_depth,
@@ -198,15 +206,18 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
     out.photometric = vs2.loss + vs1.loss;
     out.fake2 = vs2.warped;
     out.fake1 = vs1.warped;
+    without_cycle_graph();
     out.rec1 = warp(out.fake2, geometry.depth1, out.pose21);
     out.rec2 = warp(out.fake1, geometry.depth2, out.pose12);
   } else {
     out.fake2 = g_ab->Translate(f1, out.pose12);
     out.fake1 = g_ba->Translate(f2, out.pose21);
+    without_cycle_graph();
     out.rec1 = g_ba->Translate(out.fake2, out.pose21);
     out.rec2 = g_ab->Translate(out.fake1, out.pose12);
     out.photometric = torch::zeros({}, f1.options());
   }
+  no_cycle_graph.reset();
 
   if (options.adversarial_weight > 0) {
     out.adversarial_ab = LsganLoss(d_b->forward(out.fake2), true);

@@ -85,7 +85,8 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
 // The adversarial terms are evaluated only when adversarial_weight > 0 (zero otherwise).
 // The discriminators' parameters are frozen while their graph is built, so total.backward()
 // leaves their gradients untouched. Terms with weight 0 are still evaluated for logging where
-// cheap: the pose cycle without autograd (pose tails only), the identity loss not at all (zero).
+// cheap: the pose cycle without autograd (E + P on the recovered frames), the recovered frames
+// without autograd when lambda1 and lambda2 are both 0, the identity loss not at all (zero).
 struct GeneratorLosses {
   torch::Tensor total;
   torch::Tensor adversarial_ab;  // LSGAN(D_B(fake2), real): G_AB fooling D_B

@@ -163,8 +163,9 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
   const auto& widths = options.encoder_widths;
   const bool bias = UseBias(options.norm);
   layers_ = nn::Sequential();
+  coordinates_ = options.coordinates;
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
-  layers_->push_back(Conv(2 * kImageChannels, widths[0], 7, 1, 0, bias));
+  layers_->push_back(Conv(2 * kImageChannels + (coordinates_ ? 2 : 0), widths[0], 7, 1, 0, bias));
   AddNorm(layers_, options.norm, widths[0]);
   layers_->push_back(nn::ReLU());
   for (size_t i = 1; i < widths.size(); ++i) {
@@ -177,7 +178,16 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
   CheckFrames(pair, 2 * kImageChannels, "Encoder");
-  return ForwardLayers(layers_, pair);
+  if (!coordinates_) return ForwardLayers(layers_, pair);
+  return ForwardLayers(layers_, torch::cat({pair, PixelCoordinates(pair)}, 1));
+}
+
+torch::Tensor PixelCoordinates(const torch::Tensor& like) {
+  const int64_t batch = like.size(0), height = like.size(2), width = like.size(3);
+  const auto opts = like.options();
+  const torch::Tensor x = torch::linspace(-1, 1, width, opts).view({1, 1, 1, width});
+  const torch::Tensor y = torch::linspace(-1, 1, height, opts).view({1, 1, height, 1});
+  return torch::cat({x.expand({batch, 1, height, width}), y.expand({batch, 1, height, width})}, 1);
 }
 
 PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {

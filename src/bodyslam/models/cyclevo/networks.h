@@ -90,12 +90,19 @@ TORCH_MODULE(ResidualBlock);
 class EncoderImpl : public torch::nn::Module {
  public:
   explicit EncoderImpl(const NetworkOptions& options);
+  // pair [B, 6, H, W]; with model.coordinates the pixel coordinates are appended here.
   torch::Tensor forward(const torch::Tensor& pair);
+  bool coordinates() const { return coordinates_; }
 
  private:
   torch::nn::Sequential layers_{nullptr};
+  bool coordinates_ = false;
 };
 TORCH_MODULE(Encoder);
+
+// [B, 2, H, W] for a tensor `like` [B, C, H, W]: each pixel's x (channel 0) and y (channel 1),
+// from -1 at the first pixel centre to 1 at the last (model.coordinates).
+torch::Tensor PixelCoordinates(const torch::Tensor& like);
 
 // Pose tail P: Conv3x3 stride 2 w_last->pose_conv_width, ReLU, global average pool,
 // Linear->pose_hidden, ReLU, Linear->7, then PoseFromVector7. The final Linear's bias starts at

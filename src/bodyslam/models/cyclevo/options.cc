@@ -25,6 +25,9 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");
   v.Field("pose_conv_width", pose_conv_width, "Channels of the pose tail's stride-2 conv.");
   v.Field("pose_hidden", pose_hidden, "Hidden units of the pose tail's MLP.");
+  v.Field("coordinates", coordinates,
+          "Append each pixel's x and y in [-1, 1] to the encoder's input (CoordConv; not the "
+          "paper's): lets the pose network tell where a motion is seen.");
   v.Choice("norm", norm, {"instance", "batch", "none"}, "Normalisation layer after convs.");
   v.Choice("init", init, {"normal", "torch"},
            "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");

@@ -41,6 +41,11 @@ struct NetworkOptions {
   int pose_conv_width = 512;
   // Hidden units of the pose tail's first Linear (Linear 512->128->7).
   int pose_hidden = 128;
+  // Two more input channels holding each pixel's x and y in [-1, 1] (CoordConv; not the paper's).
+  // Convolutions and the pose tail's global average pool cannot otherwise tell where in the image
+  // a motion is seen, which is what separates a roll from its opposite and a forward step from a
+  // withdrawal (their flow fields hold the same local motions in other places).
+  bool coordinates = false;
   // Normalisation after convs: `instance` (CycleGAN's InstanceNorm2d, no affine), `batch`, `none`.
   std::string norm = "instance";
   // Weight initialisation: `normal` (CycleGAN: N(0, init_gain) weights, zero biases) or `torch`

@@ -168,6 +168,10 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
   } else if (precision != "fp32") {
     throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
   }
+  if (encoder.coordinates())
+    throw Error(
+        "FastPoseNet: encoders with coordinate channels (model.coordinates) run the "
+        "modules' forward");
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {

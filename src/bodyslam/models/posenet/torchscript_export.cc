@@ -7,6 +7,7 @@
 
 #include "bodyslam/core/error.h"
 #include "bodyslam/core/file_util.h"
+#include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/torchscript_builder.h"
 
 namespace bodyslam::models {
@@ -108,6 +109,10 @@ class Emitter {
 
 void WritePoseTorchScript(torch::nn::Module& encoder, torch::nn::Module& pose_tail,
                           const PoseInputSpec& spec, const fs::path& out) {
+  if (auto* e = encoder.as<cyclevo::EncoderImpl>(); e && e->coordinates())
+    throw Error(
+        "TorchScript export: encoders with coordinate channels (model.coordinates) "
+        "are not exported yet; use the pose file");
   torch::jit::Module script("BodySlamCycleVoPose");
   Emitter emit(script);
   emit.Line("x = torch.cat([prev, cur], 1)");
