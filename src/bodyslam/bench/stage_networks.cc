@@ -63,10 +63,11 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
-  if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates)
+  if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates ||
+      net.pose_flatten)
     throw UsageError(
         "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan, "
-        "model.init: normal and model.coordinates: false only");
+        "model.init: normal, model.coordinates and model.pose_flatten false only");
 }
 
 // Times `fn` once per sample after `warmup` untimed calls; seconds per call.

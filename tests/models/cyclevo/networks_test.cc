@@ -212,6 +212,29 @@ TEST(CycleVONetworks, CoordinatesTellTheEncoderWhereAPixelIs) {
   EXPECT_EQ(with_xy->forward(uniform).sizes(), plain->forward(uniform).sizes());
 }
 
+// model.pose_flatten: the pose tail weighs each position of its map on its own, so moving a
+// feature to another place changes the pose; the average pool cannot see the difference.
+TEST(CycleVONetworks, PoseFlattenTellsPositionsApart) {
+  torch::manual_seed(4);
+  torch::NoGradGuard no_grad;
+  NetworkOptions options = TinyNetworkOptions();  // z is 32 x 8 x 8, the tail's map 4 x 4
+  // One feature blob at (2, 2) or at (2, 6): the stride-2 conv sees the same neighbourhood, so
+  // its output map is the same map shifted by two positions.
+  const torch::Tensor blob = torch::rand({1, 32, 1, 1}) + 0.5;
+  torch::Tensor z = torch::zeros({1, 32, 8, 8}), moved = torch::zeros({1, 32, 8, 8});
+  z.slice(2, 2, 3).slice(3, 2, 3).copy_(blob);
+  moved.slice(2, 2, 3).slice(3, 6, 7).copy_(blob);
+  PoseTail mean(options);
+  EXPECT_LT((mean->Raw(z) - mean->Raw(moved)).abs().max().item<double>(), 1e-7);
+  options.pose_flatten = true;
+  PoseTail flat(options);
+  EXPECT_TRUE(flat->flattens());
+  EXPECT_EQ(flat->named_parameters()["hidden.weight"].size(1), options.pose_conv_width * 4 * 4);
+  EXPECT_GT((flat->Raw(z) - flat->Raw(moved)).abs().max().item<double>(), 1e-5);
+  // At initialisation its outputs are near the identity, as the averaging tail's.
+  EXPECT_NEAR(flat->forward(z).q[0][0].item<double>(), 1.0, 0.05);
+}
+
 TEST(CycleVONetworks, RejectsWrongInputs) {
   torch::manual_seed(3);
   Generator g(TinyNetworkOptions());

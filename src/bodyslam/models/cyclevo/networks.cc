@@ -194,7 +194,10 @@ PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
   options.Check();
   conv_ = register_module(
       "conv", Conv(options.encoder_widths.back(), options.pose_conv_width, 3, 2, 1, true));
-  hidden_ = register_module("hidden", nn::Linear(options.pose_conv_width, options.pose_hidden));
+  flatten_ = options.pose_flatten;
+  const int64_t side = (options.LatentSize() + 1) / 2;  // the stride-2 conv's output side
+  const int64_t inputs = options.pose_conv_width * (flatten_ ? side * side : 1);
+  hidden_ = register_module("hidden", nn::Linear(inputs, options.pose_hidden));
   out_ = register_module("out", nn::Linear(options.pose_hidden, kPoseDims));
   ResetOutputBias();
 }
@@ -207,7 +210,9 @@ void PoseTailImpl::ResetOutputBias() {
 
 torch::Tensor PoseTailImpl::Raw(const torch::Tensor& z) {
   torch::Tensor x = torch::relu(conv_->forward(z));
-  x = x.mean({2, 3});  // global average pool -> [B, pose_conv_width]
+  // Global average pool -> [B, pose_conv_width], or every position -> [B, width * side^2],
+  // divided by side so that the Linear's input has the pooled one's scale at initialisation.
+  x = flatten_ ? x.flatten(1) / static_cast<double>(x.size(2)) : x.mean({2, 3});
   x = torch::relu(hidden_->forward(x));
   return out_->forward(x);
 }

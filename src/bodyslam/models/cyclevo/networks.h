@@ -116,10 +116,12 @@ class PoseTailImpl : public torch::nn::Module {
   // Sets the final Linear's bias to the identity motion (done at construction and after
   // InitWeights).
   void ResetOutputBias();
+  bool flattens() const { return flatten_; }
 
  private:
   torch::nn::Conv2d conv_{nullptr};
   torch::nn::Linear hidden_{nullptr}, out_{nullptr};
+  bool flatten_ = false;  // model.pose_flatten
 };
 TORCH_MODULE(PoseTail);
 

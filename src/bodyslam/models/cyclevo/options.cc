@@ -25,6 +25,9 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");
   v.Field("pose_conv_width", pose_conv_width, "Channels of the pose tail's stride-2 conv.");
   v.Field("pose_hidden", pose_hidden, "Hidden units of the pose tail's MLP.");
+  v.Field("pose_flatten", pose_flatten,
+          "Flatten the pose tail's conv map into its Linear instead of averaging it over "
+          "positions (not the paper's).");
   v.Field("coordinates", coordinates,
           "Append each pixel's x and y in [-1, 1] to the encoder's input (CoordConv; not the "
           "paper's): lets the pose network tell where a motion is seen.");

@@ -46,6 +46,10 @@ struct NetworkOptions {
   // a motion is seen, which is what separates a roll from its opposite and a forward step from a
   // withdrawal (their flow fields hold the same local motions in other places).
   bool coordinates = false;
+  // The pose tail's conv map flattened into its Linear instead of averaged over positions (not
+  // the paper's): each position gets its own weights, so a motion's place in the image counts.
+  // The Linear then has pose_conv_width * ceil(LatentSize() / 2)^2 inputs.
+  bool pose_flatten = false;
   // Normalisation after convs: `instance` (CycleGAN's InstanceNorm2d, no affine), `batch`, `none`.
   std::string norm = "instance";
   // Weight initialisation: `normal` (CycleGAN: N(0, init_gain) weights, zero biases) or `torch`

@@ -168,10 +168,8 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
   } else if (precision != "fp32") {
     throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
   }
-  if (encoder.coordinates())
-    throw Error(
-        "FastPoseNet: encoders with coordinate channels (model.coordinates) run the "
-        "modules' forward");
+  if (encoder.coordinates() || tail.flattens())
+    throw Error("FastPoseNet: model.coordinates and model.pose_flatten run the modules' forward");
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {

@@ -109,10 +109,12 @@ class Emitter {
 
 void WritePoseTorchScript(torch::nn::Module& encoder, torch::nn::Module& pose_tail,
                           const PoseInputSpec& spec, const fs::path& out) {
-  if (auto* e = encoder.as<cyclevo::EncoderImpl>(); e && e->coordinates())
+  const auto* e = encoder.as<cyclevo::EncoderImpl>();
+  const auto* p = pose_tail.as<cyclevo::PoseTailImpl>();
+  if ((e && e->coordinates()) || (p && p->flattens()))
     throw Error(
-        "TorchScript export: encoders with coordinate channels (model.coordinates) "
-        "are not exported yet; use the pose file");
+        "TorchScript export: model.coordinates and model.pose_flatten are not exported yet; use "
+        "the pose file");
   torch::jit::Module script("BodySlamCycleVoPose");
   Emitter emit(script);
   emit.Line("x = torch.cat([prev, cur], 1)");
