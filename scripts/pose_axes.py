@@ -6,21 +6,13 @@ the truth, the rms of the error, their ratio, the correlation and the gain (leas
 the estimate against the truth). A gain near 0 means the network does not predict that axis.
   /usr/bin/python3 scripts/pose_axes.py GT.txt EST.txt [GT2.txt EST2.txt ...]   (TUM files)
 """
+import os
 import sys
 
 import numpy as np
 
-
-def read_tum(path):
-    rows = [l.split() for l in open(path) if l.strip() and not l.startswith("#")]
-    return np.array([[float(x) for x in r[:8]] for r in rows])
-
-
-def rotation(q):  # x y z w
-    x, y, z, w = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pose_eval import quat_to_R as rotation, read_tum  # noqa: E402  (TUM rows, x y z w)
 
 
 def rotation_vector(M):
