@@ -64,10 +64,10 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
   if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates ||
-      net.pose_flatten)
+      net.pose_pool != "mean")
     throw UsageError(
         "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan, "
-        "model.init: normal, model.coordinates and model.pose_flatten false only");
+        "model.init: normal, model.coordinates false and model.pose_pool mean only");
 }
 
 // Times `fn` once per sample after `warmup` untimed calls; seconds per call.

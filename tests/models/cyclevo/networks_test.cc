@@ -212,9 +212,10 @@ TEST(CycleVONetworks, CoordinatesTellTheEncoderWhereAPixelIs) {
   EXPECT_EQ(with_xy->forward(uniform).sizes(), plain->forward(uniform).sizes());
 }
 
-// model.pose_flatten: the pose tail weighs each position of its map on its own, so moving a
-// feature to another place changes the pose; the average pool cannot see the difference.
-TEST(CycleVONetworks, PoseFlattenTellsPositionsApart) {
+// model.pose_pool: `moments` and `flatten` see where on the map a feature is, so moving a
+// feature to another place changes the pose; the average pool (`mean`) cannot see the difference.
+// That is what separates a roll from its opposite: the same local motions in other places.
+TEST(CycleVONetworks, PosePoolsThatSeePositionsTellThemApart) {
   torch::manual_seed(4);
   torch::NoGradGuard no_grad;
   NetworkOptions options = TinyNetworkOptions();  // z is 32 x 8 x 8, the tail's map 4 x 4
@@ -225,14 +226,22 @@ TEST(CycleVONetworks, PoseFlattenTellsPositionsApart) {
   z.slice(2, 2, 3).slice(3, 2, 3).copy_(blob);
   moved.slice(2, 2, 3).slice(3, 6, 7).copy_(blob);
   PoseTail mean(options);
+  EXPECT_EQ(mean->pool(), PoseTailImpl::Pool::kMean);
   EXPECT_LT((mean->Raw(z) - mean->Raw(moved)).abs().max().item<double>(), 1e-7);
-  options.pose_flatten = true;
-  PoseTail flat(options);
-  EXPECT_TRUE(flat->flattens());
-  EXPECT_EQ(flat->named_parameters()["hidden.weight"].size(1), options.pose_conv_width * 4 * 4);
-  EXPECT_GT((flat->Raw(z) - flat->Raw(moved)).abs().max().item<double>(), 1e-5);
-  // At initialisation its outputs are near the identity, as the averaging tail's.
-  EXPECT_NEAR(flat->forward(z).q[0][0].item<double>(), 1.0, 0.05);
+  const std::vector<std::pair<std::string, int64_t>> pools = {{"moments", 3}, {"flatten", 4 * 4}};
+  for (const auto& [pool, per_channel] : pools) {
+    SCOPED_TRACE(pool);
+    options.pose_pool = pool;
+    PoseTail tail(options);
+    EXPECT_NE(tail->pool(), PoseTailImpl::Pool::kMean);
+    EXPECT_EQ(tail->named_parameters()["hidden.weight"].size(1),
+              options.pose_conv_width * per_channel);
+    EXPECT_GT((tail->Raw(z) - tail->Raw(moved)).abs().max().item<double>(), 1e-5);
+    // At initialisation its outputs are near the identity, as the averaging tail's.
+    EXPECT_NEAR(tail->forward(z).q[0][0].item<double>(), 1.0, 0.05);
+  }
+  options.pose_pool = "max";
+  EXPECT_THROW(options.Check(), ConfigError);
 }
 
 TEST(CycleVONetworks, RejectsWrongInputs) {

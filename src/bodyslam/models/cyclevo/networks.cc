@@ -194,9 +194,16 @@ PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
   options.Check();
   conv_ = register_module(
       "conv", Conv(options.encoder_widths.back(), options.pose_conv_width, 3, 2, 1, true));
-  flatten_ = options.pose_flatten;
   const int64_t side = (options.LatentSize() + 1) / 2;  // the stride-2 conv's output side
-  const int64_t inputs = options.pose_conv_width * (flatten_ ? side * side : 1);
+  int64_t per_channel = 1;
+  if (options.pose_pool == "moments") {
+    pool_ = Pool::kMoments;
+    per_channel = 3;
+  } else if (options.pose_pool == "flatten") {
+    pool_ = Pool::kFlatten;
+    per_channel = side * side;
+  }
+  const int64_t inputs = options.pose_conv_width * per_channel;
   hidden_ = register_module("hidden", nn::Linear(inputs, options.pose_hidden));
   out_ = register_module("out", nn::Linear(options.pose_hidden, kPoseDims));
   ResetOutputBias();
@@ -210,9 +217,21 @@ void PoseTailImpl::ResetOutputBias() {
 
 torch::Tensor PoseTailImpl::Raw(const torch::Tensor& z) {
   torch::Tensor x = torch::relu(conv_->forward(z));
-  // Global average pool -> [B, pose_conv_width], or every position -> [B, width * side^2],
-  // divided by side so that the Linear's input has the pooled one's scale at initialisation.
-  x = flatten_ ? x.flatten(1) / static_cast<double>(x.size(2)) : x.mean({2, 3});
+  switch (pool_) {
+    case Pool::kMean:  // [B, C]
+      x = x.mean({2, 3});
+      break;
+    case Pool::kMoments: {  // [B, 3C]: mean(z), mean(x z), mean(y z), x and y in [-1, 1]
+      const torch::Tensor xy = PixelCoordinates(x);
+      x = torch::cat({x.mean({2, 3}), (x * xy.slice(1, 0, 1)).mean({2, 3}),
+                      (x * xy.slice(1, 1, 2)).mean({2, 3})},
+                     1);
+      break;
+    }
+    case Pool::kFlatten:  // [B, C s^2], divided by s: the mean's scale at initialisation
+      x = x.flatten(1) / static_cast<double>(x.size(2));
+      break;
+  }
   x = torch::relu(hidden_->forward(x));
   return out_->forward(x);
 }

@@ -104,8 +104,9 @@ TORCH_MODULE(Encoder);
 // from -1 at the first pixel centre to 1 at the last (model.coordinates).
 torch::Tensor PixelCoordinates(const torch::Tensor& like);
 
-// Pose tail P: Conv3x3 stride 2 w_last->pose_conv_width, ReLU, global average pool,
-// Linear->pose_hidden, ReLU, Linear->7, then PoseFromVector7. The final Linear's bias starts at
+// Pose tail P: Conv3x3 stride 2 w_last->pose_conv_width, ReLU, a pool over positions
+// (model.pose_pool: the global average, or with its first moments, or none), Linear->pose_hidden,
+// ReLU, Linear->7, then PoseFromVector7. The final Linear's bias starts at
 // the identity motion (t = 0, q = (1, 0, 0, 0)) so the first quaternions are far from 0.
 class PoseTailImpl : public torch::nn::Module {
  public:
@@ -116,12 +117,13 @@ class PoseTailImpl : public torch::nn::Module {
   // Sets the final Linear's bias to the identity motion (done at construction and after
   // InitWeights).
   void ResetOutputBias();
-  bool flattens() const { return flatten_; }
+  enum class Pool { kMean, kMoments, kFlatten };  // model.pose_pool
+  Pool pool() const { return pool_; }
 
  private:
   torch::nn::Conv2d conv_{nullptr};
   torch::nn::Linear hidden_{nullptr}, out_{nullptr};
-  bool flatten_ = false;  // model.pose_flatten
+  Pool pool_ = Pool::kMean;
 };
 TORCH_MODULE(PoseTail);
 

@@ -25,9 +25,10 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");
   v.Field("pose_conv_width", pose_conv_width, "Channels of the pose tail's stride-2 conv.");
   v.Field("pose_hidden", pose_hidden, "Hidden units of the pose tail's MLP.");
-  v.Field("pose_flatten", pose_flatten,
-          "Flatten the pose tail's conv map into its Linear instead of averaging it over "
-          "positions (not the paper's).");
+  v.Choice("pose_pool", pose_pool, {"mean", "moments", "flatten"},
+           "How the pose tail reduces its conv map: the average over positions (mean, the "
+           "paper's), the average and its first moments in x and y (moments: sees a roll), or "
+           "every position with its own weights (flatten).");
   v.Field("coordinates", coordinates,
           "Append each pixel's x and y in [-1, 1] to the encoder's input (CoordConv; not the "
           "paper's): lets the pose network tell where a motion is seen.");
@@ -57,6 +58,8 @@ void NetworkOptions::Check() const {
   CheckOption(crop >= divisor && crop % divisor == 0, "crop",
               Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(), " for ",
                   encoder_widths.size(), " encoder widths), got ", crop));
+  CheckOption(pose_pool == "mean" || pose_pool == "moments" || pose_pool == "flatten", "pose_pool",
+              "must be mean, moments or flatten");
   CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
   CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
   CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");

@@ -46,10 +46,15 @@ struct NetworkOptions {
   // a motion is seen, which is what separates a roll from its opposite and a forward step from a
   // withdrawal (their flow fields hold the same local motions in other places).
   bool coordinates = false;
-  // The pose tail's conv map flattened into its Linear instead of averaged over positions (not
-  // the paper's): each position gets its own weights, so a motion's place in the image counts.
-  // The Linear then has pose_conv_width * ceil(LatentSize() / 2)^2 inputs.
-  bool pose_flatten = false;
+  // How the pose tail reduces its conv map [B, C, s, s] to the Linear's input (not the paper's
+  // unless `mean`):
+  // `mean` (the paper): the average over positions, [B, C]. It cannot tell a roll from its
+  //   opposite where the texture is too smooth for a local curl (docs/cyclevo_training.md).
+  // `moments`: the average and the first moments, mean(z), mean(x z), mean(y z) with x, y in
+  //   [-1, 1] across the map, [B, 3C]. A roll is the curl of the motion field, sum(x v_y - y v_x),
+  //   and a forward step its divergence: both are linear in these moments.
+  // `flatten`: every position with its own weights, [B, C s^2].
+  std::string pose_pool = "mean";
   // Normalisation after convs: `instance` (CycleGAN's InstanceNorm2d, no affine), `batch`, `none`.
   std::string norm = "instance";
   // Weight initialisation: `normal` (CycleGAN: N(0, init_gain) weights, zero biases) or `torch`

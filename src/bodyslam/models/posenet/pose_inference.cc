@@ -168,8 +168,10 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
   } else if (precision != "fp32") {
     throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
   }
-  if (encoder.coordinates() || tail.flattens())
-    throw Error("FastPoseNet: model.coordinates and model.pose_flatten run the modules' forward");
+  if (encoder.coordinates() || tail.pool() != cyclevo::PoseTailImpl::Pool::kMean)
+    throw Error(
+        "FastPoseNet: model.coordinates and model.pose_pool other than mean run the "
+        "modules' forward");
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {
