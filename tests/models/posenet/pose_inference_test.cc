@@ -105,6 +105,27 @@ TEST_P(PoseInferenceNorm, ForwardMatchesTheModules) {
 
 INSTANTIATE_TEST_SUITE_P(Norms, PoseInferenceNorm, ::testing::Values("instance", "batch", "none"));
 
+TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
+  torch::manual_seed(5);
+  cyclevo::NetworkOptions o = SmallNetwork("instance");
+  o.pose_pool = "moments";
+  Net net(o);
+  Randomize(net);
+  net.eval();
+  const torch::Tensor pair = torch::rand({3, 6, o.crop, o.crop}) * 2 - 1;
+  torch::NoGradGuard no_grad;
+  const torch::Tensor expected = net.pose_tail->forward(net.encoder->forward(pair)).M;
+  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, "fp32");
+  const torch::Tensor got = fast.ForwardPair(pair);
+  ASSERT_EQ(got.sizes(), expected.sizes());
+  EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
+  EXPECT_GT(MaxAbs(expected[0] - expected[1]), 1e-3);
+  // `flatten` still runs the modules' forward.
+  o.pose_pool = "flatten";
+  Net flat(o);
+  EXPECT_THROW(FastPoseNet(*flat.encoder, *flat.pose_tail, o.crop, "fp32"), Error);
+}
+
 fs::path MakePoseFile(const fs::path& dir, const cyclevo::NetworkOptions& o) {
   Net net(o);
   Randomize(net);

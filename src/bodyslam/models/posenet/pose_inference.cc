@@ -168,10 +168,11 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
   } else if (precision != "fp32") {
     throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
   }
-  if (encoder.coordinates() || tail.pool() != cyclevo::PoseTailImpl::Pool::kMean)
+  if (encoder.coordinates() || tail.pool() == cyclevo::PoseTailImpl::Pool::kFlatten)
     throw Error(
-        "FastPoseNet: model.coordinates and model.pose_pool other than mean run the "
-        "modules' forward");
+        "FastPoseNet: model.coordinates and model.pose_pool flatten run the modules' "
+        "forward");
+  moments_ = tail.pool() == cyclevo::PoseTailImpl::Pool::kMoments;
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {
@@ -307,7 +308,15 @@ torch::Tensor FastPoseNet::Encode(torch::Tensor x) const {
 
 torch::Tensor FastPoseNet::Tail(const torch::Tensor& z) const {
   torch::Tensor x = Conv(tail_conv_, z.scalar_type() == conv_dtype_ ? z : z.to(conv_dtype_));
-  x = x.mean({2, 3});  // after the ReLU (fused into the convolution)
+  // After the ReLU (fused into the convolution): model.pose_pool's mean or moments.
+  if (moments_) {
+    const torch::Tensor xy = cyclevo::PixelCoordinates(x);
+    x = torch::cat({x.mean({2, 3}), (x * xy.slice(1, 0, 1)).mean({2, 3}),
+                    (x * xy.slice(1, 1, 2)).mean({2, 3})},
+                   1);
+  } else {
+    x = x.mean({2, 3});
+  }
   x = at::linear(x, hidden_w_, hidden_b_).relu_();
   return cyclevo::PoseFromVector7(at::linear(x, out_w_, out_b_)).M;
 }
