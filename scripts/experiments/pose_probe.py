@@ -192,6 +192,9 @@ class Net(nn.Module):
         else:
             f = z.mean((2, 3))
         raw = self.out(torch.relu(self.hidden(f)))
+        scale = getattr(self.o, "rotation_scale", 1.0)
+        if scale != 1.0:  # more leverage for the rotation outputs (x, y, z of the quaternion)
+            raw = torch.cat([raw[:, :4], raw[:, 4:7] * scale], 1)
         return peer.pose_from_vector7(raw)
 
 
@@ -200,6 +203,28 @@ def predict_rv(pose):
     s = q[:, 1:4].norm(dim=1, keepdim=True).clamp_min(1e-12)
     ang = 2 * torch.atan2(s, q[:, 0:1])
     return q[:, 1:4] / s * ang
+
+
+def synthetic_roll_response(net, seq, crop_size, deg):
+    """Correlation and gain of (roll of (prev, rolled cur)) - (roll of (prev, cur)) on the extra
+    roll theta (an exact roll of the current frame about the principal point)."""
+    net.eval()
+    x0 = (seq.rgb.shape[3] - crop_size) // 2
+    idx = torch.arange(0, seq.n)
+    a, b, _, d2, k = crop(seq, idx, x0, crop_size)
+    k = k.unsqueeze(0).repeat(len(idx), 1)
+    g = torch.Generator().manual_seed(7)
+    theta = (torch.rand(len(idx), generator=g) * 2 - 1) * math.radians(deg)
+    with torch.no_grad():
+        rb, _ = roll_image(b + 1, d2, k, theta)
+        rb = rb - 1
+        if CIRCLE[0]:
+            m = circle_mask(crop_size)
+            rb = (rb + 1) * m - 1
+        d = (predict_rv(net(a, rb))[:, 2] - predict_rv(net(a, b))[:, 2]).numpy()
+    net.train()
+    t = theta.numpy()
+    return np.corrcoef(t, d)[0, 1], (t * d).sum() / (t * t).sum()
 
 
 def evaluate(net, seq, crop_size):
@@ -237,6 +262,7 @@ def main():
     ap.add_argument("--roll-aug", type=float, default=0.0)
     ap.add_argument("--circle", type=int, default=0)
     ap.add_argument("--highpass", type=int, default=0)
+    ap.add_argument("--rotation-scale", type=float, default=1.0)
     ap.add_argument("--widths", default="16,32,64")
     ap.add_argument("--pose-conv-width", type=int, default=128)
     ap.add_argument("--pose-hidden", type=int, default=128)
@@ -291,6 +317,9 @@ def main():
             for s in test:
                 r = evaluate(net, s, o.crop)
                 line.append(s.name + " " + " ".join(f"{n}:c{c:+.2f}/g{g:+.2f}" for n, (c, g, _, _) in zip("pyr", r)))
+                if o.roll_aug > 0:
+                    c, g = synthetic_roll_response(net, s, o.crop, o.roll_aug)
+                    line.append(f"synthetic roll c{c:+.2f}/g{g:+.2f}")
             print(" | ".join(line), flush=True)
 
 
