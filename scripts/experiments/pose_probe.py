@@ -263,6 +263,10 @@ def main():
     ap.add_argument("--circle", type=int, default=0)
     ap.add_argument("--highpass", type=int, default=0)
     ap.add_argument("--rotation-scale", type=float, default=1.0)
+    ap.add_argument("--automask", type=int, default=1)
+    ap.add_argument("--gain", type=int, default=1, help="gain compensation")
+    ap.add_argument("--scales", type=int, default=3)
+    ap.add_argument("--ssim-weight", type=float, default=0.85)
     ap.add_argument("--widths", default="16,32,64")
     ap.add_argument("--pose-conv-width", type=int, default=128)
     ap.add_argument("--pose-hidden", type=int, default=128)
@@ -283,7 +287,8 @@ def main():
     test = [Seq(d, o.crop) for d in o.test]
     net = Net(o)
     opt = torch.optim.Adam(net.parameters(), lr=o.lr, betas=(0.9, 0.999))
-    vs = argparse.Namespace(scales=3, gain_compensation=True, ssim_weight=0.85, automask=True)
+    vs = argparse.Namespace(scales=o.scales, gain_compensation=bool(o.gain), ssim_weight=o.ssim_weight,
+                            automask=bool(o.automask))
     t0 = time.time()
     for step in range(1, o.steps + 1):
         A, B, D1, D2, K, RV, T = [], [], [], [], [], [], []
