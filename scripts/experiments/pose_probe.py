@@ -21,6 +21,9 @@ import open3d as o3d
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
 import cyclevo_peer as peer  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from pose_axes import rotation_vector as rotvec  # noqa: E402
+from pose_eval import quat_to_R, read_tum  # noqa: E402
 
 
 def read_intrinsics(path):
@@ -36,18 +39,12 @@ def read_intrinsics(path):
     return out
 
 
-def quat_to_R(q):  # x y z w
-    x, y, z, w = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def rotvec(R):
-    c = np.clip((np.trace(R) - 1) / 2, -1, 1)
-    a = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return v * (0.5 if a < 1e-8 else a / (2 * math.sin(a)))
+def textures(n, size):
+    """Random textures in [-1, 1] [n, 3, size, size]: fine noise plus a coarse pattern (the toys)."""
+    x = torch.randn(n, 3, size, size)
+    x = F.avg_pool2d(x, 5, 1, 2) * 3 + F.interpolate(torch.randn(n, 3, size // 8, size // 8), size=(size, size),
+                                                     mode="bilinear", align_corners=False)
+    return x.clamp(-3, 3) / 3
 
 
 class Seq:
@@ -64,8 +61,7 @@ class Seq:
         dm = torch.from_numpy(dep.astype(np.float32) * K.get("depth_unit_m", 0.001) / 0.01)
         self.depth = F.interpolate(dm.unsqueeze(1), size=(nh, nw), mode="nearest")
         self.k = np.array([K["fx"] * s, K["fy"] * s, (K["cx"] + 0.5) * s - 0.5, (K["cy"] + 0.5) * s - 0.5])
-        gt = np.array([[float(v) for v in l.split()[:8]] for l in open(os.path.join(d, "groundtruth.txt"))
-                       if l.strip() and not l.startswith("#")])
+        gt = read_tum(os.path.join(d, "groundtruth.txt"))
         T = []
         for r in gt:
             M = np.eye(4)
@@ -138,7 +134,6 @@ class Net(nn.Module):
                 L2 += [nn.Conv2d(w[i - 1], w[i], 3, 2, 1, bias=b)] + peer.norm_layer(o.norm, w[i]) + [nn.ReLU()]
             self.enc = nn.Sequential(*L2)
         self.conv = nn.Conv2d(w[-1], o.pose_conv_width, 3, 2, 1)
-        side = (o.crop >> (len(w) - 1)) // 2 if o.crop % 2 == 0 else None
         side = int(math.ceil(o.crop / 2 ** (len(w) - 1) / 2))
         n_in = o.pose_conv_width * (side * side if o.head == "flatten" else 1)
         if o.head == "moments":

@@ -9,7 +9,7 @@ import argparse, math, sys, time
 import numpy as np
 import torch, torch.nn.functional as F
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pose_probe import Net, predict_rv  # noqa
+from pose_probe import Net, predict_rv, textures  # noqa
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--head", default="mean")
@@ -21,12 +21,6 @@ o = ap.parse_args()
 o.widths = [16, 32, 64]; o.pose_conv_width = 128; o.pose_hidden = 128; o.crop = 96; o.corr = 0; o.init = "normal"
 torch.set_num_threads(1)
 torch.manual_seed(0)
-
-
-def textures(n, size=136):
-    x = torch.randn(n, 3, size, size)
-    x = F.avg_pool2d(x, 5, 1, 2) * 3 + F.interpolate(torch.randn(n, 3, size // 8, size // 8), size=(size, size), mode="bilinear", align_corners=False)
-    return x.clamp(-3, 3) / 3
 
 
 REN = None
@@ -43,7 +37,7 @@ def render_tex(n):
 
 
 def pair(n):
-    tex = render_tex(n) if o.renders else textures(n)
+    tex = render_tex(n) if o.renders else textures(n, 136)
     th = (torch.rand(n) * 2 - 1) * math.radians(4)
     sh = (torch.rand(n, 2) * 2 - 1) * 2.0 / 68  # +-2 px in normalised coords of the 136 image
     c, s = torch.cos(th), torch.sin(th)

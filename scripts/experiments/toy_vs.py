@@ -10,7 +10,7 @@ import argparse, math, sys, time
 import numpy as np
 import torch, torch.nn.functional as F
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pose_probe import Net, predict_rv  # noqa
+from pose_probe import Net, predict_rv, textures  # noqa
 import cyclevo_peer as peer
 
 ap = argparse.ArgumentParser()
@@ -37,14 +37,8 @@ def rot(rv):
     return torch.cat([w, xyz], 1)  # wxyz
 
 
-def textures(n):
-    x = torch.randn(n, 3, S, S)
-    x = F.avg_pool2d(x, 5, 1, 2) * 3 + F.interpolate(torch.randn(n, 3, S // 8, S // 8), size=(S, S), mode="bilinear", align_corners=False)
-    return x.clamp(-3, 3) / 3
-
-
 def pair(n):
-    tex = textures(n)
+    tex = textures(n, S)
     rv = (torch.rand(n, 3) * 2 - 1) * math.radians(o.deg)
     if o.roll_only:
         rv[:, :2] = 0

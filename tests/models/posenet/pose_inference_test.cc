@@ -86,9 +86,8 @@ TEST(PoseInference, InstanceNormReluMatchesInstanceNormThenRelu) {
 
 class PoseInferenceNorm : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(PoseInferenceNorm, ForwardMatchesTheModules) {
-  torch::manual_seed(3);
-  const cyclevo::NetworkOptions o = SmallNetwork(GetParam());
+// The fast path's poses for three random pairs against the modules' forward.
+void ExpectFastPathMatchesTheModules(const cyclevo::NetworkOptions& o) {
   Net net(o);
   Randomize(net);
   net.eval();
@@ -103,23 +102,18 @@ TEST_P(PoseInferenceNorm, ForwardMatchesTheModules) {
   EXPECT_GT(MaxAbs(expected[0] - expected[1]), 1e-3);
 }
 
+TEST_P(PoseInferenceNorm, ForwardMatchesTheModules) {
+  torch::manual_seed(3);
+  ExpectFastPathMatchesTheModules(SmallNetwork(GetParam()));
+}
+
 INSTANTIATE_TEST_SUITE_P(Norms, PoseInferenceNorm, ::testing::Values("instance", "batch", "none"));
 
 TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
   torch::manual_seed(5);
   cyclevo::NetworkOptions o = SmallNetwork("instance");
   o.pose_pool = "moments";
-  Net net(o);
-  Randomize(net);
-  net.eval();
-  const torch::Tensor pair = torch::rand({3, 6, o.crop, o.crop}) * 2 - 1;
-  torch::NoGradGuard no_grad;
-  const torch::Tensor expected = net.pose_tail->forward(net.encoder->forward(pair)).M;
-  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, "fp32");
-  const torch::Tensor got = fast.ForwardPair(pair);
-  ASSERT_EQ(got.sizes(), expected.sizes());
-  EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
-  EXPECT_GT(MaxAbs(expected[0] - expected[1]), 1e-3);
+  ExpectFastPathMatchesTheModules(o);
   // `flatten` still runs the modules' forward.
   o.pose_pool = "flatten";
   Net flat(o);

@@ -190,6 +190,13 @@ torch::Tensor PixelCoordinates(const torch::Tensor& like) {
   return torch::cat({x.expand({batch, 1, height, width}), y.expand({batch, 1, height, width})}, 1);
 }
 
+torch::Tensor MomentsPool(const torch::Tensor& z) {
+  const torch::Tensor xy = PixelCoordinates(z);
+  return torch::cat(
+      {z.mean({2, 3}), (z * xy.slice(1, 0, 1)).mean({2, 3}), (z * xy.slice(1, 1, 2)).mean({2, 3})},
+      1);
+}
+
 PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
   options.Check();
   conv_ = register_module(
@@ -221,13 +228,9 @@ torch::Tensor PoseTailImpl::Raw(const torch::Tensor& z) {
     case Pool::kMean:  // [B, C]
       x = x.mean({2, 3});
       break;
-    case Pool::kMoments: {  // [B, 3C]: mean(z), mean(x z), mean(y z), x and y in [-1, 1]
-      const torch::Tensor xy = PixelCoordinates(x);
-      x = torch::cat({x.mean({2, 3}), (x * xy.slice(1, 0, 1)).mean({2, 3}),
-                      (x * xy.slice(1, 1, 2)).mean({2, 3})},
-                     1);
+    case Pool::kMoments:  // [B, 3C]
+      x = MomentsPool(x);
       break;
-    }
     case Pool::kFlatten:  // [B, C s^2], divided by s: the mean's scale at initialisation
       x = x.flatten(1) / static_cast<double>(x.size(2));
       break;

@@ -104,6 +104,10 @@ TORCH_MODULE(Encoder);
 // from -1 at the first pixel centre to 1 at the last (model.coordinates).
 torch::Tensor PixelCoordinates(const torch::Tensor& like);
 
+// model.pose_pool: moments. z [B, C, h, w] -> [B, 3C]: per channel mean(z), mean(x z), mean(y z),
+// x and y the PixelCoordinates of z's grid.
+torch::Tensor MomentsPool(const torch::Tensor& z);
+
 // Pose tail P: Conv3x3 stride 2 w_last->pose_conv_width, ReLU, a pool over positions
 // (model.pose_pool: the global average, or with its first moments, or none), Linear->pose_hidden,
 // ReLU, Linear->7, then PoseFromVector7. The final Linear's bias starts at

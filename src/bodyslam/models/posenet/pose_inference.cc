@@ -309,14 +309,7 @@ torch::Tensor FastPoseNet::Encode(torch::Tensor x) const {
 torch::Tensor FastPoseNet::Tail(const torch::Tensor& z) const {
   torch::Tensor x = Conv(tail_conv_, z.scalar_type() == conv_dtype_ ? z : z.to(conv_dtype_));
   // After the ReLU (fused into the convolution): model.pose_pool's mean or moments.
-  if (moments_) {
-    const torch::Tensor xy = cyclevo::PixelCoordinates(x);
-    x = torch::cat({x.mean({2, 3}), (x * xy.slice(1, 0, 1)).mean({2, 3}),
-                    (x * xy.slice(1, 1, 2)).mean({2, 3})},
-                   1);
-  } else {
-    x = x.mean({2, 3});
-  }
+  x = moments_ ? cyclevo::MomentsPool(x) : x.mean({2, 3});
   x = at::linear(x, hidden_w_, hidden_b_).relu_();
   return cyclevo::PoseFromVector7(at::linear(x, out_w_, out_b_)).M;
 }

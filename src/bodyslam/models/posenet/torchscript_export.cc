@@ -114,8 +114,7 @@ void WritePoseTorchScript(torch::nn::Module& encoder, torch::nn::Module& pose_ta
   if ((e && e->coordinates()) || (p && p->pool() != cyclevo::PoseTailImpl::Pool::kMean))
     throw Error(
         "TorchScript export: model.coordinates and model.pose_pool other than mean are not "
-        "exported yet; use "
-        "the pose file");
+        "exported yet; use the pose file");
   torch::jit::Module script("BodySlamCycleVoPose");
   Emitter emit(script);
   emit.Line("x = torch.cat([prev, cur], 1)");
