@@ -108,6 +108,78 @@ def pose_from_vector7(raw):
     return {"t": t, "q": q, "R": R, "M": M}
 
 
+FLOW_LEVELS, FLOW_ITERATIONS, FLOW_WINDOW, FLOW_DAMPING, FLOW_INPUT_SCALE = 3, 5, 7, 0.1, 0.5
+FLOW_NORM_WINDOW, FLOW_NORM_EPSILON = 15, 0.01
+
+
+def dense_flow(first, second):
+    """DenseFlow (dense_flow.h): pyramidal Lucas-Kanade flow first -> second [B, 2, H, W], pixels."""
+    def box_mean(t, side):
+        r = side // 2
+        return F.avg_pool2d(F.pad(t, (r, r, r, r), mode="replicate"), side, 1)
+
+    def grey(x):  # locally normalised: the texture, not the shading
+        g = x.float().mean(1, keepdim=True) + 1
+        g = g / g.mean((2, 3), keepdim=True).clamp_min(1e-6)
+        m = box_mean(g, FLOW_NORM_WINDOW)
+        sd = (box_mean(g * g, FLOW_NORM_WINDOW) - m * m).clamp_min(0).sqrt()
+        return (g - m) / (sd + FLOW_NORM_EPSILON)
+
+    def box(t):
+        return box_mean(t, FLOW_WINDOW)
+
+    with torch.no_grad():
+        firsts, seconds = [grey(first)], [grey(second)]
+        while len(firsts) < FLOW_LEVELS and min(firsts[-1].shape[2:]) >= 16:
+            firsts.append(F.avg_pool2d(firsts[-1], 2))
+            seconds.append(F.avg_pool2d(seconds[-1], 2))
+        flow = None
+        for I1, I2 in zip(reversed(firsts), reversed(seconds)):
+            B, _, H, W = I1.shape
+            if flow is None:
+                flow = torch.zeros(B, 2, H, W, dtype=I1.dtype, device=I1.device)
+            else:
+                flow = 2 * F.interpolate(flow, size=(H, W), mode="bilinear", align_corners=False)
+            P = F.pad(I1, (1, 1, 1, 1), mode="replicate")
+            ix = (P[:, :, 1:-1, 2:] - P[:, :, 1:-1, :-2]) / 2
+            iy = (P[:, :, 2:, 1:-1] - P[:, :, :-2, 1:-1]) / 2
+            axx, axy, ayy = box(ix * ix) + FLOW_DAMPING, box(ix * iy), box(iy * iy) + FLOW_DAMPING
+            det = axx * ayy - axy * axy
+            u = torch.arange(W, dtype=I1.dtype, device=I1.device).view(1, 1, W)
+            v = torch.arange(H, dtype=I1.dtype, device=I1.device).view(1, H, 1)
+            sx, sy = (2.0 / (W - 1) if W > 1 else 0.0), (2.0 / (H - 1) if H > 1 else 0.0)
+            for _ in range(FLOW_ITERATIONS):
+                grid = torch.stack([(u + flow[:, 0]) * sx - 1, (v + flow[:, 1]) * sy - 1], 3)
+                error = F.grid_sample(I2, grid, mode="bilinear", padding_mode="border", align_corners=True) - I1
+                fu, fv = flow[:, 0:1], flow[:, 1:2]  # each pixel's own window (dense_flow.cc)
+                bx = box(ix * error) - box(ix * ix * fu + ix * iy * fv) + (axx - FLOW_DAMPING) * fu + axy * fv
+                by = box(iy * error) - box(ix * iy * fu + iy * iy * fv) + axy * fu + (ayy - FLOW_DAMPING) * fv
+                du = -(ayy * bx - axy * by) / det
+                dv = -(axx * by - axy * bx) / det
+                flow = flow + torch.cat([du, dv], 1).clamp(-1, 1)
+        return flow.to(first.dtype)
+
+
+def encoder_input(pair, flow, coordinates=False):
+    """EncoderInput (networks.h): the pair, its flow (model.flow_input), pixel coordinates."""
+    parts = [pair]
+    if flow:
+        parts.append(dense_flow(pair[:, :IMAGE_CHANNELS], pair[:, IMAGE_CHANNELS:]) * FLOW_INPUT_SCALE)
+    if coordinates:
+        B, _, H, W = pair.shape
+        parts.append(torch.cat([torch.linspace(-1, 1, W).view(1, 1, 1, W).expand(B, 1, H, W),
+                                torch.linspace(-1, 1, H).view(1, 1, H, 1).expand(B, 1, H, W)], 1))
+    return torch.cat(parts, 1) if len(parts) > 1 else pair
+
+
+def moments_pool(z):
+    """MomentsPool (networks.h): per channel mean(z), mean(x z), mean(y z), x, y in [-1, 1]."""
+    W, H = z.shape[3], z.shape[2]
+    xs = torch.linspace(-1, 1, W, dtype=z.dtype, device=z.device).view(1, 1, 1, W)
+    ys = torch.linspace(-1, 1, H, dtype=z.dtype, device=z.device).view(1, 1, H, 1)
+    return torch.cat([z.mean((2, 3)), (z * xs).mean((2, 3)), (z * ys).mean((2, 3))], 1)
+
+
 class ResidualBlock(nn.Module):
     def __init__(self, channels, norm):
         super().__init__()
@@ -126,7 +198,9 @@ class Encoder(nn.Module):
         super().__init__()
         w = o.widths
         b = use_bias(o.norm)
-        layers = [nn.ReflectionPad2d(3), nn.Conv2d(2 * IMAGE_CHANNELS, w[0], 7, 1, 0, bias=b)]
+        self.flow = getattr(o, "flow_input", 0)
+        inputs = 2 * IMAGE_CHANNELS + (2 if self.flow else 0)
+        layers = [nn.ReflectionPad2d(3), nn.Conv2d(inputs, w[0], 7, 1, 0, bias=b)]
         layers += norm_layer(o.norm, w[0]) + [nn.ReLU()]
         for i in range(1, len(w)):
             layers += [nn.Conv2d(w[i - 1], w[i], 3, 2, 1, bias=b)]
@@ -134,14 +208,15 @@ class Encoder(nn.Module):
         self.layers = nn.Sequential(*layers)
 
     def forward(self, pair):
-        return self.layers(pair)
+        return self.layers(encoder_input(pair, self.flow))
 
 
 class PoseTail(nn.Module):
     def __init__(self, o):
         super().__init__()
+        self.moments = getattr(o, "pose_pool", "mean") == "moments"
         self.conv = nn.Conv2d(o.widths[-1], o.pose_conv_width, 3, 2, 1, bias=True)
-        self.hidden = nn.Linear(o.pose_conv_width, o.pose_hidden)
+        self.hidden = nn.Linear(o.pose_conv_width * (3 if self.moments else 1), o.pose_hidden)
         self.out = nn.Linear(o.pose_hidden, POSE_DIMS)
         self.reset_output_bias()
 
@@ -152,7 +227,7 @@ class PoseTail(nn.Module):
 
     def forward(self, z):
         x = torch.relu(self.conv(z))
-        x = x.mean((2, 3))
+        x = moments_pool(x) if self.moments else x.mean((2, 3))
         x = torch.relu(self.hidden(x))
         return pose_from_vector7(self.out(x))
 
@@ -382,11 +457,14 @@ def view_synthesis_loss(source, target, target_depth, pose7, k, o):
                 ratio_id = gain_ratio(src, tgt, torch.ones_like(valid))
             warped, unwarped = image * ratio, src * ratio_id
         error = photometric_error(warped, tgt, o.ssim_weight)
-        if o.automask:
-            with torch.no_grad():
-                identity = photometric_error(unwarped, tgt, o.ssim_weight)
+        with torch.no_grad():
+            identity = photometric_error(unwarped, tgt, o.ssim_weight)
+            if o.automask:
                 valid = valid * (error < identity).to(error.dtype)
-        total = total + (error * valid).sum() / valid.sum().clamp_min(1.0)
+        # pixels left out are charged the error of no motion (losses.cc)
+        has_depth = (depth > 0).to(error.dtype)
+        charged = valid * error + (has_depth - valid) * identity
+        total = total + charged.sum() / has_depth.sum().clamp_min(1.0)
     return total / o.scales, warped_full
 
 
@@ -572,6 +650,8 @@ def main():
     ap.add_argument("--d-layers", type=int, default=3)
     ap.add_argument("--norm", default="instance", choices=["instance", "batch", "none"])
     ap.add_argument("--init-gain", type=float, default=0.02)
+    ap.add_argument("--pose-pool", default="mean", choices=["mean", "moments"])
+    ap.add_argument("--flow-input", type=int, default=0)
     ap.add_argument("--pool", type=int, default=50)
     ap.add_argument("--translate", default="decoder", choices=["decoder", "depth"],
                     help="train: model.translate (depth = view synthesis with the data's depth)")

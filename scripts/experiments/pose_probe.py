@@ -110,35 +110,6 @@ def crop(seq, idx, x0, crop):
     return a, b, d1, d2, k
 
 
-def lk_flow(a, b, levels=3, iters=5, win=7, eps=1e-3):
-    """Dense pyramidal Lucas-Kanade flow a -> b (pixels, [B, 2, H, W]): a pixel x of a is at x + f in b."""
-    ga, gb = a.mean(1, keepdim=True), b.mean(1, keepdim=True)
-    pa, pb = [ga], [gb]
-    for _ in range(levels - 1):
-        pa.append(F.avg_pool2d(pa[-1], 2)); pb.append(F.avg_pool2d(pb[-1], 2))
-    f = None
-    for I1, I2 in zip(reversed(pa), reversed(pb)):
-        B, _, H, W = I1.shape
-        f = torch.zeros(B, 2, H, W) if f is None else 2 * F.interpolate(f, size=(H, W), mode="bilinear", align_corners=False)
-        P = F.pad(I1, (1, 1, 1, 1), mode="replicate")
-        Ix = (P[:, :, 1:-1, 2:] - P[:, :, 1:-1, :-2]) / 2
-        Iy = (P[:, :, 2:, 1:-1] - P[:, :, :-2, 1:-1]) / 2
-        box = lambda t: F.avg_pool2d(F.pad(t, (win // 2,) * 4, mode="replicate"), win, 1)
-        axx, axy, ayy = box(Ix * Ix) + eps, box(Ix * Iy), box(Iy * Iy) + eps
-        det = axx * ayy - axy * axy
-        v, u = torch.meshgrid(torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32), indexing="ij")
-        for _ in range(iters):
-            gx = 2 * (u + f[:, 0]) / (W - 1) - 1
-            gy = 2 * (v + f[:, 1]) / (H - 1) - 1
-            I2w = F.grid_sample(I2, torch.stack([gx, gy], 3), mode="bilinear", padding_mode="border", align_corners=True)
-            e = I2w - I1
-            bx, by = box(Ix * e), box(Iy * e)
-            du = -(ayy * bx - axy * by) / det
-            dv = -(-axy * bx + axx * by) / det
-            f = f + torch.cat([du, dv], 1).clamp(-1, 1)
-    return f
-
-
 class Net(nn.Module):
     def __init__(self, o):
         super().__init__()
@@ -193,7 +164,7 @@ class Net(nn.Module):
         x = torch.cat([a, b], 1)
         if getattr(self.o, "flow", 0):
             with torch.no_grad():
-                x = torch.cat([x, lk_flow(a, b) * self.o.flow_scale], 1)
+                x = torch.cat([x, peer.dense_flow(a, b) * self.o.flow_scale], 1)
         if getattr(self.o, "highpass", 0):
             k = self.o.highpass
             blur = F.avg_pool2d(F.pad(x, (k // 2,) * 4, mode="replicate"), k, 1)
@@ -289,7 +260,7 @@ def main():
     ap.add_argument("--roll-aug", type=float, default=0.0)
     ap.add_argument("--circle", type=int, default=0)
     ap.add_argument("--highpass", type=int, default=0)
-    ap.add_argument("--flow", type=int, default=0, help="append dense Lucas-Kanade flow a->b to the input")
+    ap.add_argument("--flow", type=int, default=0, help="append the dense flow a -> b (peer.dense_flow, model.flow_input) to the input")
     ap.add_argument("--flow-scale", type=float, default=0.5)
     ap.add_argument("--rotation-scale", type=float, default=1.0)
     ap.add_argument("--automask", type=int, default=1)

@@ -59,15 +59,19 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
           "--norm",
           net.norm,
           "--init-gain",
-          std::to_string(net.init_gain)};
+          std::to_string(net.init_gain),
+          "--pose-pool",
+          net.pose_pool,
+          "--flow-input",
+          net.flow_input ? "1" : "0"};
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
   if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates ||
-      net.pose_pool != "mean")
+      net.pose_pool == "flatten")
     throw UsageError(
         "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan, "
-        "model.init: normal, model.coordinates false and model.pose_pool mean only");
+        "model.init: normal, model.coordinates false and model.pose_pool mean or moments only");
 }
 
 // Times `fn` once per sample after `warmup` untimed calls; seconds per call.

@@ -110,14 +110,35 @@ TEST(ViewSynthesis, LossIsLowestAtTheTrueMotion) {
   const torch::Tensor truth = Pose7(0.04, -0.03, 0.05, 0.02);
   const Pair p = MakePair(truth);
   LossOptions o;
-  const double at_truth =
-      Value(ViewSynthesisLoss(p.source, p.target, p.depth, truth, p.intrinsics, o).loss);
-  // Interpolation (and the smaller scales' resampling) leave a small residual at the truth.
-  EXPECT_LT(at_truth, 4e-3);
+  auto loss = [&](const torch::Tensor& pose) {
+    return Value(ViewSynthesisLoss(p.source, p.target, p.depth, pose, p.intrinsics, o).loss);
+  };
+  const double at_truth = loss(truth), still = loss(Pose7(0, 0, 0, 0));
+  // At the truth: interpolation, the smaller scales' resampling, and the pixels that leave the
+  // view (charged the error of no motion).
+  EXPECT_LT(at_truth, 0.25 * still);
   for (const torch::Tensor& wrong : {Pose7(0.0, -0.03, 0.05, 0.02), Pose7(0.04, -0.03, 0.05, 0.0),
                                      Pose7(0.04, 0.0, 0.05, 0.02)}) {
-    EXPECT_GT(Value(ViewSynthesisLoss(p.source, p.target, p.depth, wrong, p.intrinsics, o).loss),
-              1.8 * at_truth);
+    EXPECT_GT(loss(wrong), at_truth + 1e-3);
+  }
+}
+
+// A pose that warps every pixel out of the source's view explains nothing: it must score what no
+// motion scores, not better (averaged over the explained pixels alone it scored 0).
+TEST(ViewSynthesis, APoseThatSendsEveryPixelOutOfViewIsNoBetterThanNoMotion) {
+  const torch::Tensor truth = Pose7(0.04, -0.03, 0.05, 0.02);
+  const Pair p = MakePair(truth);
+  for (bool automask : {true, false}) {
+    LossOptions o;
+    o.automask = automask;
+    auto loss = [&](const torch::Tensor& pose) {
+      return Value(ViewSynthesisLoss(p.source, p.target, p.depth, pose, p.intrinsics, o).loss);
+    };
+    const double still = loss(Pose7(0, 0, 0, 0));
+    const double away = loss(Pose7(40.0, 0.0, 0.0, 0.0));  // 20x the depth to the side
+    EXPECT_GT(still, 0.02) << "automask " << automask;
+    EXPECT_GE(away, 0.999 * still) << "automask " << automask;
+    EXPECT_LT(loss(truth), 0.2 * still) << "automask " << automask;
   }
 }
 
@@ -131,8 +152,9 @@ TEST(ViewSynthesis, GainCompensationDividesOutABrightnessChange) {
       Value(ViewSynthesisLoss(p.source, p.target, p.depth, truth, p.intrinsics, with).loss);
   const double b =
       Value(ViewSynthesisLoss(p.source, p.target, p.depth, truth, p.intrinsics, without).loss);
-  EXPECT_LT(a, 4e-3);
-  EXPECT_GT(b, 5 * a + 5e-3);
+  // a: at the truth, with the pixels that leave the view charged the error of no motion.
+  EXPECT_LT(a, 8e-3);
+  EXPECT_GT(b, 5 * a + 5e-3) << a;
 }
 
 TEST(ViewSynthesis, GradientDescentOnThePoseRecoversTheMotion) {

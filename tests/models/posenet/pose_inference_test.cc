@@ -120,6 +120,35 @@ TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
   EXPECT_THROW(FastPoseNet(*flat.encoder, *flat.pose_tail, o.crop, "fp32"), Error);
 }
 
+// model.flow_input: the fast path computes the pair's flow as the modules do, on float pairs and
+// on the uint8 crops of the inference loop.
+TEST(PoseInference, ForwardMatchesTheModulesWithTheFlowInput) {
+  torch::manual_seed(6);
+  cyclevo::NetworkOptions o = SmallNetwork("instance");
+  o.pose_pool = "moments";
+  o.flow_input = true;
+  ExpectFastPathMatchesTheModules(o);
+  Net net(o);
+  Randomize(net);
+  net.eval();
+  // Smooth crops (random values at 1/8 size, upsampled) so the flow is not noise.
+  const torch::Tensor smooth = torch::nn::functional::interpolate(
+      torch::rand({2, 3, o.crop / 8, o.crop / 8}), torch::nn::functional::InterpolateFuncOptions()
+                                                       .size(std::vector<int64_t>{o.crop, o.crop})
+                                                       .mode(torch::kBilinear)
+                                                       .align_corners(false));
+  const torch::Tensor bytes =
+      (smooth * 255).round().clamp(0, 255).to(torch::kUInt8).permute({0, 2, 3, 1}).contiguous();
+  const torch::Tensor frames = bytes.permute({0, 3, 1, 2}).to(torch::kFloat32) / 127.5 - 1;
+  torch::NoGradGuard no_grad;
+  const torch::Tensor pair = torch::cat({frames[0].unsqueeze(0), frames[1].unsqueeze(0)}, 1);
+  const torch::Tensor expected = net.pose_tail->forward(net.encoder->forward(pair)).M;
+  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, "fp32");
+  const torch::Tensor got =
+      fast.Forward(bytes[0].data_ptr<uint8_t>(), bytes[1].data_ptr<uint8_t>(), 1, o.crop);
+  EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
+}
+
 fs::path MakePoseFile(const fs::path& dir, const cyclevo::NetworkOptions& o) {
   Net net(o);
   Randomize(net);

@@ -145,16 +145,22 @@ ViewSynthesis ViewSynthesisLoss(const torch::Tensor& source, const torch::Tensor
       warped = view.image * ratio;
       unwarped = src * ratio_id;
     }
-    torch::Tensor error = PhotometricError(warped, tgt, options.ssim_weight);
-    if (options.automask) {
+    const torch::Tensor error = PhotometricError(warped, tgt, options.ssim_weight);
+    torch::Tensor identity;  // the error of no motion at all
+    {
       torch::NoGradGuard no_grad;
-      const torch::Tensor identity = PhotometricError(unwarped, tgt, options.ssim_weight);
+      identity = PhotometricError(unwarped, tgt, options.ssim_weight);
       // Pixels the warp explains no better than no motion at all (static with the camera, the
       // light's own pattern) are left out, as monodepth2's per-pixel minimum does.
-      view.valid = view.valid * (error < identity).to(error.dtype());
+      if (options.automask) view.valid = view.valid * (error < identity).to(error.dtype());
     }
-    const torch::Tensor count = view.valid.sum();
-    total = total + (error * view.valid).sum() / count.clamp_min(1.0);
+    // Every pixel with a depth counts: one the warp explains is charged its error, one it leaves
+    // out (auto-masked, or sent behind or outside the source) the error of no motion. A pose that
+    // sends every pixel out of view then scores what no motion scores, never better (averaged
+    // over the explained pixels alone, it scored 0: a degenerate minimum).
+    const torch::Tensor has_depth = (depth > 0).to(error.dtype());
+    const torch::Tensor charged = view.valid * error + (has_depth - view.valid) * identity;
+    total = total + charged.sum() / has_depth.sum().clamp_min(1.0);
   }
   out.loss = total / options.photometric_scales;
   return out;

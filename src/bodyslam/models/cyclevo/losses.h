@@ -48,8 +48,10 @@ torch::Tensor PhotometricError(const torch::Tensor& a, const torch::Tensor& b, d
 
 // The view-synthesis loss of one direction (LossOptions::photometric_weight): `source` warped into
 // the view of `target` by source_from_target `pose7` with the target's z-depth and intrinsics
-// [B, 4], compared photometrically at options.photometric_scales scales, auto-masked, averaged
-// over the valid pixels. `warped` is the full-size warped source (the translated frame).
+// [B, 4], compared photometrically at options.photometric_scales scales and averaged over the
+// target pixels that have a depth. A pixel the warp leaves out (auto-masked, or projected behind
+// or outside the source) is charged the error of no motion (monodepth2's per-pixel minimum with
+// the identity error). `warped` is the full-size warped source (the translated frame).
 struct ViewSynthesis {
   torch::Tensor loss;
   torch::Tensor warped;

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "bodyslam/geometry/torch_quaternion.h"
+#include "bodyslam/models/cyclevo/dense_flow.h"
 #include "bodyslam/models/cyclevo/fast_layers.h"
 
 namespace bodyslam::cyclevo {
@@ -164,8 +165,10 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
   const bool bias = UseBias(options.norm);
   layers_ = nn::Sequential();
   coordinates_ = options.coordinates;
+  flow_input_ = options.flow_input;
+  const int inputs = 2 * kImageChannels + (flow_input_ ? 2 : 0) + (coordinates_ ? 2 : 0);
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
-  layers_->push_back(Conv(2 * kImageChannels + (coordinates_ ? 2 : 0), widths[0], 7, 1, 0, bias));
+  layers_->push_back(Conv(inputs, widths[0], 7, 1, 0, bias));
   AddNorm(layers_, options.norm, widths[0]);
   layers_->push_back(nn::ReLU());
   for (size_t i = 1; i < widths.size(); ++i) {
@@ -178,8 +181,17 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
   CheckFrames(pair, 2 * kImageChannels, "Encoder");
-  if (!coordinates_) return ForwardLayers(layers_, pair);
-  return ForwardLayers(layers_, torch::cat({pair, PixelCoordinates(pair)}, 1));
+  return ForwardLayers(layers_, EncoderInput(pair, flow_input_, coordinates_));
+}
+
+torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates) {
+  if (!flow && !coordinates) return pair;
+  std::vector<torch::Tensor> parts{pair};
+  if (flow)
+    parts.push_back(DenseFlow(pair.slice(1, 0, kImageChannels), pair.slice(1, kImageChannels)) *
+                    kFlowInputScale);
+  if (coordinates) parts.push_back(PixelCoordinates(pair));
+  return torch::cat(parts, 1);
 }
 
 torch::Tensor PixelCoordinates(const torch::Tensor& like) {

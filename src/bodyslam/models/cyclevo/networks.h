@@ -90,19 +90,26 @@ TORCH_MODULE(ResidualBlock);
 class EncoderImpl : public torch::nn::Module {
  public:
   explicit EncoderImpl(const NetworkOptions& options);
-  // pair [B, 6, H, W]; with model.coordinates the pixel coordinates are appended here.
+  // pair [B, 6, H, W]; EncoderInput appends what model.flow_input and model.coordinates ask for.
   torch::Tensor forward(const torch::Tensor& pair);
   bool coordinates() const { return coordinates_; }
+  bool flow_input() const { return flow_input_; }
 
  private:
   torch::nn::Sequential layers_{nullptr};
   bool coordinates_ = false;
+  bool flow_input_ = false;
 };
 TORCH_MODULE(Encoder);
 
 // [B, 2, H, W] for a tensor `like` [B, C, H, W]: each pixel's x (channel 0) and y (channel 1),
 // from -1 at the first pixel centre to 1 at the last (model.coordinates).
 torch::Tensor PixelCoordinates(const torch::Tensor& like);
+
+// The encoder's first layer input for a pair [B, 6, H, W] (prev in channels 0-2, cur in 3-5):
+// the pair, then with `flow` DenseFlow(prev, cur) * kFlowInputScale (2 channels), then with
+// `coordinates` the PixelCoordinates (2 channels).
+torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates);
 
 // model.pose_pool: moments. z [B, C, h, w] -> [B, 3C]: per channel mean(z), mean(x z), mean(y z),
 // x and y the PixelCoordinates of z's grid.

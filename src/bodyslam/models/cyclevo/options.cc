@@ -32,6 +32,10 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Field("coordinates", coordinates,
           "Append each pixel's x and y in [-1, 1] to the encoder's input (CoordConv; not the "
           "paper's): lets the pose network tell where a motion is seen.");
+  v.Field("flow_input", flow_input,
+          "Append the dense optical flow prev -> cur (pyramidal Lucas-Kanade, units of 2 px) to "
+          "the encoder's input (not the paper's): the network reads sub-pixel motion, a roll "
+          "above all, that it does not learn to measure on smooth tissue.");
   v.Choice("norm", norm, {"instance", "batch", "none"}, "Normalisation layer after convs.");
   v.Choice("init", init, {"normal", "torch"},
            "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");

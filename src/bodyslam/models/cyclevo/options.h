@@ -46,6 +46,12 @@ struct NetworkOptions {
   // a motion is seen, which is what separates a roll from its opposite and a forward step from a
   // withdrawal (their flow fields hold the same local motions in other places).
   bool coordinates = false;
+  // Two more input channels holding the dense optical flow prev -> cur (DenseFlow, a pyramidal
+  // Lucas-Kanade solve, in units of 2 px; not the paper's). The network then reads sub-pixel
+  // motion that it does not learn to measure on smooth tissue by itself, above all a roll
+  // (docs/cyclevo_training.md, "Where roll is lost"). Pose mode only sees a real pair; translate
+  // mode's [f, f] has zero flow.
+  bool flow_input = false;
   // How the pose tail reduces its conv map [B, C, s, s] to the Linear's input (not the paper's
   // unless `mean`):
   // `mean` (the paper): the average over positions, [B, C]. It cannot tell a roll from its

@@ -173,6 +173,7 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
         "FastPoseNet: model.coordinates and model.pose_pool flatten run the modules' "
         "forward");
   moments_ = tail.pool() == cyclevo::PoseTailImpl::Pool::kMoments;
+  flow_input_ = encoder.flow_input();
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {
@@ -316,11 +317,14 @@ torch::Tensor FastPoseNet::Tail(const torch::Tensor& z) const {
 
 torch::Tensor FastPoseNet::Forward(const uint8_t* prev_rgb, const uint8_t* cur_rgb, int count,
                                    int crop) const {
+  if (flow_input_)  // the flow needs the unpadded pair first
+    return ForwardPair(PaddedPairInput(prev_rgb, cur_rgb, count, crop, /*pad=*/0));
   return Tail(Encode(PaddedPairInput(prev_rgb, cur_rgb, count, crop, reflection_pad_)));
 }
 
 torch::Tensor FastPoseNet::ForwardPair(const torch::Tensor& pair) const {
-  torch::Tensor x = pair.to(torch::kFloat32);
+  torch::Tensor x = cyclevo::EncoderInput(pair.to(torch::kFloat32), flow_input_,
+                                          /*coordinates=*/false);
   if (reflection_pad_ > 0)
     x = at::reflection_pad2d(x,
                              {reflection_pad_, reflection_pad_, reflection_pad_, reflection_pad_});

@@ -1,0 +1,106 @@
+#include "bodyslam/models/cyclevo/dense_flow.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace bodyslam::cyclevo {
+namespace F = torch::nn::functional;
+
+namespace {
+
+// The mean over a `side` x `side` box around each pixel (replicated edges).
+torch::Tensor BoxMean(const torch::Tensor& x, int side) {
+  const int64_t r = side / 2;
+  return F::avg_pool2d(F::pad(x, F::PadFuncOptions({r, r, r, r}).mode(torch::kReplicate)),
+                       F::AvgPool2dFuncOptions(side).stride(1));
+}
+
+// Grey (the mean of the channels), divided by its own mean, then each pixel less the mean of its
+// kFlowNormWindow box over that box's standard deviation (+ kFlowNormEpsilon): what is left is
+// the texture, not the shading, which the light riding with the camera changes from frame to
+// frame. [B, 3, H, W] -> [B, 1, H, W].
+torch::Tensor NormalisedGrey(const torch::Tensor& frame) {
+  torch::Tensor grey = frame.mean(1, /*keepdim=*/true) + 1.0;
+  grey = grey / grey.mean({2, 3}, /*keepdim=*/true).clamp_min(1e-6);
+  const torch::Tensor mean = BoxMean(grey, kFlowNormWindow);
+  const torch::Tensor sd =
+      (BoxMean(grey * grey, kFlowNormWindow) - mean * mean).clamp_min(0).sqrt();
+  return (grey - mean) / (sd + kFlowNormEpsilon);
+}
+
+torch::Tensor Box(const torch::Tensor& x) { return BoxMean(x, kFlowWindow); }
+
+// One pyramid level: refines `flow` [B, 2, H, W] of first -> second.
+torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& second,
+                          torch::Tensor flow) {
+  const int64_t height = first.size(2), width = first.size(3);
+  const torch::Tensor padded =
+      F::pad(first, F::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
+  const torch::Tensor ix =
+      (padded.slice(2, 1, -1).slice(3, 2) - padded.slice(2, 1, -1).slice(3, 0, -2)) / 2;
+  const torch::Tensor iy =
+      (padded.slice(2, 2).slice(3, 1, -1) - padded.slice(2, 0, -2).slice(3, 1, -1)) / 2;
+  const torch::Tensor axx = Box(ix * ix) + kFlowDamping;
+  const torch::Tensor axy = Box(ix * iy);
+  const torch::Tensor ayy = Box(iy * iy) + kFlowDamping;
+  const torch::Tensor det = axx * ayy - axy * axy;
+  const auto opts = first.options();
+  const torch::Tensor u = torch::arange(width, opts).view({1, 1, width});
+  const torch::Tensor v = torch::arange(height, opts).view({1, height, 1});
+  // align_corners: pixel centres at integers, -1 and 1 at the first and last pixel.
+  const double sx = width > 1 ? 2.0 / (width - 1) : 0.0, sy = height > 1 ? 2.0 / (height - 1) : 0.0;
+  for (int k = 0; k < kFlowIterations; ++k) {
+    const torch::Tensor gx = (u + flow.select(1, 0)) * sx - 1.0;
+    const torch::Tensor gy = (v + flow.select(1, 1)) * sy - 1.0;
+    const torch::Tensor warped = F::grid_sample(second, torch::stack({gx, gy}, 3),
+                                                F::GridSampleFuncOptions()
+                                                    .mode(torch::kBilinear)
+                                                    .padding_mode(torch::kBorder)
+                                                    .align_corners(true));
+    const torch::Tensor error = warped - first;
+    // Each pixel's own Lucas-Kanade step: the window's errors, each at its own pixel's flow, moved
+    // to this pixel's flow f (to first order: e(y) + g(y)^T (f - f(y)), g the gradient). Summing
+    // the neighbours' errors as they are would couple the pixels, and that iteration diverges.
+    const torch::Tensor fu = flow.slice(1, 0, 1), fv = flow.slice(1, 1, 2);
+    const torch::Tensor bx =
+        Box(ix * error) - Box(ix * ix * fu + ix * iy * fv) + (axx - kFlowDamping) * fu + axy * fv;
+    const torch::Tensor by =
+        Box(iy * error) - Box(ix * iy * fu + iy * iy * fv) + axy * fu + (ayy - kFlowDamping) * fv;
+    const torch::Tensor du = -(ayy * bx - axy * by) / det;
+    const torch::Tensor dv = -(axx * by - axy * bx) / det;
+    flow = flow + torch::cat({du, dv}, 1).clamp(-1.0, 1.0);
+  }
+  return flow;
+}
+
+}  // namespace
+
+torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second) {
+  TORCH_CHECK(first.dim() == 4 && first.sizes() == second.sizes() && first.size(1) == 3,
+              "cyclevo: DenseFlow expects two frames [B, 3, H, W] of one size, got ", first.sizes(),
+              " and ", second.sizes());
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> firsts{NormalisedGrey(first.to(torch::kFloat32))};
+  std::vector<torch::Tensor> seconds{NormalisedGrey(second.to(torch::kFloat32))};
+  while (static_cast<int>(firsts.size()) < kFlowLevels &&
+         std::min(firsts.back().size(2), firsts.back().size(3)) >= 16) {
+    firsts.push_back(F::avg_pool2d(firsts.back(), F::AvgPool2dFuncOptions(2)));
+    seconds.push_back(F::avg_pool2d(seconds.back(), F::AvgPool2dFuncOptions(2)));
+  }
+  torch::Tensor flow;
+  for (size_t level = firsts.size(); level-- > 0;) {
+    const torch::Tensor& f = firsts[level];
+    if (!flow.defined()) {
+      flow = torch::zeros({f.size(0), 2, f.size(2), f.size(3)}, f.options());
+    } else {
+      flow = 2.0 * F::interpolate(flow, F::InterpolateFuncOptions()
+                                            .size(std::vector<int64_t>{f.size(2), f.size(3)})
+                                            .mode(torch::kBilinear)
+                                            .align_corners(false));
+    }
+    flow = RefineLevel(f, seconds[level], flow);
+  }
+  return flow.to(first.scalar_type());
+}
+
+}  // namespace bodyslam::cyclevo

@@ -1,0 +1,125 @@
+// DenseFlow (model.flow_input) against motions known exactly: a smooth analytic texture moved by a
+// sub-pixel shift or rolled about the image centre, with and without a change of gain.
+#include "bodyslam/models/cyclevo/dense_flow.h"
+
+#include <cmath>
+
+#include "bodyslam/models/cyclevo/networks.h"
+#include "support/test_support.h"
+
+namespace bodyslam::cyclevo {
+namespace {
+
+constexpr int64_t kSide = 96;
+constexpr int64_t kBorder = 10;  // pixels near the edge see texture from outside the frame
+
+// A smooth texture (a sum of sinusoids, periods 9-40 px) sampled at (x, y) [H, W], per channel,
+// in [-1, 1]: a frame seen after a motion is the same function at moved coordinates, exactly.
+torch::Tensor Texture(const torch::Tensor& x, const torch::Tensor& y) {
+  const double f[][3] = {{0.16, 0.05, 0.3},  {-0.07, 0.21, 1.1}, {0.11, 0.13, 2.0},
+                         {0.02, -0.09, 0.7}, {0.31, 0.04, 1.7},  {-0.04, 0.35, 2.6}};
+  std::vector<torch::Tensor> channels;
+  for (int c = 0; c < 3; ++c) {
+    torch::Tensor v = torch::zeros_like(x);
+    for (int k = 0; k < 6; ++k) v = v + torch::sin(x * f[k][0] + y * f[k][1] + f[k][2] + c) / 6.0;
+    channels.push_back(v * 0.8);
+  }
+  return torch::stack(channels, 0).unsqueeze(0);  // [1, 3, H, W]
+}
+
+struct Grid {
+  torch::Tensor x, y;  // [H, W] pixel coordinates relative to the image centre
+};
+Grid Centred() {
+  const torch::Tensor r = torch::arange(kSide, torch::kFloat32) - (kSide - 1) / 2.0;
+  auto yx = torch::meshgrid({r, r}, "ij");
+  return {yx[1], yx[0]};
+}
+
+// The interior of a flow [1, 2, H, W].
+torch::Tensor Interior(const torch::Tensor& flow) {
+  return flow.slice(2, kBorder, kSide - kBorder).slice(3, kBorder, kSide - kBorder);
+}
+
+TEST(DenseFlow, MeasuresASubPixelShift) {
+  const Grid g = Centred();
+  const double dx = 0.37, dy = -0.21;  // the second frame shows the texture moved by (dx, dy)
+  const torch::Tensor first = Texture(g.x, g.y);
+  const torch::Tensor second = Texture(g.x - dx, g.y - dy);
+  const torch::Tensor flow = Interior(DenseFlow(first, second));
+  EXPECT_NEAR(flow[0][0].median().item<double>(), dx, 0.02);
+  EXPECT_NEAR(flow[0][1].median().item<double>(), dy, 0.02);
+  EXPECT_LT((flow[0][0] - dx).abs().max().item<double>(), 0.1);
+  EXPECT_LT((flow[0][1] - dy).abs().max().item<double>(), 0.1);
+}
+
+TEST(DenseFlow, MeasuresAShiftOfSeveralPixelsThroughThePyramid) {
+  const Grid g = Centred();
+  const double dx = -3.6, dy = 2.4;  // more than the finest level's +-1 px per step x 5 steps
+  const torch::Tensor flow = Interior(DenseFlow(Texture(g.x, g.y), Texture(g.x - dx, g.y - dy)));
+  EXPECT_NEAR(flow[0][0].median().item<double>(), dx, 0.05);
+  EXPECT_NEAR(flow[0][1].median().item<double>(), dy, 0.05);
+}
+
+TEST(DenseFlow, AGainChangeIsNotMotion) {
+  const Grid g = Centred();
+  const torch::Tensor first = Texture(g.x, g.y);
+  const torch::Tensor brighter = (Texture(g.x - 0.3, g.y) + 1) * 1.3 - 1;  // 30 % more light
+  const torch::Tensor flow = Interior(DenseFlow(first, brighter));
+  EXPECT_NEAR(flow[0][0].median().item<double>(), 0.3, 0.03);
+  EXPECT_NEAR(flow[0][1].median().item<double>(), 0.0, 0.03);
+}
+
+// A roll of the camera turns the image about its centre: the flow is R p - p. Its curl is what the
+// pose network must read to tell a roll from its opposite.
+TEST(DenseFlow, MeasuresARollAboutTheCentre) {
+  const Grid g = Centred();
+  const double theta = 1.0 * M_PI / 180;  // moves the crop's corners by 0.95 px
+  const double c = std::cos(theta), s = std::sin(theta);
+  // The second frame at p shows the texture at R^-1 p: the texture turned by +theta.
+  const torch::Tensor second = Texture(c * g.x + s * g.y, -s * g.x + c * g.y);
+  const torch::Tensor flow = Interior(DenseFlow(Texture(g.x, g.y), second));
+  const torch::Tensor x = Interior(g.x.view({1, 1, kSide, kSide}))[0][0];
+  const torch::Tensor y = Interior(g.y.view({1, 1, kSide, kSide}))[0][0];
+  const torch::Tensor ex = (c * x - s * y) - x, ey = (s * x + c * y) - y;
+  const double rms =
+      ((flow[0][0] - ex).square() + (flow[0][1] - ey).square()).mean().sqrt().item<double>();
+  EXPECT_LT(rms, 0.08);
+  // The least-squares rotation of the measured flow: sum(x v_y - y v_x) / sum(x^2 + y^2).
+  const double fitted =
+      ((x * flow[0][1] - y * flow[0][0]).sum() / (x * x + y * y).sum()).item<double>();
+  EXPECT_NEAR(fitted, theta, 0.03 * theta);
+}
+
+TEST(DenseFlow, IdenticalFramesHaveNoFlowAndBadShapesAreRefused) {
+  const Grid g = Centred();
+  const torch::Tensor f = Texture(g.x, g.y);
+  EXPECT_LT(DenseFlow(f, f).abs().max().item<double>(), 1e-4);  // grid_sample rounding
+  EXPECT_THROW(DenseFlow(f, f.slice(2, 0, 64)), c10::Error);
+}
+
+TEST(DenseFlow, TheEncoderSeesTheFlowAsTwoMoreChannels) {
+  const Grid g = Centred();
+  const torch::Tensor first = Texture(g.x, g.y), second = Texture(g.x - 0.5, g.y);
+  const torch::Tensor pair = torch::cat({first, second}, 1);
+  const torch::Tensor input = EncoderInput(pair, /*flow=*/true, /*coordinates=*/false);
+  ASSERT_EQ(input.size(1), 8);
+  EXPECT_TRUE(torch::equal(input.slice(1, 0, 6), pair));
+  EXPECT_TRUE(torch::allclose(input.slice(1, 6), DenseFlow(first, second) * kFlowInputScale));
+  NetworkOptions o;
+  o.crop = kSide;
+  o.encoder_widths = {8, 16};
+  o.flow_input = true;
+  Encoder encoder(o);
+  EXPECT_EQ(encoder->forward(pair).size(1), 16);
+  // Translate mode's [f, f] gives the encoder no flow (up to grid_sample's rounding).
+  EXPECT_LT(EncoderInput(torch::cat({first, first}, 1), true, false)
+                .slice(1, 6)
+                .abs()
+                .max()
+                .item<double>(),
+            1e-4);
+}
+
+}  // namespace
+}  // namespace bodyslam::cyclevo
