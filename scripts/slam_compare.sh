@@ -26,7 +26,7 @@
 #                  and the light changing: sim.gain_drift=0.3, sim.gain_jumps=3, sim.gain_jump=0.3
 #   colon_eval_a..c  ../shared/data/colon_eval (an independent renderer; EVALUATION ONLY)
 # Environment: SEEDS ("51 52 53"), FRAMES (300), BODYSLAM (build/bodyslam), COLON
-# (../shared/data/colon_eval; skipped when absent), MODES ("default fixed netrot cyclevo feature
+# (../shared/data/colon_eval; skipped when absent), CONFIG (configs/infer.yaml), MODES ("default fixed netrot cyclevo feature
 # open3d").
 # Runs whose trajectory.txt exists are not run again (delete OUT/<run> to redo one).
 set -euo pipefail
@@ -37,7 +37,7 @@ seeds="${SEEDS:-51 52 53}"
 frames="${FRAMES:-300}"
 colon="${COLON:-$root/../shared/data/colon_eval}"
 modes="${MODES:-default orb fixed netrot cyclevo feature open3d}"
-config="$root/configs/infer.yaml"
+config="${CONFIG:-$root/configs/infer.yaml}"  # CONFIG: another infer config (e.g. a candidate network)
 py=/usr/bin/python3  # Debian's, with python3-open3d
 [ -x "$bin" ] || { echo "no bodyslam binary at $bin (build first, or set BODYSLAM)" >&2; exit 1; }
 mkdir -p "$out"
