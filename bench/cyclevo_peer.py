@@ -143,7 +143,8 @@ def dense_flow(first, second):
             P = F.pad(I1, (1, 1, 1, 1), mode="replicate")
             ix = (P[:, :, 1:-1, 2:] - P[:, :, 1:-1, :-2]) / 2
             iy = (P[:, :, 2:, 1:-1] - P[:, :, :-2, 1:-1]) / 2
-            axx, axy, ayy = box(ix * ix) + FLOW_DAMPING, box(ix * iy), box(iy * iy) + FLOW_DAMPING
+            ixx, ixy, iyy = ix * ix, ix * iy, iy * iy  # once per level (dense_flow.cc)
+            axx, axy, ayy = box(ixx) + FLOW_DAMPING, box(ixy), box(iyy) + FLOW_DAMPING
             det = axx * ayy - axy * axy
             u = torch.arange(W, dtype=I1.dtype, device=I1.device).view(1, 1, W)
             v = torch.arange(H, dtype=I1.dtype, device=I1.device).view(1, H, 1)
@@ -152,8 +153,8 @@ def dense_flow(first, second):
                 grid = torch.stack([(u + flow[:, 0]) * sx - 1, (v + flow[:, 1]) * sy - 1], 3)
                 error = F.grid_sample(I2, grid, mode="bilinear", padding_mode="border", align_corners=True) - I1
                 fu, fv = flow[:, 0:1], flow[:, 1:2]  # each pixel's own window (dense_flow.cc)
-                bx = box(ix * error) - box(ix * ix * fu + ix * iy * fv) + (axx - FLOW_DAMPING) * fu + axy * fv
-                by = box(iy * error) - box(ix * iy * fu + iy * iy * fv) + axy * fu + (ayy - FLOW_DAMPING) * fv
+                bx = box(ix * error) - box(ixx * fu + ixy * fv) + (axx - FLOW_DAMPING) * fu + axy * fv
+                by = box(iy * error) - box(ixy * fu + iyy * fv) + axy * fu + (ayy - FLOW_DAMPING) * fv
                 du = -(ayy * bx - axy * by) / det
                 dv = -(axx * by - axy * bx) / det
                 flow = flow + torch.cat([du, dv], 1).clamp(-1, 1)

@@ -183,10 +183,7 @@ class Net(nn.Module):
         if self.o.head == "flatten":
             f = z.flatten(1) / z.shape[2]
         elif self.o.head == "moments":
-            B, C, H, W = z.shape
-            xs = torch.linspace(-1, 1, W).view(1, 1, 1, W)
-            ys = torch.linspace(-1, 1, H).view(1, 1, H, 1)
-            f = torch.cat([z.mean((2, 3)), (z * xs).mean((2, 3)), (z * ys).mean((2, 3))], 1)
+            f = peer.moments_pool(z)
         else:
             f = z.mean((2, 3))
         raw = self.out(torch.relu(self.hidden(f)))

@@ -40,9 +40,11 @@ torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& secon
       (padded.slice(2, 1, -1).slice(3, 2) - padded.slice(2, 1, -1).slice(3, 0, -2)) / 2;
   const torch::Tensor iy =
       (padded.slice(2, 2).slice(3, 1, -1) - padded.slice(2, 0, -2).slice(3, 1, -1)) / 2;
-  const torch::Tensor axx = Box(ix * ix) + kFlowDamping;
-  const torch::Tensor axy = Box(ix * iy);
-  const torch::Tensor ayy = Box(iy * iy) + kFlowDamping;
+  // The gradient's products, once per level: the 2x2 system and every step's linearisation.
+  const torch::Tensor ixx = ix * ix, ixy = ix * iy, iyy = iy * iy;
+  const torch::Tensor axx = Box(ixx) + kFlowDamping;
+  const torch::Tensor axy = Box(ixy);
+  const torch::Tensor ayy = Box(iyy) + kFlowDamping;
   const torch::Tensor det = axx * ayy - axy * axy;
   const auto opts = first.options();
   const torch::Tensor u = torch::arange(width, opts).view({1, 1, width});
@@ -63,9 +65,9 @@ torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& secon
     // the neighbours' errors as they are would couple the pixels, and that iteration diverges.
     const torch::Tensor fu = flow.slice(1, 0, 1), fv = flow.slice(1, 1, 2);
     const torch::Tensor bx =
-        Box(ix * error) - Box(ix * ix * fu + ix * iy * fv) + (axx - kFlowDamping) * fu + axy * fv;
+        Box(ix * error) - Box(ixx * fu + ixy * fv) + (axx - kFlowDamping) * fu + axy * fv;
     const torch::Tensor by =
-        Box(iy * error) - Box(ix * iy * fu + iy * iy * fv) + axy * fu + (ayy - kFlowDamping) * fv;
+        Box(iy * error) - Box(ixy * fu + iyy * fv) + axy * fu + (ayy - kFlowDamping) * fv;
     const torch::Tensor du = -(ayy * bx - axy * by) / det;
     const torch::Tensor dv = -(axx * by - axy * bx) / det;
     flow = flow + torch::cat({du, dv}, 1).clamp(-1.0, 1.0);

@@ -8,8 +8,8 @@
 // more input channels, the curl (roll) and divergence (forward motion) of the motion field are
 // linear in the pose tail's moments pool.
 //
-//   torch::Tensor flow = DenseFlow(prev, cur);  // [B, 2, H, W]: pixel x of prev is at x + flow in
-//   cur
+//   torch::Tensor flow = DenseFlow(prev, cur);  // [B, 2, H, W]
+//   // pixel x of prev is at x + flow[x] in cur (pixels; channel 0 along x, 1 along y)
 //
 // Frames are [B, 3, H, W] in [-1, 1]. No gradient flows through the flow (it is computed under
 // NoGradGuard): it is a measurement of the inputs, like a feature tracker's.
