@@ -6,7 +6,7 @@
 # 160x128 with fx 90: the field of view of the default 320x256 / fx 180 camera, at a quarter of
 # the rendering cost; data.resize_shorter brings both to the same crop.
 #   scripts/make_vs_data.sh [FRAMES]        (default 300 per training sequence)
-# Seeds: training 101-112, selection (data.val) 121-122. Evaluation uses other seeds (131-133,
+# Seeds: training 101-112, selection (data.val) 121-123. Evaluation uses other seeds (131-135,
 # scripts/pose_eval.sh) and ../shared/data/colon_eval, never these.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -54,4 +54,7 @@ render train_11 112 "$frames" --set sim.camera_offset=0.35 --set sim.wobble_deg=
 render val_0 121 $((frames / 2)) --set sim.wobble_deg=12 --set sim.wobble_period=30 --set sim.gain_jumps=2
 render val_1 122 $((frames / 2)) --set sim.light_falloff=1.7 --set sim.specular_strength=1.8 \
   --set sim.wobble_deg=16 --set sim.wobble_period=25 --set sim.wobble_roll=1.5 --set sim.gain_drift=0.2
+# A withdrawal for selection too (2026-12-25): the pose network sees the camera move back.
+render val_2 123 $((frames / 2)) --set sim.path=back_and_forth --set sim.speed=0.0025 \
+  --set sim.wobble_deg=12 --set sim.wobble_period=25 --set sim.gain_jumps=1
 echo "synthetic data in $out"

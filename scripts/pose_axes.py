@@ -4,6 +4,10 @@
 in the camera frame (x right: pitch, y down: yaw, z forward: roll), in degrees; per axis the rms of
 the truth, the rms of the error, their ratio, the correlation and the gain (least-squares slope of
 the estimate against the truth). A gain near 0 means the network does not predict that axis.
+Then the direction of travel: of the pairs where the camera advances (its step along its own view
+axis, z, is forward) and of those where it withdraws, the share whose estimated step points the
+same way along z, and the rotation error rms on each (a network that only ever predicts a forward
+step scores 0 % on withdrawing pairs).
   /usr/bin/python3 scripts/pose_axes.py GT.txt EST.txt [GT2.txt EST2.txt ...]   (TUM files)
 """
 import os
@@ -29,10 +33,13 @@ def main(args):
     for gt_path, est_path in zip(args[0::2], args[1::2]):
         gt, est = read_tum(gt_path), read_tum(est_path)
         n = min(len(gt), len(est))
-        truth, estimate, error = [], [], []
+        truth, estimate, error, step_z = [], [], [], []
         for k in range(n - 1):
             rg = rotation(gt[k, 4:8]).T @ rotation(gt[k + 1, 4:8])
             re = rotation(est[k, 4:8]).T @ rotation(est[k + 1, 4:8])
+            # The step along z in the earlier camera's frame: truth and estimate.
+            step_z.append([(rotation(traj[k, 4:8]).T @ (traj[k + 1, 1:4] - traj[k, 1:4]))[2]
+                           for traj in (gt, est)])
             truth.append(rotation_vector(rg))
             estimate.append(rotation_vector(re))
             error.append(rotation_vector(rg.T @ re))
@@ -44,6 +51,12 @@ def main(args):
         print("  truth rms", np.round(rms(truth), 3), " error rms", np.round(rms(error), 3),
               " ratio", np.round(rms(error) / rms(truth), 2))
         print("  correlation", np.round(corr, 2), " gain", np.round(gain, 2))
+        step_z = np.array(step_z)
+        for name, pairs in (("advancing", step_z[:, 0] > 0), ("withdrawing", step_z[:, 0] < 0)):
+            if pairs.any():
+                same_way = np.mean(np.sign(step_z[pairs, 1]) == np.sign(step_z[pairs, 0]))
+                print(f"  {name}: {pairs.sum()} pairs, estimate the same way along z "
+                      f"{100 * same_way:.0f} %, rotation error rms {rms(error[pairs]).round(2)}")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,8 @@
 #   test_fast   seed 133, 4 mm per frame, curvature 18
 #   test_look   seed 134, another look and a twisting scope: light falloff 2.2, strong
 #               highlights, gamma 2.4, vignetting 0.6, few vessels, roll 1.5 x the wobble
+#   test_back   seed 135, back and forth (the scope withdraws half the time), 3 mm per frame,
+#               wobble 12 deg / 25 frames, a light-gain jump
 #   colon_eval_a/b/c  ../shared/data/colon_eval (an independent renderer; evaluation only)
 #   jhu_sinus   ../shared/data/jhu_sinus (35 real frames, SfM poses)
 # Writes OUT/table.md (+ table.json) and OUT/<sequence>/ (the infer runs). The test sequences are
@@ -33,13 +35,15 @@ render test_fast 133 --set sim.speed=0.004 --set sim.curvature=18
 render test_look 134 --set sim.light_falloff=2.2 --set sim.specular_strength=1.6 --set sim.gamma=2.4 \
   --set sim.vignetting=0.6 --set sim.vessel_density=0.3 --set sim.wobble_deg=14 \
   --set sim.wobble_period=25 --set sim.wobble_roll=1.5
+render test_back 135 --set sim.path=back_and_forth --set sim.speed=0.003 --set sim.wobble_deg=12 \
+  --set sim.wobble_period=25 --set sim.gain_jumps=1
 specs=()
 run() {  # name sequence
   "$bin" infer --config "$root/configs/infer.yaml" --sequence "$2" --out "$out/$1" --no-map \
     --set depth.backend=none --set pose.checkpoint="$ckpt" --set runtime.log_level=warning >/dev/null
   specs+=("$1=$2/groundtruth.txt:$out/$1/trajectory.txt")
 }
-for s in test_gain test_rot test_fast test_look; do run "$s" "$data/$s"; done
+for s in test_gain test_rot test_fast test_look test_back; do run "$s" "$data/$s"; done
 shared="$root/../shared/data/colon_eval"
 if [ -d "$shared" ]; then
   for s in colon_eval_a colon_eval_b colon_eval_c; do run "$s" "$shared/$s"; done

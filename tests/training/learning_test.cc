@@ -16,9 +16,11 @@ namespace fs = std::filesystem;
 
 // The data of scripts/make_data.sh at a quarter of its area (80x64, fx 45: the field of view of
 // its 160x128 frames). `rotating`: strong rotation (sim.wobble_deg 20, period 20: 2-6 degrees per
-// frame) and a light-gain drift, the sequences of configs/cyclevo_vs_tiny.yaml.
-fs::path Render(const fs::path& dir, int64_t seed, int frames, bool rotating = false) {
+// frame) and a light-gain drift, the sequences of configs/cyclevo_vs_tiny.yaml. `path`: sim.path.
+fs::path Render(const fs::path& dir, int64_t seed, int frames, bool rotating = false,
+                const std::string& path = "forward") {
   sim::SynthOptions o;
+  o.path = path;
   o.frames = frames;
   o.width = 80;
   o.height = 64;
@@ -155,6 +157,34 @@ TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
   for (const auto& line : lines) std::printf("%s\n", line.c_str());
   EXPECT_LT(net.rre_deg, 0.6 * no_rotation.rre_deg);
   EXPECT_LT(net.ate, 0.5 * first_step.ate);
+}
+
+// Fails if the pose network cannot tell advancing from withdrawing. Trained on a sequence where
+// the camera only advances, with data.reverse (every pair also reversed), and scored on an
+// unseen sequence that advances and then withdraws along the same path. The repeated first step
+// (and a network that predicts a forward step whatever it sees) carries on forward: its ATE is
+// several times the network's. Measured (2026-12-25): MEASURED_REVERSE; the same run without
+// data.reverse: MEASURED_FORWARD_ONLY.
+TEST(Learning, ReversedPairsTeachTheDirectionOfTravel) {
+  torch::manual_seed(0);
+  const fs::path dir = bodyslam::testing::TempDir();
+  const fs::path train = Render(dir / "train", 303, 160, /*rotating=*/true);
+  const fs::path val = Render(dir / "val", 304, 80, /*rotating=*/true, "back_and_forth");
+  CycleVoTrainConfig config = TinyViewSynthesisConfig(train, val);
+  config.data.reverse = true;
+  TrainRequest request;
+  request.run_dir = dir / "run";
+  const TrainSummary summary = TrainCycleVo(config, request);
+  ASSERT_EQ(summary.final_step, config.train.steps);
+
+  std::vector<std::string> lines;
+  const ValidationScore net =
+      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
+  const ValidationSet set({val},
+                          models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
+  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
+  for (const auto& line : lines) std::printf("%s\n", line.c_str());
+  EXPECT_LT(net.ate, 0.3 * first_step.ate);
 }
 
 }  // namespace
