@@ -6,12 +6,15 @@
 # configs/cyclevo_vs.yaml for what each setting does.
 data:
   train: [../data/synth_vs/train_0, ../data/synth_vs/train_1, ../data/synth_vs/train_2,
-          ../data/synth_vs/train_3, ../data/synth_vs/train_4, ../data/synth_vs/train_5]
-  val: [../data/synth_vs/val_0]
+          ../data/synth_vs/train_3, ../data/synth_vs/train_4, ../data/synth_vs/train_5,
+          ../data/synth_vs/train_6, ../data/synth_vs/train_7, ../data/synth_vs/train_8,
+          ../data/synth_vs/train_9, ../data/synth_vs/train_10, ../data/synth_vs/train_11]
+  val: [../data/synth_vs/val_0, ../data/synth_vs/val_1, ../data/synth_vs/val_2]
   crop: 128
   # 160x128 (fx 90) and 320x256 (fx 180) frames give the same crop, fx 90.
   resize_shorter: 128
   step: 1
+  reverse: true        # every pair also reversed: the scope withdrawing
   augment: true        # flip (frames, depth and principal point together) + brightness jitter
   depth: sequence      # each sequence's depth/ maps
   workers: 4
@@ -19,6 +22,8 @@ model:
   encoder_widths: [64, 128, 256]
   pose_conv_width: 512
   pose_hidden: 128
+  pose_pool: moments
+  flow_input: true
   translate: depth
   translation_unit_m: 0.01   # the network predicts centimetres
 loss:

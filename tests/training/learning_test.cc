@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 #include <unistd.h>
 
+#include "bodyslam/io/trajectory.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/sim/synth.h"
 #include "bodyslam/training/trainer.h"
@@ -16,11 +17,9 @@ namespace fs = std::filesystem;
 
 // The data of scripts/make_data.sh at a quarter of its area (80x64, fx 45: the field of view of
 // its 160x128 frames). `rotating`: strong rotation (sim.wobble_deg 20, period 20: 2-6 degrees per
-// frame) and a light-gain drift, the sequences of configs/cyclevo_vs_tiny.yaml. `path`: sim.path.
-fs::path Render(const fs::path& dir, int64_t seed, int frames, bool rotating = false,
-                const std::string& path = "forward") {
+// frame) and a light-gain drift, the sequences of configs/cyclevo_vs_tiny.yaml.
+fs::path Render(const fs::path& dir, int64_t seed, int frames, bool rotating = false) {
   sim::SynthOptions o;
-  o.path = path;
   o.frames = frames;
   o.width = 80;
   o.height = 64;
@@ -159,32 +158,61 @@ TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
   EXPECT_LT(net.ate, 0.5 * first_step.ate);
 }
 
-// Fails if the pose network cannot tell advancing from withdrawing. Trained on a sequence where
-// the camera only advances, with data.reverse (every pair also reversed), and scored on an
-// unseen sequence that advances and then withdraws along the same path. The repeated first step
-// (and a network that predicts a forward step whatever it sees) carries on forward: its ATE is
-// several times the network's. Measured (2026-12-25): MEASURED_REVERSE; the same run without
-// data.reverse: MEASURED_FORWARD_ONLY.
-TEST(Learning, ReversedPairsTeachTheDirectionOfTravel) {
-  torch::manual_seed(0);
-  const fs::path dir = bodyslam::testing::TempDir();
-  const fs::path train = Render(dir / "train", 303, 160, /*rotating=*/true);
-  const fs::path val = Render(dir / "val", 304, 80, /*rotating=*/true, "back_and_forth");
-  CycleVoTrainConfig config = TinyViewSynthesisConfig(train, val);
-  config.data.reverse = true;
-  TrainRequest request;
-  request.run_dir = dir / "run";
-  const TrainSummary summary = TrainCycleVo(config, request);
-  ASSERT_EQ(summary.final_step, config.train.steps);
+// Of an unseen sequence's pairs where the camera advances (its step along its own view axis is
+// forward) and of those where it withdraws, how many the network's step points the same way.
+struct DirectionScore {
+  int advancing = 0, advancing_right = 0, withdrawing = 0, withdrawing_right = 0;
+};
 
-  std::vector<std::string> lines;
-  const ValidationScore net =
-      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
-  const ValidationSet set({val},
-                          models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
-  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
-  for (const auto& line : lines) std::printf("%s\n", line.c_str());
-  EXPECT_LT(net.ate, 0.3 * first_step.ate);
+DirectionScore ScoreDirection(const fs::path& pose_file, const fs::path& sequence) {
+  models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, "cpu");
+  const ValidationSet set({sequence}, estimator.input());
+  std::vector<geometry::Pose3> prev_from_cur;
+  set.Evaluate([&](const uint8_t* prev, const uint8_t* cur, int n) {
+    std::vector<geometry::Pose3> poses = estimator.EstimateCropped(prev, cur, n);
+    prev_from_cur.insert(prev_from_cur.end(), poses.begin(), poses.end());
+    return poses;
+  });
+  const io::Trajectory gt = io::ReadTumTrajectory(sequence / "groundtruth.txt");
+  DirectionScore score;
+  for (size_t k = 0; k < prev_from_cur.size(); ++k) {
+    const double truth =
+        geometry::RelativePose(gt[k].world_from_cam, gt[k + 1].world_from_cam).translation().z();
+    const bool right = (prev_from_cur[k].translation().z() > 0) == (truth > 0);
+    (truth > 0 ? score.advancing : score.withdrawing) += 1;
+    (truth > 0 ? score.advancing_right : score.withdrawing_right) += right ? 1 : 0;
+  }
+  return score;
+}
+
+// Fails if the shipped network cannot tell the scope withdrawing from advancing: on an unseen
+// sequence that advances and then withdraws along the same path (data/synth_vs's camera, 160x128
+// with fx 90), its step must point the right way along the view axis on nearly every pair of both
+// halves. Every network shipped before 2026-12-25 predicted an advance on every withdrawing pair
+// (0 of 60 here): it was trained without data.reverse, on sequences that mostly advance.
+TEST(Learning, TheShippedNetworkTellsWithdrawingFromAdvancing) {
+  const fs::path checkpoint = bodyslam::testing::SourceDir() / "checkpoints" / "cyclevo_synth.pt";
+  ASSERT_TRUE(fs::exists(checkpoint)) << "the shipped pose network " << checkpoint;
+  sim::SynthOptions o;
+  o.frames = 120;
+  o.width = 160;
+  o.height = 128;
+  o.fx = o.fy = 90;
+  o.seed = 305;
+  o.path = "back_and_forth";
+  o.speed = 0.003;
+  o.wobble_deg = 12;
+  o.wobble_period = 25;
+  const fs::path dir = bodyslam::testing::TempDir();
+  sim::RenderSynthetic(o, dir / "back");
+
+  const DirectionScore score = ScoreDirection(checkpoint, dir / "back");
+  std::printf("advancing: %d of %d pairs the right way; withdrawing: %d of %d\n",
+              score.advancing_right, score.advancing, score.withdrawing_right, score.withdrawing);
+  ASSERT_GT(score.advancing, 40);
+  ASSERT_GT(score.withdrawing, 40);
+  EXPECT_GE(score.advancing_right, 0.9 * score.advancing);
+  EXPECT_GE(score.withdrawing_right, 0.9 * score.withdrawing);
 }
 
 }  // namespace
