@@ -3,6 +3,9 @@
 trivial baselines of colon_eval's EXPECTED.md, computed here the same way for every sequence:
   const_velocity  the first ground-truth step repeated (Sim3 ATE via `bodyslam eval traj`)
   no_rotation     RRE of predicting the identity rotation for every consecutive pair
+and the direction of travel: of the pairs where the camera withdraws (its true step along its own
+view axis is backwards), the share where the estimate steps backwards too ("none" when the camera
+never withdraws; scripts/pose_axes.py splits the rotation error the same way).
 Usage: pose_eval.py BODYSLAM OUT_MD NAME=GT.txt:EST.txt [NAME=GT:EST ...]
 Writes a markdown table to OUT_MD and prints it. Numbers come from `bodyslam eval traj --json`.
 """
@@ -96,19 +99,30 @@ def main():
             cv_path = os.path.join(d, "const_velocity.txt")
             write_tum(cv_path, gt[:, 0], Tc)
             cv = eval_traj(bodyslam, gt_path, cv_path, "sim3")
+        # The direction of travel: of the pairs where the camera withdraws (its step along its own
+        # view axis is backwards), the share the estimate also steps backwards on.
+        Te = poses(read_tum(est_path))
+        step_z = np.array([[(np.linalg.inv(T[k]) @ T[k + 1])[2, 3] for T in (Tg, Te)]
+                           for k in range(min(len(Tg), len(Te)) - 1)])
+        back = step_z[:, 0] < 0
+        withdrawing = (int(back.sum()), float(np.mean(step_z[back, 1] < 0)) if back.any() else None)
         est = eval_traj(bodyslam, gt_path, est_path, "sim3")
         est_se3 = eval_traj(bodyslam, gt_path, est_path, "se3")
         rows.append(dict(name=name, path=path, ate=est["ate"]["rmse"], ate_se3=est_se3["ate"]["rmse"],
                          rre=est["rre_deg"]["rmse"] if "rre_deg" in est else est["rre"]["rmse"],
-                         cv_ate=cv["ate"]["rmse"], no_rot=no_rot))
+                         cv_ate=cv["ate"]["rmse"], no_rot=no_rot, withdrawing_pairs=withdrawing[0],
+                         withdrawing_right=withdrawing[1]))
     lines = ["| sequence | path (m) | ATE Sim3 (% path) | ATE SE3 (% path) | const. velocity ATE (% path) | "
-             "ATE vs const. velocity | RRE (deg) | no-rotation RRE (deg) | RRE / no-rotation |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "ATE vs const. velocity | RRE (deg) | no-rotation RRE (deg) | RRE / no-rotation | "
+             "withdrawing pairs: stepped back |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append("| %s | %.3f | %.2f | %.2f | %.2f | %.2fx better | %.3f | %.3f | %.2f |" % (
+        back = ("%d %% of %d" % (round(100 * r["withdrawing_right"]), r["withdrawing_pairs"])
+                if r["withdrawing_pairs"] else "none")
+        lines.append("| %s | %.3f | %.2f | %.2f | %.2f | %.2fx better | %.3f | %.3f | %.2f | %s |" % (
             r["name"], r["path"], 100 * r["ate"] / r["path"], 100 * r["ate_se3"] / r["path"],
             100 * r["cv_ate"] / r["path"], r["cv_ate"] / max(r["ate"], 1e-12), r["rre"], r["no_rot"],
-            r["rre"] / r["no_rot"]))
+            r["rre"] / r["no_rot"], back))
     text = "\n".join(lines) + "\n"
     open(out_md, "w").write(text)
     json.dump(rows, open(os.path.splitext(out_md)[0] + ".json", "w"), indent=1)
