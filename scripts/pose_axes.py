@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pose_eval import quat_to_R as rotation, read_tum  # noqa: E402  (TUM rows, x y z w)
+from pose_eval import quat_to_R as rotation, read_tum, steps_along_view_axis  # noqa: E402
 
 
 def rotation_vector(M):
@@ -33,13 +33,10 @@ def main(args):
     for gt_path, est_path in zip(args[0::2], args[1::2]):
         gt, est = read_tum(gt_path), read_tum(est_path)
         n = min(len(gt), len(est))
-        truth, estimate, error, step_z = [], [], [], []
+        truth, estimate, error = [], [], []
         for k in range(n - 1):
             rg = rotation(gt[k, 4:8]).T @ rotation(gt[k + 1, 4:8])
             re = rotation(est[k, 4:8]).T @ rotation(est[k + 1, 4:8])
-            # The step along z in the earlier camera's frame: truth and estimate.
-            step_z.append([(rotation(traj[k, 4:8]).T @ (traj[k + 1, 1:4] - traj[k, 1:4]))[2]
-                           for traj in (gt, est)])
             truth.append(rotation_vector(rg))
             estimate.append(rotation_vector(re))
             error.append(rotation_vector(rg.T @ re))
@@ -51,7 +48,7 @@ def main(args):
         print("  truth rms", np.round(rms(truth), 3), " error rms", np.round(rms(error), 3),
               " ratio", np.round(rms(error) / rms(truth), 2))
         print("  correlation", np.round(corr, 2), " gain", np.round(gain, 2))
-        step_z = np.array(step_z)
+        step_z = steps_along_view_axis(gt[:n], est[:n])
         for name, pairs in (("advancing", step_z[:, 0] > 0), ("withdrawing", step_z[:, 0] < 0)):
             if pairs.any():
                 same_way = np.mean(np.sign(step_z[pairs, 1]) == np.sign(step_z[pairs, 0]))

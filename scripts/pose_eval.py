@@ -54,6 +54,14 @@ def poses(tum):
     return out
 
 
+def steps_along_view_axis(gt, est):
+    """Per consecutive pair, the true and the estimated step along the earlier camera's view axis
+    (z of prev_from_cur): [pairs, 2]. Negative: the camera withdraws."""
+    Tg, Te = poses(gt), poses(est)
+    return np.array([[(np.linalg.inv(T[k]) @ T[k + 1])[2, 3] for T in (Tg, Te)]
+                     for k in range(min(len(Tg), len(Te)) - 1)])
+
+
 def write_tum(path, stamps, Ts):
     with open(path, "w") as f:
         for t, T in zip(stamps, Ts):
@@ -101,9 +109,7 @@ def main():
             cv = eval_traj(bodyslam, gt_path, cv_path, "sim3")
         # The direction of travel: of the pairs where the camera withdraws (its step along its own
         # view axis is backwards), the share the estimate also steps backwards on.
-        Te = poses(read_tum(est_path))
-        step_z = np.array([[(np.linalg.inv(T[k]) @ T[k + 1])[2, 3] for T in (Tg, Te)]
-                           for k in range(min(len(Tg), len(Te)) - 1)])
+        step_z = steps_along_view_axis(gt, read_tum(est_path))
         back = step_z[:, 0] < 0
         withdrawing = (int(back.sum()), float(np.mean(step_z[back, 1] < 0)) if back.any() else None)
         est = eval_traj(bodyslam, gt_path, est_path, "sim3")
