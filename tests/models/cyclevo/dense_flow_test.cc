@@ -98,6 +98,39 @@ TEST(DenseFlow, IdenticalFramesHaveNoFlowAndBadShapesAreRefused) {
   EXPECT_THROW(DenseFlow(f, f.slice(2, 0, 64)), c10::Error);
 }
 
+// The CPU kernel (dense_flow_kernel.h) and the tensor form (DenseFlowOps, any device) are one
+// algorithm: the same flow to float rounding, on a batch of two pairs with different motions, one
+// of them at an odd size that is not square (odd pyramid levels drop a row or a column).
+TEST(DenseFlow, TheKernelAndTheTensorFormAgree) {
+  const Grid g = Centred();
+  const double theta = 2.0 * M_PI / 180, c = std::cos(theta), s = std::sin(theta);
+  const torch::Tensor first =
+      torch::cat({Texture(g.x, g.y), Texture(g.x * 1.1 + 3, g.y * 0.9 - 2)}, 0);
+  const torch::Tensor second =
+      torch::cat({(Texture(c * g.x + s * g.y - 1.7, -s * g.x + c * g.y + 0.6) + 1) * 0.8 - 1,
+                  Texture((g.x - 0.4) * 1.1 * 1.02 + 3, (g.y + 2.3) * 0.9 * 1.02 - 2)},
+                 0);
+  const torch::Tensor kernel = DenseFlow(first, second), ops = DenseFlowOps(first, second);
+  ASSERT_EQ(kernel.sizes(), ops.sizes());
+  // The tensor form's own rounding is about 1e-5 px (grid_sample's coordinates go through [-1, 1]
+  // and back); a difference in the algorithm (a window, an edge, a level) is 0.01 px and more.
+  const torch::Tensor difference = (kernel - ops).abs();
+  EXPECT_LT(difference.median().item<double>(), 1e-4);
+  EXPECT_LT(difference.max().item<double>(), 5e-3);
+  EXPECT_GT(ops.abs().mean().item<double>(), 0.5);  // a motion of pixels, not a trivial flow
+
+  const torch::Tensor odd_first = first.slice(2, 0, 71).slice(3, 0, 53);
+  const torch::Tensor odd_second = second.slice(2, 0, 71).slice(3, 0, 53);
+  EXPECT_LT((DenseFlow(odd_first, odd_second) - DenseFlowOps(odd_first, odd_second))
+                .abs()
+                .max()
+                .item<double>(),
+            5e-3);
+  // Other types take the tensor form.
+  EXPECT_EQ(DenseFlow(first.to(torch::kDouble), second.to(torch::kDouble)).scalar_type(),
+            torch::kDouble);
+}
+
 TEST(DenseFlow, TheEncoderSeesTheFlowAsTwoMoreChannels) {
   const Grid g = Centred();
   const torch::Tensor first = Texture(g.x, g.y), second = Texture(g.x - 0.5, g.y);

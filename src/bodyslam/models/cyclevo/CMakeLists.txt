@@ -1,7 +1,7 @@
 # cyclevo: the CycleVO networks (encoder, pose tail, conditioning, decoder, generator, PatchGAN)
 # and losses in LibTorch. options.h is torch-free (config, CLI and docs include it).
 bodyslam_add_library(cyclevo
-  SOURCES options.cc networks.cc dense_flow.cc losses.cc fast_layers.cc winograd_conv.cc
+  SOURCES options.cc networks.cc dense_flow.cc dense_flow_kernel.cc losses.cc fast_layers.cc winograd_conv.cc
   DEPS bodyslam::core bodyslam::geometry_torch TORCH)
 # fast_layers.cc runs at::parallel_for (OpenMP in LibTorch's headers) and `omp simd` loops: it
 # needs -fopenmp, which the shared precompiled header was not built with.

@@ -75,12 +75,35 @@ torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& secon
   return flow;
 }
 
-}  // namespace
-
-torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second) {
+void CheckFrames(const torch::Tensor& first, const torch::Tensor& second) {
   TORCH_CHECK(first.dim() == 4 && first.sizes() == second.sizes() && first.size(1) == 3,
               "cyclevo: DenseFlow expects two frames [B, 3, H, W] of one size, got ", first.sizes(),
               " and ", second.sizes());
+}
+
+}  // namespace
+
+torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second) {
+  CheckFrames(first, second);
+  if (!first.is_cpu() || !second.is_cpu() || first.scalar_type() != torch::kFloat32)
+    return DenseFlowOps(first, second);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor a = first.contiguous(), b = second.contiguous();
+  const int64_t batch = a.size(0), height = a.size(2), width = a.size(3);
+  torch::Tensor flow = torch::empty({batch, 2, height, width}, a.options());
+  const float* pa = a.data_ptr<float>();
+  const float* pb = b.data_ptr<float>();
+  float* out = flow.data_ptr<float>();
+  const int64_t frame = 3 * height * width;
+  at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i)
+      DenseFlowKernel(pa + i * frame, pb + i * frame, height, width, out + i * 2 * height * width);
+  });
+  return flow;
+}
+
+torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second) {
+  CheckFrames(first, second);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> firsts{NormalisedGrey(first.to(torch::kFloat32))};
   std::vector<torch::Tensor> seconds{NormalisedGrey(second.to(torch::kFloat32))};
