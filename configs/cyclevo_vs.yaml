@@ -7,7 +7,7 @@
 #   scripts/make_vs_data.sh                       # data/synth_vs (train seeds 101-112, val 121-123)
 #   bodyslam train --config configs/cyclevo_vs.yaml --out runs/cyclevo_vs
 #   bodyslam export --checkpoint runs/cyclevo_vs/best.pt --out checkpoints/cyclevo_synth.pt
-# Mid size: trains on a 2-core CPU in under 2 hours (43 minutes beside a second run). configs/
+# Mid size: trains on a 2-core CPU in under 2 hours (18 minutes beside a second run). configs/
 # cyclevo_vs_paper.yaml is the same objective at the paper's size (crop 128, widths 64/128/256)
 # for a bigger machine.
 data:

@@ -336,356 +336,487 @@ struct StepLosses {
   }
 };
 
-}  // namespace
+// `bodyslam train` as named steps:
+//   Trainer trainer(config, request);  // the device, the process group, the run folder
+//   trainer.Run():  ResumeOrStart(); OpenData(); OpenLogs();
+//                   while (step < end) { Step(); LogStep(); MaybeSample(); MaybeCheckpoint();
+//                                        MaybeValidate(); }
+//                   Finish();
+// In a single-process run `group_` is null and every distributed branch is skipped.
+class Trainer {
+ public:
+  Trainer(const CycleVoTrainConfig& config, const TrainRequest& request);
+  TrainSummary Run();
 
-TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& request) {
+ private:
+  enum class StepResult { kApplied, kSkipped, kStopped };
+
+  void PrepareRunFolder();
+  void ResumeOrStart();
+  void OpenData();
+  void OpenLogs();
+  StepResult Step();
+  void LogStep();
+  void MaybeSample();
+  void MaybeCheckpoint();
+  void MaybeValidate();
+  void Finish();
+  void Save(bool periodic);
+  void ValidateAndKeepBest();
+  double LearningRate() const;
+  cyclevo::ViewGeometry Geometry(const PairBatch& batch) const;
+
+  const CycleVoTrainConfig& config_;
+  const TrainOptions& t_;
+  const TrainRequest& request_;
+  const fs::path run_, ckpt_dir_, samples_dir_, last_;
+  torch::Device device_;
+  std::unique_ptr<ProcessGroup> group_;
+  int rank_ = 0, world_ = 1;
+  bool is_main_ = true;
+  TrainSummary summary_;
+
+  std::optional<TrainState> state_;
+  bool resumed_ = false;
+  std::optional<PairDataset> dataset_;
+  models::PoseInputSpec spec_;
+  std::optional<ValidationSet> validation_;
+  std::string criterion_;  // what best.pt follows: train.best_metric, or "loss" without data.val
+  std::ofstream metrics_, val_metrics_;
+  std::optional<PairLoader> loader_;
+  std::optional<TrainStep> step_runner_;
+
+  int64_t end_step_ = 0;
+  int64_t saves_ = 0;  // names each save's transfers (every rank saves at the same points)
+  double loss_sum_since_val_ = 0;
+  int64_t loss_count_since_val_ = 0;
+  std::optional<ProgressBar> progress_;
+  Stopwatch watch_;
+  bool stop_all_ = false;  // distributed: some rank was asked to stop (all stop at the same step)
+  int64_t nonfinite_in_a_row_ = 0;
+  // Norm layers with running statistics (model.norm: batch) follow rank 0's, as PyTorch's DDP
+  // does (broadcast_buffers); each rank still normalises over its own batch (no SyncBatchNorm).
+  std::vector<torch::Tensor> buffers_;
+  // The last step's batch, outcome and logged losses.
+  torch::Tensor f1_, f2_;
+  int64_t epoch_ = 0;
+  double lr_ = 0;
+  cyclevo::GeneratorLosses g_;
+  StepLosses losses_;
+};
+
+// Checks the config, applies runtime.* (threads, log level) and returns the device to train on.
+torch::Device CheckAndApplyRuntime(const CycleVoTrainConfig& config) {
   config.Check();
-  const fs::path run = request.run_dir;
-  const fs::path ckpt_dir = run / "checkpoints";
-  const fs::path samples_dir = run / "samples";
   models::ApplyTorchRuntime(config.runtime);
-  const torch::Device device = models::ResolveDevice(config.runtime.device);
-  const TrainOptions& t = config.train;
-  cyclevo::SetWinogradConvolutions(t.conv3x3 == "winograd");
+  return models::ResolveDevice(config.runtime.device);
+}
 
-  // Data-parallel: `group` is null in a single-process run, whose path below is unchanged.
-  std::unique_ptr<ProcessGroup> group;
+Trainer::Trainer(const CycleVoTrainConfig& config, const TrainRequest& request)
+    : config_(config),
+      t_(config.train),
+      request_(request),
+      run_(request.run_dir),
+      ckpt_dir_(run_ / "checkpoints"),
+      samples_dir_(run_ / "samples"),
+      last_(ckpt_dir_ / "last.pt"),
+      device_(CheckAndApplyRuntime(config)),
+      spec_{config.data.crop, config.data.resize_shorter} {
+  cyclevo::SetWinogradConvolutions(t_.conv3x3 == "winograd");
   if (request.distributed)
-    group = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t.distributed);
-  const int rank = group ? group->rank() : 0;
-  const int world = group ? group->world_size() : 1;
-  const bool is_main = rank == 0;
-  if (!is_main && log::GetLevel() < log::Level::kWarning) log::SetLevel(log::Level::kWarning);
-  if (is_main) {
-    EnsureDirectory(ckpt_dir);
-    EnsureDirectory(samples_dir);
-    // Temporary files of checkpoint writes a kill -9 interrupted (WriteFileAtomic's
-    // ".NAME.tmpPID_N"): never complete, each the size of a checkpoint.
-    for (const auto& entry : fs::directory_iterator(ckpt_dir)) {
-      const std::string name = entry.path().filename().string();
-      if (name.size() > 1 && name[0] == '.' && name.find(".pt.tmp") != std::string::npos) {
-        std::error_code ec;
-        fs::remove(entry.path(), ec);
-        if (!ec) log::Info("removed '", entry.path().string(), "', left by an interrupted write");
-      }
+    group_ = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t_.distributed);
+  rank_ = group_ ? group_->rank() : 0;
+  world_ = group_ ? group_->world_size() : 1;
+  is_main_ = rank_ == 0;
+  if (!is_main_ && log::GetLevel() < log::Level::kWarning) log::SetLevel(log::Level::kWarning);
+  if (is_main_) PrepareRunFolder();
+  summary_.rank = rank_;
+  summary_.world_size = world_;
+}
+
+TrainSummary Trainer::Run() {
+  ResumeOrStart();
+  OpenData();
+  OpenLogs();
+  if (is_main_) progress_.emplace("train", t_.steps);
+  watch_.Restart();
+  end_step_ = request_.max_steps_this_run >= 0
+                  ? std::min(t_.steps, state_->step + request_.max_steps_this_run)
+                  : t_.steps;
+  buffers_ = state_->Buffers();
+  while (state_->step < end_step_) {
+    const StepResult result = Step();
+    if (result == StepResult::kStopped) {
+      summary_.interrupted = true;
+      break;
+    }
+    if (result == StepResult::kSkipped) continue;
+    LogStep();
+    MaybeSample();
+    MaybeCheckpoint();
+    MaybeValidate();
+  }
+  Finish();
+  return summary_;
+}
+
+// Rank 0 only: the folders, less the temporary files of checkpoint writes that a kill -9
+// interrupted (WriteFileAtomic's ".NAME.tmpPID_N": never complete, each the size of a checkpoint).
+void Trainer::PrepareRunFolder() {
+  EnsureDirectory(ckpt_dir_);
+  EnsureDirectory(samples_dir_);
+  for (const auto& entry : fs::directory_iterator(ckpt_dir_)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() > 1 && name[0] == '.' && name.find(".pt.tmp") != std::string::npos) {
+      std::error_code ec;
+      fs::remove(entry.path(), ec);
+      if (!ec) log::Info("removed '", entry.path().string(), "', left by an interrupted write");
     }
   }
+}
 
-  TrainSummary summary;
-  summary.rank = rank;
-  summary.world_size = world;
-  torch::manual_seed(static_cast<uint64_t>(t.seed));
-  TrainState state(config, device);
-  const fs::path last = ckpt_dir / "last.pt";
-  bool resumed = false;
-  // Rank 0 decides (resume or fresh) and reads the checkpoint; in a distributed run it then sends
-  // the outcome and the checkpoint's bytes to the other ranks, which load the same state.
+// The networks from train.seed, then rank 0 decides (resume or fresh) and reads the checkpoint; in
+// a distributed run it sends the outcome and the checkpoint's bytes to the other ranks, which load
+// the same state, and every rank starts from rank 0's parameters.
+void Trainer::ResumeOrStart() {
+  torch::manual_seed(static_cast<uint64_t>(t_.seed));
+  state_.emplace(config_, device_);
+  TrainState& state = *state_;
   std::string checkpoint_bytes;
   std::exception_ptr setup_error;
-  if (is_main) {
+  if (is_main_) {
     try {
-      if (request.resume) {
-        if (fs::exists(last)) {
-          state.Load(last);
-          resumed = true;
-          if (state.world_size != world)
+      if (request_.resume) {
+        if (fs::exists(last_)) {
+          state.Load(last_);
+          resumed_ = true;
+          if (state.world_size != world_)
             throw Error(Str(
-                "'", last.string(), "' was written by a run of ", state.world_size,
+                "'", last_.string(), "' was written by a run of ", state.world_size,
                 " rank(s); resume it with the same number of ranks (WORLD_SIZE=", state.world_size,
-                "), not ", world, ": the pair shards and image pools depend on it"));
-          log::Info("resuming from '", last.string(), "' at step ", state.step);
-          if (group) checkpoint_bytes = ReadFileToString(last);
+                "), not ", world_, ": the pair shards and image pools depend on it"));
+          log::Info("resuming from '", last_.string(), "' at step ", state.step);
+          if (group_) checkpoint_bytes = ReadFileToString(last_);
         } else {
-          log::Info("--resume: no checkpoint in '", ckpt_dir.string(),
+          log::Info("--resume: no checkpoint in '", ckpt_dir_.string(),
                     "' yet (killed before its first checkpoint?); starting fresh");
         }
-      } else if (fs::exists(last)) {
-        throw UsageError(Str("'", run.string(), "' already holds a run (", last.string(),
+      } else if (fs::exists(last_)) {
+        throw UsageError(Str("'", run_.string(), "' already holds a run (", last_.string(),
                              "); pass --resume to continue it, or choose another --out"));
       }
-      WriteResolvedConfig(run, config);
+      WriteResolvedConfig(run_, config_);
     } catch (...) {
-      if (!group) throw;
+      if (!group_) throw;
       setup_error = std::current_exception();
     }
   }
-  if (group) {
-    const std::string status = group->BroadcastBytes(setup_error ? "failed" : "ok");
+  if (group_) {
+    const std::string status = group_->BroadcastBytes(setup_error ? "failed" : "ok");
     if (setup_error) std::rethrow_exception(setup_error);
     if (status != "ok")
-      throw Error(Str("distributed: rank ", rank,
+      throw Error(Str("distributed: rank ", rank_,
                       ": rank 0 failed while setting up the run (its "
                       "error names the cause); stopping"));
-    checkpoint_bytes = group->BroadcastBytes(checkpoint_bytes);
-    if (!is_main && !checkpoint_bytes.empty()) {
+    checkpoint_bytes = group_->BroadcastBytes(checkpoint_bytes);
+    if (!is_main_ && !checkpoint_bytes.empty()) {
       torch::serialize::InputArchive archive;
       archive.load_from(checkpoint_bytes.data(), checkpoint_bytes.size());
-      state.Load(archive, "rank 0's " + last.string(), rank);
-      resumed = true;
+      state.Load(archive, "rank 0's " + last_.string(), rank_);
+      resumed_ = true;
     }
     checkpoint_bytes.clear();
-    // Every rank starts from rank 0's parameters (and, resumed, equal optimiser states).
-    group->Broadcast(state.Tensors());
+    group_->Broadcast(state.Tensors());
   }
-  state.world_size = world;
-  summary.start_step = state.step;
+  state.world_size = world_;
+  summary_.start_step = state.step;
+}
 
-  const PairDataset dataset(config.data.train, config.data);
-  const models::PoseInputSpec spec{config.data.crop, config.data.resize_shorter};
-  const ValidationSet validation(is_main ? config.data.val : std::vector<fs::path>{}, spec);
-  if (is_main && validation.empty() && t.best_metric != "loss")
-    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ", t.best_metric,
+// The training pairs, the validation sequences (rank 0), the loader and the step.
+void Trainer::OpenData() {
+  dataset_.emplace(config_.data.train, config_.data);
+  validation_.emplace(is_main_ ? config_.data.val : std::vector<fs::path>{}, spec_);
+  if (is_main_ && validation_->empty() && t_.best_metric != "loss")
+    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ", t_.best_metric,
               " needs validation sequences)");
-  const std::string criterion = validation.empty() ? "loss" : t.best_metric;
-  log::Info("training CycleVO on ", dataset.size(), " pairs from ", dataset.num_sources(),
-            " source(s); batch ", t.batch_size, ", crop ", config.data.crop, ", ", t.steps,
-            " steps, device ", device.str());
-  if (group)
-    log::Info("distributed: ", world, " ranks x batch ", t.batch_size, " = ", world * t.batch_size,
-              " pairs per step; rank 0 writes '", run.string(), "'");
+  criterion_ = validation_->empty() ? "loss" : t_.best_metric;
+  log::Info("training CycleVO on ", dataset_->size(), " pairs from ", dataset_->num_sources(),
+            " source(s); batch ", t_.batch_size, ", crop ", config_.data.crop, ", ", t_.steps,
+            " steps, device ", device_.str());
+  if (group_)
+    log::Info("distributed: ", world_, " ranks x batch ", t_.batch_size, " = ",
+              world_ * t_.batch_size, " pairs per step; rank 0 writes '", run_.string(), "'");
+}
 
-  const fs::path csv = run / "metrics.csv";
-  const fs::path val_csv = run / "validation.csv";
-  std::ofstream metrics, val_metrics;
-  if (is_main) {
-    TruncateCsv(csv, state.step);
-    TruncateCsv(val_csv, state.step);
+// metrics.csv and validation.csv, cut back to the step a resumed run continues from.
+void Trainer::OpenLogs() {
+  if (is_main_) {
+    const fs::path csv = run_ / "metrics.csv";
+    const fs::path val_csv = run_ / "validation.csv";
+    TruncateCsv(csv, state_->step);
+    TruncateCsv(val_csv, state_->step);
     const bool new_csv = !fs::exists(csv);
-    metrics.open(csv, std::ios::app);
-    if (!metrics) throw Error(Str("cannot write '", csv.string(), "'"));
-    if (new_csv) metrics << kCsvHeader << "\n";
+    metrics_.open(csv, std::ios::app);
+    if (!metrics_) throw Error(Str("cannot write '", csv.string(), "'"));
+    if (new_csv) metrics_ << kCsvHeader << "\n";
     const bool new_val_csv = !fs::exists(val_csv);
-    val_metrics.open(val_csv, std::ios::app);
-    if (new_val_csv) val_metrics << "step,ate,rte,rre_deg,sequences\n";
+    val_metrics_.open(val_csv, std::ios::app);
+    if (new_val_csv) val_metrics_ << "step,ate,rte,rre_deg,sequences\n";
   }
+  TrainState& s = *state_;
+  loader_.emplace(*dataset_, t_.batch_size, static_cast<uint64_t>(t_.seed), s.step, rank_, world_);
+  step_runner_.emplace(s.g_ab, s.g_ba, s.d_a, s.d_b, *s.opt_g, *s.opt_d_a, *s.opt_d_b, s.pool_a,
+                       s.pool_b, config_.loss);
+}
 
-  PairLoader loader(dataset, t.batch_size, static_cast<uint64_t>(t.seed), state.step, rank, world);
-  TrainStep step_runner(state.g_ab, state.g_ba, state.d_a, state.d_b, *state.opt_g, *state.opt_d_a,
-                        *state.opt_d_b, state.pool_a, state.pool_b, config.loss);
+// train.lr, decayed linearly to 0 from train.decay_start to train.steps.
+double Trainer::LearningRate() const {
+  const int64_t step = state_->step;
+  return t_.decay_start >= 0 && step >= t_.decay_start
+             ? t_.lr *
+                   (1.0 - static_cast<double>(step - t_.decay_start) / (t_.steps - t_.decay_start))
+             : t_.lr;
+}
 
-  int64_t saves = 0;  // names each save's transfers (every rank saves at the same points)
-  auto save = [&](bool periodic) {
-    if (group) {
-      // Ranks > 0 send their image pools to rank 0, which writes them into the checkpoint.
-      const std::string key = Str("pools/", saves++, "/");
-      if (!is_main) {
-        group->Put(key + std::to_string(rank), state.PoolBytes());
-        return;
-      }
-      std::vector<std::string> rank_pools;
-      for (int r = 1; r < world; ++r) rank_pools.push_back(group->Take(key + std::to_string(r)));
-      state.Save(last, rank_pools);
-    } else {
-      state.Save(last);
-    }
-    if (periodic) {
-      // Through a temporary + rename like last.pt: a kill mid-copy leaves no partial step file.
-      WriteFileAtomic(ckpt_dir / (StepName(state.step) + ".pt"), ReadFileToString(last));
-      PrunePeriodic(ckpt_dir, t.keep_checkpoints);
-    }
+// The batch's depth (in the network's translation unit) and intrinsics, for model.translate: depth.
+cyclevo::ViewGeometry Trainer::Geometry(const PairBatch& batch) const {
+  cyclevo::ViewGeometry geometry;
+  if (!batch.has_depth()) return geometry;
+  const double unit = config_.model.translation_unit_m;
+  const auto depth = [&](const std::vector<float>& d) {
+    return (torch::from_blob(const_cast<float*>(d.data()),
+                             {batch.batch_size, 1, batch.height, batch.width}, torch::kFloat)
+                .to(device_) /
+            unit)
+        .contiguous();
   };
-  double loss_sum_since_val = 0;
-  int64_t loss_count_since_val = 0;
-  auto validate_and_keep_best = [&] {
-    double value;
-    if (criterion == "loss") {
-      if (loss_count_since_val == 0) return;
-      value = loss_sum_since_val / loss_count_since_val;
-    } else {
-      torch::NoGradGuard no_grad;
-      const ValidationScore score =
-          validation.Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
-            const torch::Tensor a = models::CropsToTensor(prev, n, spec.crop, spec.crop, device);
-            const torch::Tensor b = models::CropsToTensor(cur, n, spec.crop, spec.crop, device);
-            return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
-          });
-      summary.has_validation = true;
-      summary.last_validation = score;
-      val_metrics << state.step << "," << score.ate << "," << score.rte << "," << score.rre_deg
-                  << "," << score.sequences << std::endl;
-      log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte, " RRE ",
-                score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences,
-                " sequence(s))");
-      value = criterion == "ate" ? score.ate : criterion == "rte" ? score.rte : score.rre_deg;
-      if (value < state.best_value) summary.best_validation = score;
-    }
-    loss_sum_since_val = 0;
-    loss_count_since_val = 0;
-    if (value < state.best_value) {
-      state.best_value = value;
-      state.best_step = state.step;
-      state.Save(run / "best.pt");
-      log::Info("best.pt <- step ", state.step, " (", criterion, " ", value, ")");
-    }
-  };
+  geometry.depth1 = depth(batch.prev_depth);
+  geometry.depth2 = depth(batch.cur_depth);
+  geometry.intrinsics = torch::from_blob(const_cast<float*>(batch.intrinsics.data()),
+                                         {batch.batch_size, 4}, torch::kFloat)
+                            .to(device_, /*non_blocking=*/false, /*copy=*/true);
+  return geometry;
+}
 
-  std::optional<ProgressBar> progress;
-  if (is_main) progress.emplace("train", t.steps);
-  Stopwatch watch;
-  bool stop_all = false;  // distributed: some rank was asked to stop (all stop at the same step)
-  int64_t nonfinite_in_a_row = 0;
-  const int64_t end_step = request.max_steps_this_run >= 0
-                               ? std::min(t.steps, state.step + request.max_steps_this_run)
-                               : t.steps;
-  cyclevo::GeneratorLosses g;
-  torch::Tensor f1, f2;
-  // Norm layers with running statistics (model.norm: batch) follow rank 0's, as PyTorch's DDP
-  // does (broadcast_buffers); each rank still normalises over its own batch (no SyncBatchNorm).
-  const std::vector<torch::Tensor> buffers = state.Buffers();
-  while (state.step < end_step) {
-    if (group && !buffers.empty()) group->Broadcast(buffers);
-    if (group ? stop_all : request.stop_flag && request.stop_flag->load()) {
-      summary.interrupted = true;
-      break;
-    }
-    const PairBatch batch = loader.Next();
-    f1 = models::CropsToTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width,
-                               device);
-    f2 = models::CropsToTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width,
-                               device);
-    cyclevo::ViewGeometry geometry;
-    if (batch.has_depth()) {
-      const double unit = config.model.translation_unit_m;
-      const auto depth = [&](const std::vector<float>& d) {
-        return (torch::from_blob(const_cast<float*>(d.data()),
-                                 {batch.batch_size, 1, batch.height, batch.width}, torch::kFloat)
-                    .to(device) /
-                unit)
-            .contiguous();
-      };
-      geometry.depth1 = depth(batch.prev_depth);
-      geometry.depth2 = depth(batch.cur_depth);
-      geometry.intrinsics = torch::from_blob(const_cast<float*>(batch.intrinsics.data()),
-                                             {batch.batch_size, 4}, torch::kFloat)
-                                .to(device, /*non_blocking=*/false, /*copy=*/true);
-    }
-    const double lr = t.decay_start >= 0 && state.step >= t.decay_start
-                          ? t.lr * (1.0 - static_cast<double>(state.step - t.decay_start) /
-                                              (t.steps - t.decay_start))
-                          : t.lr;
-    step_runner.SetLearningRate(lr);
+// One batch: the gradients, then (distributed) the ranks agree on the outcome and average the
+// gradients, then the optimisers step, or the step is skipped when a loss or gradient is not
+// finite (train.max_nonfinite_steps in a row stop the run).
+Trainer::StepResult Trainer::Step() {
+  TrainState& state = *state_;
+  if (group_ && !buffers_.empty()) group_->Broadcast(buffers_);
+  if (group_ ? stop_all_ : request_.stop_flag && request_.stop_flag->load())
+    return StepResult::kStopped;
+  const PairBatch batch = loader_->Next();
+  epoch_ = batch.epoch;
+  f1_ = models::CropsToTensor(batch.prev.data(), batch.batch_size, batch.height, batch.width,
+                              device_);
+  f2_ =
+      models::CropsToTensor(batch.cur.data(), batch.batch_size, batch.height, batch.width, device_);
+  const cyclevo::ViewGeometry geometry = Geometry(batch);
+  lr_ = LearningRate();
+  step_runner_->SetLearningRate(lr_);
 
-    // Each rank has its own pools; rank 0's draws are those of a single-process run.
-    const uint64_t pool_seed =
-        MixSeed(static_cast<uint64_t>(t.seed), state.step, 0x9001 + 2 * rank);
-    StepOutcome outcome = step_runner.ComputeGradients(f1, f2, pool_seed, geometry);
-    g = outcome.generator;
-    bool finite = outcome.finite;
-    const torch::Tensor& loss_d_a = outcome.loss_d_a;
-    const torch::Tensor& loss_d_b = outcome.loss_d_b;
-    StepLosses losses;
-    if (finite)
-      losses = {Value(g.total),
-                Value(g.adversarial_ab),
-                Value(g.adversarial_ba),
-                Value(g.image_cycle),
-                Value(g.pose_cycle),
-                Value(g.pose_rotation),
-                Value(g.pose_translation),
-                Value(g.identity),
-                Value(loss_d_a),
-                Value(loss_d_b),
-                Value(g.photometric)};
-    if (group) {
-      // One small all-reduce agrees on the step's outcome (skip it if any rank saw a non-finite
-      // value; stop if any rank was signalled) and averages the logged losses; then the gradients
-      // of generators and discriminators are averaged (bucketed) before the optimiser steps.
-      std::vector<double> stats = {finite ? 0.0 : 1.0,
-                                   request.stop_flag && request.stop_flag->load() ? 1.0 : 0.0};
-      for (double v : losses.Values()) stats.push_back(v);
-      torch::Tensor reduced = torch::tensor(stats, torch::kFloat64);
-      group->AllReduceSum({reduced});
-      const auto r = reduced.accessor<double, 1>();
-      finite = r[0] == 0;
-      stop_all = r[1] > 0;
-      losses = {r[2] / world,  r[3] / world,  r[4] / world, r[5] / world,
-                r[6] / world,  r[7] / world,  r[8] / world, r[9] / world,
-                r[10] / world, r[11] / world, r[12] / world};
-      if (finite) {
-        std::vector<torch::Tensor> grads = step_runner.DefinedGradients();
-        group->AllReduceMean(grads);
-      }
+  // Each rank has its own pools; rank 0's draws are those of a single-process run.
+  const uint64_t pool_seed =
+      MixSeed(static_cast<uint64_t>(t_.seed), state.step, 0x9001 + 2 * rank_);
+  StepOutcome outcome = step_runner_->ComputeGradients(f1_, f2_, pool_seed, geometry);
+  g_ = outcome.generator;
+  bool finite = outcome.finite;
+  if (finite)
+    losses_ = {Value(g_.total),
+               Value(g_.adversarial_ab),
+               Value(g_.adversarial_ba),
+               Value(g_.image_cycle),
+               Value(g_.pose_cycle),
+               Value(g_.pose_rotation),
+               Value(g_.pose_translation),
+               Value(g_.identity),
+               Value(outcome.loss_d_a),
+               Value(outcome.loss_d_b),
+               Value(g_.photometric)};
+  else
+    losses_ = StepLosses{};
+  if (group_) {
+    // One small all-reduce agrees on the step's outcome (skip it if any rank saw a non-finite
+    // value; stop if any rank was signalled) and averages the logged losses; then the gradients
+    // of generators and discriminators are averaged (bucketed) before the optimiser steps.
+    std::vector<double> stats = {finite ? 0.0 : 1.0,
+                                 request_.stop_flag && request_.stop_flag->load() ? 1.0 : 0.0};
+    for (double v : losses_.Values()) stats.push_back(v);
+    torch::Tensor reduced = torch::tensor(stats, torch::kFloat64);
+    group_->AllReduceSum({reduced});
+    const auto r = reduced.accessor<double, 1>();
+    finite = r[0] == 0;
+    stop_all_ = r[1] > 0;
+    losses_ = {r[2] / world_,  r[3] / world_,  r[4] / world_, r[5] / world_,
+               r[6] / world_,  r[7] / world_,  r[8] / world_, r[9] / world_,
+               r[10] / world_, r[11] / world_, r[12] / world_};
+    if (finite) {
+      std::vector<torch::Tensor> grads = step_runner_->DefinedGradients();
+      group_->AllReduceMean(grads);
     }
-    if (!finite) {
-      ++nonfinite_in_a_row;
-      ++summary.skipped_nonfinite_steps;
-      log::Warn("step ", state.step, ": non-finite loss or gradient (loss_G ", Value(g.total),
-                "); step skipped (", nonfinite_in_a_row, " in a row)");
-      step_runner.Discard();
-      if (nonfinite_in_a_row >= t.max_nonfinite_steps)
-        throw Error(
-            Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row,
-                " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
-                "the last good checkpoint is '",
-                last.string(), "'. Lower train.lr or check the data."));
-      ++state.step;  // the batch is consumed, so the loader and the step count stay in step
-      continue;
-    }
-    nonfinite_in_a_row = 0;
-    step_runner.Apply();
-    ++state.step;
-
-    const double loss_g = losses.total;
-    summary.last_generator_loss = loss_g;
-    loss_sum_since_val += loss_g;
-    ++loss_count_since_val;
-    const double seconds = watch.Seconds();
-    const int64_t pairs_per_step = static_cast<int64_t>(t.batch_size) * world;
-    const double pairs_per_s = seconds > 0 ? static_cast<double>(state.step - summary.start_step) *
-                                                 pairs_per_step / seconds
-                                           : 0;
-    if (is_main && (state.step % t.log_every == 0 || state.step == end_step)) {
-      metrics << state.step << "," << batch.epoch << "," << lr << "," << loss_g << ","
-              << losses.adv_ab << "," << losses.adv_ba << "," << losses.image_cycle << ","
-              << losses.pose_cycle << "," << losses.pose_rotation << "," << losses.pose_translation
-              << "," << losses.identity << "," << losses.d_a << "," << losses.d_b << ","
-              << losses.photometric << "," << pairs_per_s << "," << seconds << "\n";
-      metrics.flush();
-    }
-    if (progress)
-      progress->Update(
-          state.step, Str("G ", loss_g, " D ", losses.d_a + losses.d_b, " cyc ", losses.image_cycle,
-                          " pose ", losses.pose_cycle, " | ", pairs_per_s, " pairs/s"));
-    if (is_main && t.sample_every > 0 && state.step % t.sample_every == 0)
-      WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
-    if (state.step % t.checkpoint_every == 0) save(/*periodic=*/true);
-    if (is_main && t.val_every > 0 && state.step % t.val_every == 0) validate_and_keep_best();
   }
-  if (progress) progress->Finish();
-  summary.seconds = watch.Seconds();
-  summary.final_step = state.step;
-  summary.pairs_per_second = summary.seconds > 0
-                                 ? (state.step - summary.start_step) *
-                                       static_cast<double>(t.batch_size) * world / summary.seconds
-                                 : 0;
-  const bool finished = state.step >= t.steps;
+  if (!finite) {
+    ++nonfinite_in_a_row_;
+    ++summary_.skipped_nonfinite_steps;
+    log::Warn("step ", state.step, ": non-finite loss or gradient (loss_G ", Value(g_.total),
+              "); step skipped (", nonfinite_in_a_row_, " in a row)");
+    step_runner_->Discard();
+    if (nonfinite_in_a_row_ >= t_.max_nonfinite_steps)
+      throw Error(
+          Str("training stopped at step ", state.step, ": ", nonfinite_in_a_row_,
+              " steps in a row had a non-finite loss or gradient (train.max_nonfinite_steps); "
+              "the last good checkpoint is '",
+              last_.string(), "'. Lower train.lr or check the data."));
+    ++state.step;  // the batch is consumed, so the loader and the step count stay in step
+    return StepResult::kSkipped;
+  }
+  nonfinite_in_a_row_ = 0;
+  step_runner_->Apply();
+  ++state.step;
+  return StepResult::kApplied;
+}
+
+// metrics.csv every train.log_every steps (and at the last), and the progress line.
+void Trainer::LogStep() {
+  const int64_t step = state_->step;
+  const double loss_g = losses_.total;
+  summary_.last_generator_loss = loss_g;
+  loss_sum_since_val_ += loss_g;
+  ++loss_count_since_val_;
+  const double seconds = watch_.Seconds();
+  const int64_t pairs_per_step = static_cast<int64_t>(t_.batch_size) * world_;
+  const double pairs_per_s =
+      seconds > 0 ? static_cast<double>(step - summary_.start_step) * pairs_per_step / seconds : 0;
+  if (is_main_ && (step % t_.log_every == 0 || step == end_step_)) {
+    metrics_ << step << "," << epoch_ << "," << lr_ << "," << loss_g << "," << losses_.adv_ab << ","
+             << losses_.adv_ba << "," << losses_.image_cycle << "," << losses_.pose_cycle << ","
+             << losses_.pose_rotation << "," << losses_.pose_translation << "," << losses_.identity
+             << "," << losses_.d_a << "," << losses_.d_b << "," << losses_.photometric << ","
+             << pairs_per_s << "," << seconds << "\n";
+    metrics_.flush();
+  }
+  if (progress_)
+    progress_->Update(
+        step, Str("G ", loss_g, " D ", losses_.d_a + losses_.d_b, " cyc ", losses_.image_cycle,
+                  " pose ", losses_.pose_cycle, " | ", pairs_per_s, " pairs/s"));
+}
+
+void Trainer::MaybeSample() {
+  if (is_main_ && t_.sample_every > 0 && state_->step % t_.sample_every == 0)
+    WriteSampleGrid(samples_dir_ / (StepName(state_->step) + ".png"), f1_, f2_, g_);
+}
+
+void Trainer::MaybeCheckpoint() {
+  if (state_->step % t_.checkpoint_every == 0) Save(/*periodic=*/true);
+}
+
+void Trainer::MaybeValidate() {
+  if (is_main_ && t_.val_every > 0 && state_->step % t_.val_every == 0) ValidateAndKeepBest();
+}
+
+// last.pt (and, periodic, a step_NNNNNNN.pt copy, pruned to train.keep_checkpoints). In a
+// distributed run ranks > 0 send their image pools to rank 0, which writes them into the file.
+void Trainer::Save(bool periodic) {
+  TrainState& state = *state_;
+  if (group_) {
+    const std::string key = Str("pools/", saves_++, "/");
+    if (!is_main_) {
+      group_->Put(key + std::to_string(rank_), state.PoolBytes());
+      return;
+    }
+    std::vector<std::string> rank_pools;
+    for (int r = 1; r < world_; ++r) rank_pools.push_back(group_->Take(key + std::to_string(r)));
+    state.Save(last_, rank_pools);
+  } else {
+    state.Save(last_);
+  }
+  if (periodic) {
+    // Through a temporary + rename like last.pt: a kill mid-copy leaves no partial step file.
+    WriteFileAtomic(ckpt_dir_ / (StepName(state.step) + ".pt"), ReadFileToString(last_));
+    PrunePeriodic(ckpt_dir_, t_.keep_checkpoints);
+  }
+}
+
+// Scores the pose network on data.val (or takes the mean training loss since the last call, without
+// it) and writes best.pt when the criterion improved.
+void Trainer::ValidateAndKeepBest() {
+  TrainState& state = *state_;
+  double value;
+  if (criterion_ == "loss") {
+    if (loss_count_since_val_ == 0) return;
+    value = loss_sum_since_val_ / loss_count_since_val_;
+  } else {
+    torch::NoGradGuard no_grad;
+    const ValidationScore score =
+        validation_->Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
+          const torch::Tensor a = models::CropsToTensor(prev, n, spec_.crop, spec_.crop, device_);
+          const torch::Tensor b = models::CropsToTensor(cur, n, spec_.crop, spec_.crop, device_);
+          return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
+        });
+    summary_.has_validation = true;
+    summary_.last_validation = score;
+    val_metrics_ << state.step << "," << score.ate << "," << score.rte << "," << score.rre_deg
+                 << "," << score.sequences << std::endl;
+    log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte, " RRE ",
+              score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences, " sequence(s))");
+    value = criterion_ == "ate" ? score.ate : criterion_ == "rte" ? score.rte : score.rre_deg;
+    if (value < state.best_value) summary_.best_validation = score;
+  }
+  loss_sum_since_val_ = 0;
+  loss_count_since_val_ = 0;
+  if (value < state.best_value) {
+    state.best_value = value;
+    state.best_step = state.step;
+    state.Save(run_ / "best.pt");
+    log::Info("best.pt <- step ", state.step, " (", criterion_, " ", value, ")");
+  }
+}
+
+// The last checkpoint, validation and best.pt of a finished run; the ranks' parameter hashes
+// compared; the frames the dataset skipped listed.
+void Trainer::Finish() {
+  TrainState& state = *state_;
+  if (progress_) progress_->Finish();
+  summary_.seconds = watch_.Seconds();
+  summary_.final_step = state.step;
+  summary_.pairs_per_second = summary_.seconds > 0 ? (state.step - summary_.start_step) *
+                                                         static_cast<double>(t_.batch_size) *
+                                                         world_ / summary_.seconds
+                                                   : 0;
+  const bool finished = state.step >= t_.steps;
   // (resumed implies last.pt exists; a fresh run that has not written it yet writes it now)
-  if (state.step > summary.start_step || (group ? !resumed : !fs::exists(last))) {
-    save(/*periodic=*/finished);
-    if (is_main && f1.defined() && t.sample_every > 0)
-      WriteSampleGrid(samples_dir / (StepName(state.step) + ".png"), f1, f2, g);
+  if (state.step > summary_.start_step || (group_ ? !resumed_ : !fs::exists(last_))) {
+    Save(/*periodic=*/finished);
+    if (is_main_ && f1_.defined() && t_.sample_every > 0)
+      WriteSampleGrid(samples_dir_ / (StepName(state.step) + ".png"), f1_, f2_, g_);
   }
-  if (is_main && finished && (t.val_every == 0 || state.step % t.val_every != 0))
-    validate_and_keep_best();
-  if (is_main && finished && !fs::exists(run / "best.pt")) state.Save(run / "best.pt");
-  if (group && !buffers.empty()) group->Broadcast(buffers);
-  summary.parameter_hash = HashTensors(state.Tensors());
-  if (group) {
-    const std::vector<uint64_t> hashes = group->AllGather(summary.parameter_hash);
-    for (int r = 0; r < world; ++r)
+  if (is_main_ && finished && (t_.val_every == 0 || state.step % t_.val_every != 0))
+    ValidateAndKeepBest();
+  if (is_main_ && finished && !fs::exists(run_ / "best.pt")) state.Save(run_ / "best.pt");
+  if (group_ && !buffers_.empty()) group_->Broadcast(buffers_);
+  summary_.parameter_hash = HashTensors(state.Tensors());
+  if (group_) {
+    const std::vector<uint64_t> hashes = group_->AllGather(summary_.parameter_hash);
+    for (int r = 0; r < world_; ++r)
       if (hashes[r] != hashes[0])
         throw Error(Str("distributed: the ranks ended with different parameters (rank ", r,
                         " differs from rank 0): a bug, please report it"));
   }
-  const auto skipped = dataset.skipped();  // (ranks > 0 warned of theirs as they met them)
-  if (is_main && !skipped.empty()) {
+  const auto skipped = dataset_->skipped();  // (ranks > 0 warned of theirs as they met them)
+  if (is_main_ && !skipped.empty()) {
     std::ostringstream text;
     for (const auto& s : skipped) text << s << "\n";
-    WriteFileAtomic(run / "skipped_frames.txt", text.str());
+    WriteFileAtomic(run_ / "skipped_frames.txt", text.str());
   }
-  summary.best_step = state.best_step;
-  summary.best_checkpoint = run / "best.pt";
-  return summary;
+  summary_.best_step = state.best_step;
+  summary_.best_checkpoint = run_ / "best.pt";
+}
+
+}  // namespace
+
+TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& request) {
+  return Trainer(config, request).Run();
 }
 
 }  // namespace bodyslam::training
