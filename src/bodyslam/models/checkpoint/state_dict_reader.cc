@@ -114,6 +114,61 @@ std::optional<at::ScalarType> StorageDtype(const std::string& name) {
   return it->second;
 }
 
+// The pickle opcodes this reader interprets, named as Python's pickletools names them (protocols
+// 2-5 as torch.save writes them, and LibTorch's torch::pickle_save).
+namespace Op {
+constexpr uint8_t kProto = 0x80;            // PROTO
+constexpr uint8_t kFrame = 0x95;            // FRAME
+constexpr uint8_t kStop = '.';              // STOP
+constexpr uint8_t kMark = '(';              // MARK
+constexpr uint8_t kEmptyDict = '}';         // EMPTY_DICT
+constexpr uint8_t kEmptyList = ']';         // EMPTY_LIST
+constexpr uint8_t kEmptyTuple = ')';        // EMPTY_TUPLE
+constexpr uint8_t kEmptySet = 0x8f;         // EMPTY_SET
+constexpr uint8_t kBinUnicode = 'X';        // BINUNICODE
+constexpr uint8_t kShortBinUnicode = 0x8c;  // SHORT_BINUNICODE
+constexpr uint8_t kBinUnicode8 = 0x8d;      // BINUNICODE8
+constexpr uint8_t kBinString = 'T';         // BINSTRING
+constexpr uint8_t kShortBinString = 'U';    // SHORT_BINSTRING
+constexpr uint8_t kBinBytes = 'B';          // BINBYTES
+constexpr uint8_t kShortBinBytes = 'C';     // SHORT_BINBYTES
+constexpr uint8_t kBinBytes8 = 0x8e;        // BINBYTES8
+constexpr uint8_t kBinInt = 'J';            // BININT
+constexpr uint8_t kBinInt1 = 'K';           // BININT1
+constexpr uint8_t kBinInt2 = 'M';           // BININT2
+constexpr uint8_t kLong1 = 0x8a;            // LONG1
+constexpr uint8_t kLong4 = 0x8b;            // LONG4
+constexpr uint8_t kBinFloat = 'G';          // BINFLOAT
+constexpr uint8_t kNone = 'N';              // NONE
+constexpr uint8_t kNewTrue = 0x88;          // NEWTRUE
+constexpr uint8_t kNewFalse = 0x89;         // NEWFALSE
+constexpr uint8_t kTuple = 't';             // TUPLE
+constexpr uint8_t kTuple1 = 0x85;           // TUPLE1
+constexpr uint8_t kTuple2 = 0x86;           // TUPLE2
+constexpr uint8_t kTuple3 = 0x87;           // TUPLE3
+constexpr uint8_t kList = 'l';              // LIST
+constexpr uint8_t kDict = 'd';              // DICT
+constexpr uint8_t kGlobal = 'c';            // GLOBAL
+constexpr uint8_t kStackGlobal = 0x93;      // STACK_GLOBAL
+constexpr uint8_t kReduce = 'R';            // REDUCE
+constexpr uint8_t kNewObj = 0x81;           // NEWOBJ
+constexpr uint8_t kBuild = 'b';             // BUILD
+constexpr uint8_t kBinPersId = 'Q';         // BINPERSID
+constexpr uint8_t kBinPut = 'q';            // BINPUT
+constexpr uint8_t kLongBinPut = 'r';        // LONG_BINPUT
+constexpr uint8_t kMemoize = 0x94;          // MEMOIZE
+constexpr uint8_t kBinGet = 'h';            // BINGET
+constexpr uint8_t kLongBinGet = 'j';        // LONG_BINGET
+constexpr uint8_t kSetItem = 's';           // SETITEM
+constexpr uint8_t kSetItems = 'u';          // SETITEMS
+constexpr uint8_t kAppend = 'a';            // APPEND
+constexpr uint8_t kAppends = 'e';           // APPENDS
+constexpr uint8_t kAddItems = 0x90;         // ADDITEMS
+constexpr uint8_t kPop = '0';               // POP
+constexpr uint8_t kDup = '2';               // DUP
+constexpr uint8_t kPopMark = '1';           // POP_MARK
+}  // namespace Op
+
 // ---------------------------------------------------------------------------------------------
 // The unpickler.
 // ---------------------------------------------------------------------------------------------
@@ -132,71 +187,71 @@ class Unpickler {
       const size_t op_pos = pos_;
       const uint8_t op = ReadU8();
       switch (op) {
-        case 0x80:
+        case Op::kProto:
           ReadU8();
-          break;  // PROTO
-        case 0x95:
-          ReadBytes(8);
-          break;     // FRAME (length only; data follows inline)
-        case '.': {  // STOP
+          break;
+        case Op::kFrame:
+          ReadBytes(8);  // the frame's length only: its data follows inline
+          break;
+        case Op::kStop: {
           if (stack_.size() != 1) Fail("STOP with ", stack_.size(), " values on the stack");
           return Pop();
         }
-        case '(':
+        case Op::kMark:
           Push(Make(Value::Kind::kMark));
           break;
-        case '}':
+        case Op::kEmptyDict:
           Push(Make(Value::Kind::kDict));
           break;
-        case ']':
+        case Op::kEmptyList:
           Push(Make(Value::Kind::kList));
           break;
-        case ')':
+        case Op::kEmptyTuple:
           Push(Make(Value::Kind::kTuple));
           break;
-        case 0x8f:
+        case Op::kEmptySet:
           Push(Make(Value::Kind::kSet));
-          break;  // EMPTY_SET
-        case 'X':
+          break;
+        case Op::kBinUnicode:
           PushString(ReadU32(), Value::Kind::kString);
-          break;  // BINUNICODE
-        case 0x8c:
+          break;
+        case Op::kShortBinUnicode:
           PushString(ReadU8(), Value::Kind::kString);
-          break;  // SHORT_BINUNICODE
-        case 0x8d:
+          break;
+        case Op::kBinUnicode8:
           PushString(ReadU64(), Value::Kind::kString);
-          break;  // BINUNICODE8
-        case 'T':
+          break;
+        case Op::kBinString:
           PushString(ReadU32(), Value::Kind::kString);
-          break;  // BINSTRING
-        case 'U':
+          break;
+        case Op::kShortBinString:
           PushString(ReadU8(), Value::Kind::kString);
-          break;  // SHORT_BINSTRING
-        case 'B':
+          break;
+        case Op::kBinBytes:
           PushString(ReadU32(), Value::Kind::kBytes);
-          break;  // BINBYTES
-        case 'C':
+          break;
+        case Op::kShortBinBytes:
           PushString(ReadU8(), Value::Kind::kBytes);
-          break;  // SHORT_BINBYTES
-        case 0x8e:
+          break;
+        case Op::kBinBytes8:
           PushString(ReadU64(), Value::Kind::kBytes);
-          break;  // BINBYTES8
-        case 'J':
+          break;
+        case Op::kBinInt:
           PushInt(static_cast<int32_t>(ReadU32()));
-          break;  // BININT
-        case 'K':
+          break;
+        case Op::kBinInt1:
           PushInt(ReadU8());
-          break;  // BININT1
-        case 'M':
+          break;
+        case Op::kBinInt2:
           PushInt(ReadU16());
-          break;  // BININT2
-        case 0x8a:
+          break;
+        case Op::kLong1:
           PushLong(ReadU8());
-          break;  // LONG1
-        case 0x8b:
+          break;
+        case Op::kLong4:
           PushLong(ReadU32());
-          break;     // LONG4
-        case 'G': {  // BINFLOAT
+          break;
+        case Op::kBinFloat: {
           const char* p = ReadBytes(8);
           uint64_t bits = 0;
           for (int k = 0; k < 8; ++k) bits = (bits << 8) | static_cast<uint8_t>(p[k]);
@@ -205,39 +260,39 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'N':
+        case Op::kNone:
           Push(Make(Value::Kind::kNone));
           break;
-        case 0x88:
-        case 0x89: {  // NEWTRUE/NEWFALSE
+        case Op::kNewTrue:
+        case Op::kNewFalse: {
           auto v = Make(Value::Kind::kBool);
-          v->b = op == 0x88;
+          v->b = op == Op::kNewTrue;
           Push(v);
           break;
         }
-        case 't': {  // TUPLE
+        case Op::kTuple: {
           auto v = Make(Value::Kind::kTuple);
           v->items = PopToMark();
           Push(v);
           break;
         }
-        case 0x85:
-        case 0x86:
-        case 0x87: {  // TUPLE1/2/3
-          const size_t n = op - 0x84;
+        case Op::kTuple1:
+        case Op::kTuple2:
+        case Op::kTuple3: {  // TUPLE1/2/3
+          const size_t n = op - Op::kTuple1 + 1;
           auto v = Make(Value::Kind::kTuple);
           v->items.resize(n);
           for (size_t k = n; k-- > 0;) v->items[k] = Pop();
           Push(v);
           break;
         }
-        case 'l': {  // LIST
+        case Op::kList: {
           auto v = Make(Value::Kind::kList);
           v->items = PopToMark();
           Push(v);
           break;
         }
-        case 'd': {  // DICT
+        case Op::kDict: {
           auto v = Make(Value::Kind::kDict);
           const auto items = PopToMark();
           if (items.size() % 2 != 0) Fail("DICT with an odd number of items");
@@ -246,14 +301,14 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'c': {  // GLOBAL
+        case Op::kGlobal: {
           auto v = Make(Value::Kind::kGlobal);
           v->s = ReadLine();
           v->name = ReadLine();
           Push(v);
           break;
         }
-        case 0x93: {  // STACK_GLOBAL
+        case Op::kStackGlobal: {
           auto name = Pop();
           auto module = Pop();
           if (name->kind != Value::Kind::kString || module->kind != Value::Kind::kString) {
@@ -265,48 +320,48 @@ class Unpickler {
           Push(v);
           break;
         }
-        case 'R': {  // REDUCE
+        case Op::kReduce: {
           auto args = Pop();
           auto callee = Pop();
           Push(Call(callee, args));
           break;
         }
-        case 0x81: {  // NEWOBJ
+        case Op::kNewObj: {
           auto args = Pop();
           auto cls = Pop();
           Push(Call(cls, args));
           break;
         }
-        case 'b': {  // BUILD
-          Pop();     // the state: OrderedDict._metadata and the like, not needed
+        case Op::kBuild: {
+          Pop();  // the state: OrderedDict._metadata and the like, not needed
           if (stack_.empty()) Fail("BUILD on an empty stack");
           break;
         }
-        case 'Q':
+        case Op::kBinPersId:
           Push(PersistentLoad(Pop()));
-          break;  // BINPERSID
-        case 'q':
+          break;
+        case Op::kBinPut:
           memo_[ReadU8()] = Top();
-          break;  // BINPUT
-        case 'r':
+          break;
+        case Op::kLongBinPut:
           memo_[ReadU32()] = Top();
-          break;  // LONG_BINPUT
-        case 0x94:
+          break;
+        case Op::kMemoize:
           memo_[memo_.size()] = Top();
-          break;  // MEMOIZE
-        case 'h':
+          break;
+        case Op::kBinGet:
           Push(MemoGet(ReadU8()));
-          break;  // BINGET
-        case 'j':
+          break;
+        case Op::kLongBinGet:
           Push(MemoGet(ReadU32()));
-          break;     // LONG_BINGET
-        case 's': {  // SETITEM
+          break;
+        case Op::kSetItem: {
           auto value = Pop();
           auto key = Pop();
           DictOf(Top())->entries.emplace_back(key, value);
           break;
         }
-        case 'u': {  // SETITEMS
+        case Op::kSetItems: {
           const auto items = PopToMark();
           if (items.size() % 2 != 0) Fail("SETITEMS with an odd number of items");
           auto dict = DictOf(Top());
@@ -314,27 +369,27 @@ class Unpickler {
             dict->entries.emplace_back(items[k], items[k + 1]);
           break;
         }
-        case 'a': {  // APPEND
+        case Op::kAppend: {
           auto value = Pop();
           ListOf(Top())->items.push_back(value);
           break;
         }
-        case 'e':
-        case 0x90: {  // APPENDS / ADDITEMS
+        case Op::kAppends:
+        case Op::kAddItems: {
           const auto items = PopToMark();
           auto list = ListOf(Top());
           list->items.insert(list->items.end(), items.begin(), items.end());
           break;
         }
-        case '0':
+        case Op::kPop:
           Pop();
-          break;  // POP
-        case '2':
+          break;
+        case Op::kDup:
           Push(Top());
-          break;  // DUP
-        case '1':
+          break;
+        case Op::kPopMark:
           PopToMark();
-          break;  // POP_MARK
+          break;
         default:
           Fail("unsupported pickle opcode 0x", Hex(op), " at byte ", op_pos);
       }
