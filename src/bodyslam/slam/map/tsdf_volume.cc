@@ -576,114 +576,155 @@ struct TsdfVolume::Impl {
     out->triangles = n_tris;
   }
 
+  // What the mesh passes share: per block its crossing edges and active cells, and its first
+  // vertex (crossing edge) and triangle in the whole volume's numbering; then which crossing edges
+  // the mesh keeps as vertices.
+  struct MeshPass {
+    std::vector<uint8_t> tri_count;  // triangles of each marching-cubes case
+    std::vector<BlockEdges> edges;
+    std::vector<int64_t> vertex_offset, tri_offset;  // per block, and the totals at the end
+    std::vector<uint64_t> used;      // bit g: crossing edge g is a vertex of the mesh
+    std::vector<int32_t> used_rank;  // used edges in the words before each word
+    int32_t n_used = 0;
+    int64_t crossings() const { return vertex_offset.back(); }
+    int64_t triangles() const { return tri_offset.back(); }
+    // Crossing edge g's index among the used ones (its vertex's index in the mesh).
+    int32_t NewIndex(int64_t g) const {
+      const size_t w = size_t(g >> 6);
+      return used_rank[w] + __builtin_popcountll(used[w] & ((uint64_t(1) << (g & 63)) - 1));
+    }
+  };
+
+  // Marching cubes with one vertex per crossing edge, shared by the cells and blocks that meet at
+  // it; `triangles` false gives the vertices alone (a cloud).
   io::Mesh Mesh(bool triangles) const {
     io::Mesh mesh;
-    const int n_blocks = int(blocks.size());
-    if (n_blocks == 0) return mesh;
-    const MarchingCubesTables& mc = GetMarchingCubesTables();
-    std::vector<uint8_t> tri_count(256, 0);
-    for (int c = 0; c < 256; ++c) {
-      while (mc.triangles[size_t(c)][size_t(3 * tri_count[size_t(c)])] >= 0) ++tri_count[size_t(c)];
-    }
+    if (blocks.empty()) return mesh;
+    MeshPass pass = ClassifyBlocks(triangles);
+    if (triangles) EmitTriangles(&pass, &mesh);
+    KeepUsedVertices(triangles, &pass, &mesh);
+    PlaceVertices(&pass, &mesh);
+    return mesh;
+  }
 
-    // A.
-    std::vector<BlockEdges> edges(static_cast<size_t>(n_blocks));
+  // Each block's crossing edges and active cells (in parallel), then the offsets that number
+  // the crossing edges and triangles of all blocks in order.
+  MeshPass ClassifyBlocks(bool triangles) const {
+    const int n_blocks = int(blocks.size());
+    const MarchingCubesTables& mc = GetMarchingCubesTables();
+    MeshPass pass;
+    pass.tri_count.assign(256, 0);
+    for (int c = 0; c < 256; ++c) {
+      while (mc.triangles[size_t(c)][size_t(3 * pass.tri_count[size_t(c)])] >= 0)
+        ++pass.tri_count[size_t(c)];
+    }
+    pass.edges.resize(static_cast<size_t>(n_blocks));
     cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
       std::vector<uint64_t> scratch(static_cast<size_t>(EdgeWords()));
       std::vector<uint32_t> cells;
       for (int bi = range.start; bi < range.end; ++bi) {
-        ClassifyBlock(bi, triangles, tri_count, scratch.data(), &cells, &edges[size_t(bi)]);
+        ClassifyBlock(bi, triangles, pass.tri_count, scratch.data(), &cells,
+                      &pass.edges[size_t(bi)]);
       }
     });
-    std::vector<int64_t> vertex_offset(size_t(n_blocks) + 1, 0), tri_offset(vertex_offset);
+    pass.vertex_offset.assign(size_t(n_blocks) + 1, 0);
+    pass.tri_offset = pass.vertex_offset;
     for (size_t bi = 0; bi < size_t(n_blocks); ++bi) {
-      vertex_offset[bi + 1] = vertex_offset[bi] + edges[bi].crossings;
-      tri_offset[bi + 1] = tri_offset[bi] + edges[bi].triangles;
+      pass.vertex_offset[bi + 1] = pass.vertex_offset[bi] + pass.edges[bi].crossings;
+      pass.tri_offset[bi + 1] = pass.tri_offset[bi] + pass.edges[bi].triangles;
     }
-    const int64_t total = vertex_offset.back();
-    if (total > int64_t(std::numeric_limits<int32_t>::max())) {
-      throw Error(
-          Str("TSDF mesh: ", total, " crossing edges, more than 32-bit vertex indices hold"));
+    if (pass.crossings() > int64_t(std::numeric_limits<int32_t>::max())) {
+      throw Error(Str("TSDF mesh: ", pass.crossings(),
+                      " crossing edges, more than 32-bit vertex indices hold"));
     }
+    return pass;
+  }
 
-    // B.
-    const int64_t n_tris = tri_offset.back();
-    mesh.triangles.resize(size_t(n_tris));
-    if (triangles) {
-      cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
-        const int m = B - 1;
-        for (int bi = range.start; bi < range.end; ++bi) {
-          BlockEdges& be = edges[size_t(bi)];
-          if (be.cells.empty()) continue;
-          const Block* nb[8];
-          int32_t nb_index[8];
-          UpperNeighbours(bi, nb, nb_index);
-          Eigen::Vector3i* tri = mesh.triangles.data() + tri_offset[size_t(bi)];
-          for (const uint32_t cell : be.cells) {
-            const int i = int(cell >> 8), cube = int(cell & 255);
-            const int x = i & m, y = (i >> shift) & m, z = i >> (2 * shift);
-            const auto& row = mc.triangles[size_t(cube)];
-            for (int k = 0; row[size_t(k)] >= 0; k += 3, ++tri) {
-              for (int j = 0; j < 3; ++j) {
-                const int e = row[size_t(k + j)];
-                const int c0 = EdgeCorner(e, 0);
-                const int cx = x + (c0 & 1), cy = y + ((c0 >> 1) & 1), cz = z + ((c0 >> 2) & 1);
-                const int which = (cx > m) | ((cy > m) << 1) | ((cz > m) << 2);
-                const int off = ((cz & m) * B + (cy & m)) * B + (cx & m);
-                const int32_t owner = nb_index[which];
-                (*tri)[j] =
-                    int(vertex_offset[size_t(owner)] + edges[size_t(owner)].Rank(3 * off + e / 4));
-              }
+  // Every active cell's triangles, each corner the global number of its crossing edge (the edge's
+  // owner block's first vertex + its rank there). Frees the cells.
+  void EmitTriangles(MeshPass* pass, io::Mesh* mesh) const {
+    const MarchingCubesTables& mc = GetMarchingCubesTables();
+    std::vector<BlockEdges>& edges = pass->edges;
+    mesh->triangles.resize(size_t(pass->triangles()));
+    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
+      const int m = B - 1;
+      for (int bi = range.start; bi < range.end; ++bi) {
+        BlockEdges& be = edges[size_t(bi)];
+        if (be.cells.empty()) continue;
+        const Block* nb[8];
+        int32_t nb_index[8];
+        UpperNeighbours(bi, nb, nb_index);
+        Eigen::Vector3i* tri = mesh->triangles.data() + pass->tri_offset[size_t(bi)];
+        for (const uint32_t cell : be.cells) {
+          const int i = int(cell >> 8), cube = int(cell & 255);
+          const int x = i & m, y = (i >> shift) & m, z = i >> (2 * shift);
+          const auto& row = mc.triangles[size_t(cube)];
+          for (int k = 0; row[size_t(k)] >= 0; k += 3, ++tri) {
+            for (int j = 0; j < 3; ++j) {
+              const int e = row[size_t(k + j)];
+              const int c0 = EdgeCorner(e, 0);
+              const int cx = x + (c0 & 1), cy = y + ((c0 >> 1) & 1), cz = z + ((c0 >> 2) & 1);
+              const int which = (cx > m) | ((cy > m) << 1) | ((cz > m) << 2);
+              const int off = ((cz & m) * B + (cy & m)) * B + (cx & m);
+              const int32_t owner = nb_index[which];
+              (*tri)[j] = int(pass->vertex_offset[size_t(owner)] +
+                              edges[size_t(owner)].Rank(3 * off + e / 4));
             }
           }
-          be.cells = {};  // release
         }
-      });
-    }
+        be.cells = {};  // release
+      }
+    });
+  }
 
-    // C. used[g] for every crossing edge g; new index = used ones before it.
-    std::vector<uint64_t> used(size_t((total + 63) / 64), triangles ? 0 : ~uint64_t(0));
+  // The crossing edges the mesh keeps: those a triangle uses (every one, for a cloud), renumbered
+  // densely in order; the triangles' corners follow the new numbers.
+  void KeepUsedVertices(bool triangles, MeshPass* pass, io::Mesh* mesh) const {
+    const int64_t total = pass->crossings();
+    std::vector<uint64_t>& used = pass->used;
+    used.assign(size_t((total + 63) / 64), triangles ? 0 : ~uint64_t(0));
     if (triangles) {
-      for (const Eigen::Vector3i& tri : mesh.triangles) {
+      for (const Eigen::Vector3i& tri : mesh->triangles) {
         for (int j = 0; j < 3; ++j) used[size_t(tri[j]) >> 6] |= uint64_t(1) << (tri[j] & 63);
       }
     } else if (total % 64 != 0) {
       used.back() = (uint64_t(1) << (total % 64)) - 1;
     }
-    std::vector<int32_t> used_rank(used.size());
-    int32_t n_used = 0;
+    pass->used_rank.resize(used.size());
+    pass->n_used = 0;
     for (size_t w = 0; w < used.size(); ++w) {
-      used_rank[w] = n_used;
-      n_used += __builtin_popcountll(used[w]);
+      pass->used_rank[w] = pass->n_used;
+      pass->n_used += __builtin_popcountll(used[w]);
     }
-    auto new_index = [&](int64_t g) {
-      const size_t w = size_t(g >> 6);
-      return used_rank[w] + __builtin_popcountll(used[w] & ((uint64_t(1) << (g & 63)) - 1));
-    };
-    if (triangles) {
-      cv::parallel_for_(cv::Range(0, int((n_tris + 4095) / 4096)), [&](const cv::Range& range) {
-        const int64_t end = std::min(n_tris, int64_t(range.end) * 4096);
-        for (int64_t t = int64_t(range.start) * 4096; t < end; ++t) {
-          Eigen::Vector3i& tri = mesh.triangles[size_t(t)];
-          for (int j = 0; j < 3; ++j) tri[j] = new_index(tri[j]);
-        }
-      });
-    }
+    if (!triangles) return;
+    const int64_t n_tris = pass->triangles();
+    cv::parallel_for_(cv::Range(0, int((n_tris + 4095) / 4096)), [&](const cv::Range& range) {
+      const int64_t end = std::min(n_tris, int64_t(range.end) * 4096);
+      for (int64_t t = int64_t(range.start) * 4096; t < end; ++t) {
+        Eigen::Vector3i& tri = mesh->triangles[size_t(t)];
+        for (int j = 0; j < 3; ++j) tri[j] = pass->NewIndex(tri[j]);
+      }
+    });
+  }
 
-    // D.
-    mesh.vertices.resize(size_t(n_used));
-    mesh.normals.resize(size_t(n_used));
-    if (color) mesh.colors.resize(size_t(n_used));
-    cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& range) {
+  // Each kept vertex where the TSDF crosses zero along its edge (linear), with the interpolated
+  // gradient as its normal and the interpolated colour. Frees the edge bits.
+  void PlaceVertices(MeshPass* pass, io::Mesh* mesh) const {
+    const int32_t n_used = pass->n_used;
+    const std::vector<uint64_t>& used = pass->used;
+    mesh->vertices.resize(size_t(n_used));
+    mesh->normals.resize(size_t(n_used));
+    if (color) mesh->colors.resize(size_t(n_used));
+    cv::parallel_for_(cv::Range(0, int(blocks.size())), [&](const cv::Range& range) {
       for (int bi = range.start; bi < range.end; ++bi) {
-        BlockEdges& be = edges[size_t(bi)];
+        BlockEdges& be = pass->edges[size_t(bi)];
         if (be.crossings == 0) continue;
         const Block& b = blocks[size_t(bi)];
         const Neighborhood nbh(this, b);
         const float* T = b.data.get();
         const Eigen::Vector3i base = b.coord * B;
-        const int64_t first = vertex_offset[size_t(bi)];
-        int32_t out = new_index(first);
+        const int64_t first = pass->vertex_offset[size_t(bi)];
+        int32_t out = pass->NewIndex(first);
         int64_t g = first;
         for (int w = 0; w < EdgeWords(); ++w) {
           for (uint64_t word = be.bits[size_t(w)]; word != 0; word &= word - 1, ++g) {
@@ -703,8 +744,8 @@ struct TsdfVolume::Impl {
             Eigen::Vector3f n = (1 - s) * g0 + s * g1;
             const float len = n.norm();
             n = len > 0 ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
-            mesh.vertices[size_t(out)] = pos * voxel;
-            mesh.normals[size_t(out)] = n;
+            mesh->vertices[size_t(out)] = pos * voxel;
+            mesh->normals[size_t(out)] = n;
             if (color) {
               const float* c0 = T + 2 * N + 3 * i;
               const float* c1 = nb->data.get() + 2 * N + 3 * off;
@@ -713,7 +754,7 @@ struct TsdfVolume::Impl {
                 const float c = (1 - s) * c0[2 - k] + s * c1[2 - k];
                 rgb[k] = uint8_t(std::clamp(std::lround(c), 0L, 255L));
               }
-              mesh.colors[size_t(out)] = rgb;
+              mesh->colors[size_t(out)] = rgb;
             }
             ++out;
           }
@@ -722,7 +763,6 @@ struct TsdfVolume::Impl {
         be.rank.reset();
       }
     });
-    return mesh;
   }
 };
 
