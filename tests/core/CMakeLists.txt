@@ -1,1 +1,1 @@
-bodyslam_add_test(core SOURCES config_test.cc file_util_test.cc DEPS bodyslam::core)
+bodyslam_add_test(core SOURCES config_test.cc file_util_test.cc timer_test.cc DEPS bodyslam::core)

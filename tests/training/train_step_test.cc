@@ -95,15 +95,10 @@ TEST(TrainStep, FastPathsGiveTheSameStepsAsLibTorchLayers) {
   for (const bool enabled : {false, true}) {
     FastLayersScope fast(enabled);
     torch::manual_seed(9);
-    cyclevo::Generator g_ab(net), g_ba(net);
-    cyclevo::Discriminator d_a(net), d_b(net);
-    const auto adam = torch::optim::AdamOptions(2e-4).betas({0.5, 0.999});
-    std::vector<torch::Tensor> g_params = g_ab->parameters();
-    for (const auto& p : g_ba->parameters()) g_params.push_back(p);
-    torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
-        opt_d_b(d_b->parameters(), adam);
-    ImagePool pool_a(4), pool_b(4);
-    TrainStep step(g_ab, g_ba, d_a, d_b, opt_g, opt_d_a, opt_d_b, pool_a, pool_b, loss);
+    TrainOptions train;  // Adam 2e-4 (0.5, 0.999)
+    train.pool_size = 4;
+    CycleVoModels models(net, train);
+    TrainStep step(models, loss);
     for (uint64_t k = 0; k < 3; ++k) {
       const StepOutcome out = step.Run(f1, f2, k);
       ASSERT_TRUE(out.finite);

@@ -189,13 +189,13 @@ Json RunPeakStage(StageContext& context) {
 // ---------------------------------------------------------------------------------------------
 
 // The training step `bench train` times: the paper's (this section's crop and batch, the loss
-// defaults, Adam 2e-4 (0.5, 0.999)), or that of the training config train.config names.
+// and train.* defaults: Adam 2e-4 (0.5, 0.999)), or that of the training config train.config names.
 struct BenchedStep {
   std::string name;  // "paper" or the config's file name
   cyclevo::NetworkOptions net;
   cyclevo::LossOptions loss;
+  training::TrainOptions train;  // Adam's lr and betas, the image pools' size
   int batch_size = 0;
-  double lr = 2e-4, beta1 = 0.5, beta2 = 0.999;
 };
 
 BenchedStep StepToTime(const TrainBenchOptions& o, const cyclevo::NetworkOptions& model) {
@@ -205,6 +205,7 @@ BenchedStep StepToTime(const TrainBenchOptions& o, const cyclevo::NetworkOptions
     step.net = model;
     step.net.crop = o.crop;
     step.batch_size = o.batch_size;
+    step.train.pool_size = o.pool_size;
     return step;
   }
   const auto config = LoadOptions<training::CycleVoTrainConfig>(ConfigSource::FromFile(o.config));
@@ -212,10 +213,9 @@ BenchedStep StepToTime(const TrainBenchOptions& o, const cyclevo::NetworkOptions
   step.net = config.model;
   step.net.crop = config.data.crop;
   step.loss = config.loss;
+  step.train = config.train;
+  step.train.pool_size = o.pool_size;
   step.batch_size = config.train.batch_size;
-  step.lr = config.train.lr;
-  step.beta1 = config.train.beta1;
-  step.beta2 = config.train.beta2;
   return step;
 }
 
@@ -266,11 +266,11 @@ std::vector<std::string> ObjectiveArgs(const BenchedStep& step) {
           "--translation-unit",
           std::to_string(step.net.translation_unit_m),
           "--lr",
-          std::to_string(step.lr),
+          std::to_string(step.train.lr),
           "--beta1",
-          std::to_string(step.beta1),
+          std::to_string(step.train.beta1),
           "--beta2",
-          std::to_string(step.beta2)};
+          std::to_string(step.train.beta2)};
 }
 
 void RequirePeerObjective(const BenchedStep& step) {
@@ -301,20 +301,12 @@ Json RunTrainStage(StageContext& context) {
   {
     torch::manual_seed(0);
     cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
-    cyclevo::Generator g_ab(net), g_ba(net);
-    cyclevo::Discriminator d_a(net), d_b(net);
-    const auto adam = torch::optim::AdamOptions(step.lr).betas({step.beta1, step.beta2});
-    std::vector<torch::Tensor> g_params = g_ab->parameters();
-    for (const auto& p : g_ba->parameters()) g_params.push_back(p);
-    torch::optim::Adam opt_g(g_params, adam), opt_d_a(d_a->parameters(), adam),
-        opt_d_b(d_b->parameters(), adam);
-    training::ImagePool pool_a(o.pool_size), pool_b(o.pool_size);
+    training::CycleVoModels models(net, step.train);
     const BenchBatch batch = RandomBatch(step);
     // The trainer's step itself (training/train_step.h): generators with the discriminators
     // frozen, backward, discriminators on pooled detached fakes (when the adversarial weight is
     // not 0), backward, the Adam updates, the same finiteness checks.
-    training::TrainStep step_runner(g_ab, g_ba, d_a, d_b, opt_g, opt_d_a, opt_d_b, pool_a, pool_b,
-                                    step.loss);
+    training::TrainStep step_runner(models, step.loss);
     uint64_t calls = 0;
     auto train_step = [&] {
       if (!step_runner.Run(batch.f1, batch.f2, 2 * calls, batch.geometry).finite)
@@ -346,10 +338,10 @@ Json RunTrainStage(StageContext& context) {
     ours["conv3x3"] = cyclevo::WinogradConvolutionsEnabled() && cyclevo::WinogradAvailable()
                           ? "winograd"
                           : "direct";
-    ours["params"] = {
-        {"generator", CountParameters(*g_ab)},
-        {"discriminator", CountParameters(*d_a)},
-        {"pose_network", CountParameters(*g_ab->encoder) + CountParameters(*g_ab->pose_tail)}};
+    ours["params"] = {{"generator", CountParameters(*models.g_ab)},
+                      {"discriminator", CountParameters(*models.d_a)},
+                      {"pose_network", CountParameters(*models.g_ab->encoder) +
+                                           CountParameters(*models.g_ab->pose_tail)}};
   }
 
   std::vector<std::string> args = {"train",

@@ -22,8 +22,8 @@ int64_t StageTimer::Count(const std::string& stage) const {
   return it == stages_.end() ? 0 : it->second.second;
 }
 
-ProgressBar::ProgressBar(std::string label, int64_t total)
-    : label_(std::move(label)), total_(total), tty_(::isatty(STDERR_FILENO)) {}
+ProgressBar::ProgressBar(std::string label, int64_t total, int64_t start)
+    : label_(std::move(label)), total_(total), start_(start), tty_(::isatty(STDERR_FILENO)) {}
 
 void ProgressBar::Update(int64_t done, const std::string& extra) {
   const double now = watch_.Seconds();
@@ -31,7 +31,7 @@ void ProgressBar::Update(int64_t done, const std::string& extra) {
   const double min_interval = tty_ ? 0.2 : 5.0;
   if (!final && last_draw_ >= 0 && now - last_draw_ < min_interval) return;
   last_draw_ = now;
-  const double rate = now > 0 ? done / now : 0.0;
+  const double rate = now > 0 ? static_cast<double>(done - start_) / now : 0.0;
   const double eta = rate > 0 ? (total_ - done) / rate : 0.0;
   const int width = 24;
   const int filled = total_ > 0 ? static_cast<int>(width * done / total_) : 0;

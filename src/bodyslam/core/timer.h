@@ -43,16 +43,18 @@ class StageTimer {
 };
 
 // A one-line progress bar on stderr: `label [=====>    ] 120/400 3.2 it/s ETA 01:27 extra`.
-// Redraws at most every 0.2 s; prints plain lines when stderr is not a terminal.
+// Redraws at most every 0.2 s; prints plain lines when stderr is not a terminal. `start`: the count
+// already done when the bar starts (a resumed run), so the rate and ETA count only this run's.
 class ProgressBar {
  public:
-  ProgressBar(std::string label, int64_t total);
+  ProgressBar(std::string label, int64_t total, int64_t start = 0);
   void Update(int64_t done, const std::string& extra = "");
   void Finish(const std::string& extra = "");
 
  private:
   std::string label_;
   int64_t total_;
+  int64_t start_;
   Stopwatch watch_;
   double last_draw_ = -1.0;
   bool tty_;

@@ -126,20 +126,52 @@ void AdamStep(torch::optim::Adam& opt) {
   }
 }
 
-TrainStep::TrainStep(cyclevo::Generator& g_ab, cyclevo::Generator& g_ba,
-                     cyclevo::Discriminator& d_a, cyclevo::Discriminator& d_b,
-                     torch::optim::Adam& opt_g, torch::optim::Adam& opt_d_a,
-                     torch::optim::Adam& opt_d_b, ImagePool& pool_a, ImagePool& pool_b,
-                     const cyclevo::LossOptions& loss)
-    : g_ab_(g_ab),
-      g_ba_(g_ba),
-      d_a_(d_a),
-      d_b_(d_b),
-      opt_g_(opt_g),
-      opt_d_a_(opt_d_a),
-      opt_d_b_(opt_d_b),
-      pool_a_(pool_a),
-      pool_b_(pool_b),
+CycleVoModels::CycleVoModels(const cyclevo::NetworkOptions& network, const TrainOptions& train,
+                             const torch::Device& device)
+    : pool_a(train.pool_size), pool_b(train.pool_size) {
+  g_ab = cyclevo::Generator(network);
+  g_ba = cyclevo::Generator(network);
+  d_a = cyclevo::Discriminator(network);
+  d_b = cyclevo::Discriminator(network);
+  for (torch::nn::Module* m :
+       std::vector<torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
+    m->to(device);
+  const auto adam = torch::optim::AdamOptions(train.lr).betas({train.beta1, train.beta2});
+  std::vector<torch::Tensor> g_params = g_ab->parameters();
+  for (const auto& p : g_ba->parameters()) g_params.push_back(p);
+  opt_g = std::make_unique<torch::optim::Adam>(g_params, adam);
+  opt_d_a = std::make_unique<torch::optim::Adam>(d_a->parameters(), adam);
+  opt_d_b = std::make_unique<torch::optim::Adam>(d_b->parameters(), adam);
+}
+
+std::vector<torch::Tensor> CycleVoModels::Buffers() const {
+  std::vector<torch::Tensor> all;
+  for (const torch::nn::Module* m :
+       std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
+    for (const auto& b : m->buffers()) all.push_back(b);
+  return all;
+}
+
+std::vector<torch::Tensor> CycleVoModels::Tensors() const {
+  std::vector<torch::Tensor> all;
+  for (const torch::nn::Module* m :
+       std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()}) {
+    for (const auto& p : m->parameters()) all.push_back(p);
+    for (const auto& b : m->buffers()) all.push_back(b);
+  }
+  return all;
+}
+
+TrainStep::TrainStep(CycleVoModels& models, const cyclevo::LossOptions& loss)
+    : g_ab_(models.g_ab),
+      g_ba_(models.g_ba),
+      d_a_(models.d_a),
+      d_b_(models.d_b),
+      opt_g_(*models.opt_g),
+      opt_d_a_(*models.opt_d_a),
+      opt_d_b_(*models.opt_d_b),
+      pool_a_(models.pool_a),
+      pool_b_(models.pool_b),
       loss_(loss) {
   for (const auto& group : opt_g_.param_groups())
     for (const auto& p : group.params()) g_params_.push_back(p);

@@ -1,7 +1,8 @@
 // One CycleVO training step (DESIGN.md "One training step, precisely"): the code `bodyslam train`
 // runs for every batch and `bodyslam bench train` times, so the benchmark measures the trainer.
 //
-//   TrainStep step(g_ab, g_ba, d_a, d_b, opt_g, opt_d_a, opt_d_b, pool_a, pool_b, config.loss);
+//   CycleVoModels models(config.model, config.train);     // networks, optimisers, image pools
+//   TrainStep step(models, config.loss);
 //   StepOutcome out = step.Run(f1, f2, pool_seed);  // gradients, then the three Adam updates
 //
 // Order (CycleGAN / dcgan.cpp): the generators' losses with the discriminators frozen, their
@@ -21,6 +22,7 @@
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/cyclevo/options.h"
 #include "bodyslam/training/image_pool.h"
+#include "bodyslam/training/train_options.h"
 
 namespace bodyslam::training {
 
@@ -40,13 +42,29 @@ bool AllGradientsFinite(const std::vector<torch::Tensor>& params);
 // rounding. Falls back to opt.step() for anything else or when cyclevo::FastLayersEnabled() is off.
 void AdamStep(torch::optim::Adam& opt);
 
+// The four CycleVO networks, their three Adam optimisers (one for both generators, one per
+// discriminator; train.lr, train.beta1/2) and the discriminators' two image pools
+// (train.pool_size): what a TrainStep updates and a training checkpoint holds. The trainer,
+// `bench train` and the tests build them here. The networks draw their initial weights from
+// torch's RNG, in the order G_AB, G_BA, D_A, D_B.
+struct CycleVoModels {
+  CycleVoModels(const cyclevo::NetworkOptions& network, const TrainOptions& train,
+                const torch::Device& device = torch::kCPU);
+
+  cyclevo::Generator g_ab{nullptr}, g_ba{nullptr};
+  cyclevo::Discriminator d_a{nullptr}, d_b{nullptr};
+  std::unique_ptr<torch::optim::Adam> opt_g, opt_d_a, opt_d_b;
+  ImagePool pool_a, pool_b;
+
+  // The networks' buffers (running statistics), and their parameters and buffers.
+  std::vector<torch::Tensor> Buffers() const;
+  std::vector<torch::Tensor> Tensors() const;
+};
+
 class TrainStep {
  public:
-  // Holds references: every argument must outlive the TrainStep.
-  TrainStep(cyclevo::Generator& g_ab, cyclevo::Generator& g_ba, cyclevo::Discriminator& d_a,
-            cyclevo::Discriminator& d_b, torch::optim::Adam& opt_g, torch::optim::Adam& opt_d_a,
-            torch::optim::Adam& opt_d_b, ImagePool& pool_a, ImagePool& pool_b,
-            const cyclevo::LossOptions& loss);
+  // Holds references: `models` and `loss` must outlive the TrainStep.
+  TrainStep(CycleVoModels& models, const cyclevo::LossOptions& loss);
 
   // The gradients of both updates for one batch (f1 previous, f2 current frames, [B, 3, H, W] in
   // [-1, 1]); the generated frames pass the pools with seeds `pool_seed` (D_B's) and

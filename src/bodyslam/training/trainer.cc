@@ -47,62 +47,31 @@ struct TrainState {
   TrainState(const CycleVoTrainConfig& c, const torch::Device& d)
       : config(c),
         device(d),
-        network(c.model),
-        pool_a(c.train.pool_size),
-        pool_b(c.train.pool_size) {
-    network.crop = c.data.crop;
-    g_ab = Generator(network);
-    g_ba = Generator(network);
-    d_a = Discriminator(network);
-    d_b = Discriminator(network);
-    for (torch::nn::Module* m :
-         std::vector<torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
-      m->to(device);
-    auto adam = [&] {
-      return torch::optim::AdamOptions(c.train.lr).betas({c.train.beta1, c.train.beta2});
-    };
-    std::vector<torch::Tensor> g_params = g_ab->parameters();
-    for (const auto& p : g_ba->parameters()) g_params.push_back(p);
-    opt_g = std::make_unique<torch::optim::Adam>(g_params, adam());
-    opt_d_a = std::make_unique<torch::optim::Adam>(d_a->parameters(), adam());
-    opt_d_b = std::make_unique<torch::optim::Adam>(d_b->parameters(), adam());
+        network(WithCrop(c.model, c.data.crop)),
+        trainable(network, c.train, d) {}
+
+  static cyclevo::NetworkOptions WithCrop(cyclevo::NetworkOptions network, int crop) {
+    network.crop = crop;
+    return network;
   }
 
   const CycleVoTrainConfig& config;
   torch::Device device;
   cyclevo::NetworkOptions network;
-  Generator g_ab{nullptr}, g_ba{nullptr};
-  Discriminator d_a{nullptr}, d_b{nullptr};
-  std::unique_ptr<torch::optim::Adam> opt_g, opt_d_a, opt_d_b;
-  ImagePool pool_a, pool_b;
+  CycleVoModels trainable;  // the networks, their optimisers and the image pools
   int64_t step = 0;
   double best_value = std::numeric_limits<double>::infinity();
   int64_t best_step = -1;
   int world_size = 1;  // ranks of the run that wrote the checkpoint (resume needs the same)
 
-  std::vector<torch::Tensor> Buffers() const {
-    std::vector<torch::Tensor> all;
-    for (const torch::nn::Module* m :
-         std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()})
-      for (const auto& b : m->buffers()) all.push_back(b);
-    return all;
-  }
-
-  std::vector<torch::Tensor> Tensors() const {
-    std::vector<torch::Tensor> all;
-    for (const torch::nn::Module* m :
-         std::vector<const torch::nn::Module*>{g_ab.get(), g_ba.get(), d_a.get(), d_b.get()}) {
-      for (const auto& p : m->parameters()) all.push_back(p);
-      for (const auto& b : m->buffers()) all.push_back(b);
-    }
-    return all;
-  }
+  std::vector<torch::Tensor> Buffers() const { return trainable.Buffers(); }
+  std::vector<torch::Tensor> Tensors() const { return trainable.Tensors(); }
 
   // This rank's image pools as a serialized archive (ranks > 0 send them to rank 0).
   std::string PoolBytes() const {
     torch::serialize::OutputArchive archive;
-    pool_a.Save(archive, "pool_A");
-    pool_b.Save(archive, "pool_B");
+    trainable.pool_a.Save(archive, "pool_A");
+    trainable.pool_b.Save(archive, "pool_B");
     std::ostringstream out;
     archive.save_to(out);
     return out.str();
@@ -159,20 +128,20 @@ struct TrainState {
     archive.write("best_value", c10::IValue(best_value));
     archive.write("best_step", c10::IValue(best_step));
     archive.write("provenance", c10::IValue(Provenance()));
-    models::SaveModuleState(archive, "G_AB.", *g_ab);
-    models::SaveModuleState(archive, "G_BA.", *g_ba);
-    models::SaveModuleState(archive, "D_A.", *d_a);
-    models::SaveModuleState(archive, "D_B.", *d_b);
+    models::SaveModuleState(archive, "G_AB.", *trainable.g_ab);
+    models::SaveModuleState(archive, "G_BA.", *trainable.g_ba);
+    models::SaveModuleState(archive, "D_A.", *trainable.d_a);
+    models::SaveModuleState(archive, "D_B.", *trainable.d_b);
     for (const auto& [key, opt] :
-         {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
-          {"opt_D_A", opt_d_a.get()},
-          {"opt_D_B", opt_d_b.get()}}) {
+         {std::pair<const char*, torch::optim::Adam*>{"opt_G", trainable.opt_g.get()},
+          {"opt_D_A", trainable.opt_d_a.get()},
+          {"opt_D_B", trainable.opt_d_b.get()}}) {
       torch::serialize::OutputArchive sub;
       opt->save(sub);
       archive.write(key, sub);
     }
-    pool_a.Save(archive, "pool_A");
-    pool_b.Save(archive, "pool_B");
+    trainable.pool_a.Save(archive, "pool_A");
+    trainable.pool_b.Save(archive, "pool_B");
     archive.write("world_size", c10::IValue(static_cast<int64_t>(world_size)));
     for (size_t r = 0; r < rank_pools.size(); ++r) {
       const std::string& bytes = rank_pools[r];
@@ -198,22 +167,22 @@ struct TrainState {
     const std::string format = models::ReadString(archive, "format", file);
     if (format != models::kTrainCheckpointFormat)
       throw Error(Str("'", file.string(), "' is not a CycleVO training checkpoint (", format, ")"));
-    models::LoadModuleState(archive, "G_AB.", *g_ab, file);
-    models::LoadModuleState(archive, "G_BA.", *g_ba, file);
-    models::LoadModuleState(archive, "D_A.", *d_a, file);
-    models::LoadModuleState(archive, "D_B.", *d_b, file);
+    models::LoadModuleState(archive, "G_AB.", *trainable.g_ab, file);
+    models::LoadModuleState(archive, "G_BA.", *trainable.g_ba, file);
+    models::LoadModuleState(archive, "D_A.", *trainable.d_a, file);
+    models::LoadModuleState(archive, "D_B.", *trainable.d_b, file);
     for (const auto& [key, opt] :
-         {std::pair<const char*, torch::optim::Adam*>{"opt_G", opt_g.get()},
-          {"opt_D_A", opt_d_a.get()},
-          {"opt_D_B", opt_d_b.get()}}) {
+         {std::pair<const char*, torch::optim::Adam*>{"opt_G", trainable.opt_g.get()},
+          {"opt_D_A", trainable.opt_d_a.get()},
+          {"opt_D_B", trainable.opt_d_b.get()}}) {
       torch::serialize::InputArchive sub;
       if (!archive.try_read(key, sub))
         throw Error(Str("'", file.string(), "' has no optimiser state '", key, "'"));
       opt->load(sub);
     }
     if (rank == 0) {
-      pool_a.Load(archive, "pool_A", file, device);
-      pool_b.Load(archive, "pool_B", file, device);
+      trainable.pool_a.Load(archive, "pool_A", file, device);
+      trainable.pool_b.Load(archive, "pool_B", file, device);
     } else {
       torch::Tensor bytes;
       if (!archive.try_read(Str("pools.rank", rank), bytes))
@@ -221,8 +190,8 @@ struct TrainState {
       torch::serialize::InputArchive pools;
       pools.load_from(static_cast<const char*>(bytes.contiguous().data_ptr()),
                       static_cast<size_t>(bytes.numel()));
-      pool_a.Load(pools, "pool_A", file, device);
-      pool_b.Load(pools, "pool_B", file, device);
+      trainable.pool_a.Load(pools, "pool_A", file, device);
+      trainable.pool_b.Load(pools, "pool_B", file, device);
     }
     world_size = models::HasKey(archive, "world_size")
                      ? static_cast<int>(models::ReadInt(archive, "world_size", file))
@@ -438,7 +407,7 @@ TrainSummary Trainer::Run() {
   ResumeOrStart();
   OpenData();
   OpenLogs();
-  if (is_main_) progress_.emplace("train", t_.steps);
+  if (is_main_) progress_.emplace("train", t_.steps, state_->step);
   watch_.Restart();
   end_step_ = request_.max_steps_this_run >= 0
                   ? std::min(t_.steps, state_->step + request_.max_steps_this_run)
@@ -563,10 +532,9 @@ void Trainer::OpenLogs() {
     val_metrics_.open(val_csv, std::ios::app);
     if (new_val_csv) val_metrics_ << "step,ate,rte,rre_deg,sequences\n";
   }
-  TrainState& s = *state_;
-  loader_.emplace(*dataset_, t_.batch_size, static_cast<uint64_t>(t_.seed), s.step, rank_, world_);
-  step_runner_.emplace(s.g_ab, s.g_ba, s.d_a, s.d_b, *s.opt_g, *s.opt_d_a, *s.opt_d_b, s.pool_a,
-                       s.pool_b, config_.loss);
+  loader_.emplace(*dataset_, t_.batch_size, static_cast<uint64_t>(t_.seed), state_->step, rank_,
+                  world_);
+  step_runner_.emplace(state_->trainable, config_.loss);
 }
 
 // train.lr, decayed linearly to 0 from train.decay_start to train.steps.
@@ -752,7 +720,7 @@ void Trainer::ValidateAndKeepBest() {
         validation_->Score([&](const uint8_t* prev, const uint8_t* cur, int n) {
           const torch::Tensor a = models::CropsToTensor(prev, n, spec_.crop, spec_.crop, device_);
           const torch::Tensor b = models::CropsToTensor(cur, n, spec_.crop, spec_.crop, device_);
-          return models::PosesFromMatrices(state.g_ab->Pose(a, b).M);
+          return models::PosesFromMatrices(state.trainable.g_ab->Pose(a, b).M);
         });
     summary_.has_validation = true;
     summary_.last_validation = score;
