@@ -52,9 +52,7 @@ set(BODYSLAM_MODULES core geometry io sim eval models depth training slam datase
 # Accept "a b c" as well as "a;b;c" from -DBODYSLAM_MODULES=...
 string(REPLACE " " ";" BODYSLAM_MODULES "${BODYSLAM_MODULES}")
 foreach(module ${BODYSLAM_MODULES})
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/bodyslam/${module}/CMakeLists.txt")
-    add_subdirectory(src/bodyslam/${module})
-  endif()
+  add_subdirectory(src/bodyslam/${module})
 endforeach()
 
 # Command drivers (train/, infer/) and the one executable.

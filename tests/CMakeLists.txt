@@ -10,7 +10,5 @@ set(BODYSLAM_TEST_EXTRAS cli reliability CACHE STRING
     "Test folders that are not modules (end-to-end CLI and reliability tests)")
 string(REPLACE " " ";" BODYSLAM_TEST_EXTRAS "${BODYSLAM_TEST_EXTRAS}")
 foreach(module ${BODYSLAM_MODULES} ${BODYSLAM_TEST_EXTRAS})
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
-    add_subdirectory(${module})
-  endif()
+  add_subdirectory(${module})
 endforeach()
