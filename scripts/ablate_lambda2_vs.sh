@@ -15,7 +15,7 @@ bin="${BODYSLAM:-$root/build/bodyslam}"
 out="${1:-$root/runs/ablation_lambda2_vs}"
 lanes="${LANES:-2}"
 config="$root/configs/cyclevo_vs.yaml"
-values=(0 10)
+values=(0 10)  # the sweep, in the report's order
 seeds=5
 [ -f "$root/data/synth_vs/val_2/intrinsics.yaml" ] || "$root/scripts/make_vs_data.sh"
 data="${DATA:-$root/runs/pose_eval/data}"
@@ -40,7 +40,9 @@ train_one() {  # value seed
 }
 export -f train_one
 export bin config out steps
-for s in $(seq 0 $((seeds - 1))); do for v in "${values[@]}"; do echo "$v $s"; done; done |
+# The lambda2 = 10 runs first: they are the slower ones (the pose cycle's backward, about 1.4x),
+# and the lanes end closer together with the longest jobs at the front of the queue.
+for v in 10 0; do for s in $(seq 0 $((seeds - 1))); do echo "$v $s"; done; done |
   xargs -P "$lanes" -L 1 bash -c 'train_one "$0" "$1"'
 "$bin" ablate --config "$config" --sweep "loss.lambda2=$(IFS=,; echo "${values[*]}")" \
   --seeds "$seeds" --samples runs --test "${tests[@]}" --out "$out"
