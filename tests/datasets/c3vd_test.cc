@@ -319,5 +319,44 @@ TEST(C3vd, FirstReleaseCalibrationErrorsNameTheFile) {
   }
 }
 
+// The release leaves the order of the stretch matrix ambiguous (docs/datasets.md): c3vd.stretch
+// chooses it. `loader` ([[c, d], [e, 1]]) converts exactly as `renderer` ([[c, e], [d, 1]], the
+// default) does with d and e exchanged in the file, and source.yaml names the order used. The
+// stretch is exaggerated (d, e = +-0.08) so that the two orders give other images.
+TEST(C3vd, TheStretchOrderIsAnOptionThatTheConventionsName) {
+  const double d = 0.08, e = -0.08;
+  auto convert = [&](const std::string& name, double file_d, double file_e,
+                     const std::string& stretch, datasets::ConvertSummary* summary) {
+    const fs::path root = testing::TempDir(name);
+    const fs::path seq = MakeSequence(root);
+    testing::WriteText(root / "camera_intrinsics.txt",
+                       KeyFile(kW, kH, kCx, kCy, kA0, kA2, kA3, kA4, kC, file_d, file_e));
+    datasets::ConvertOptions options;
+    options.c3vd.stretch = stretch;
+    const fs::path out = testing::TempDir(name + "_out") / "seq";
+    *summary = datasets::ConvertDataset(datasets::DatasetKind::kC3vd, seq, out, options);
+    return io::Sequence::Open(out);
+  };
+  datasets::ConvertSummary loader_summary, swapped_summary, renderer_summary;
+  const io::Sequence loader = convert("c3vd_loader", d, e, "loader", &loader_summary);
+  const io::Sequence swapped = convert("c3vd_swapped", e, d, "renderer", &swapped_summary);
+  const io::Sequence renderer = convert("c3vd_renderer", d, e, "renderer", &renderer_summary);
+  ASSERT_EQ(loader.size(), swapped.size());
+  double differs = 0;
+  for (size_t i = 0; i < loader.size(); ++i) {
+    EXPECT_EQ(cv::norm(loader.Rgb(i), swapped.Rgb(i), cv::NORM_INF), 0.0) << i;
+    EXPECT_EQ(cv::norm(loader.Depth(i), swapped.Depth(i), cv::NORM_INF), 0.0) << i;
+    differs = std::max(differs, cv::norm(loader.Rgb(i), renderer.Rgb(i), cv::NORM_INF));
+  }
+  EXPECT_GT(differs, 0.0) << "the two orders gave the same images: the test sees no stretch";
+  auto says = [](const datasets::ConvertSummary& s, const std::string& text) {
+    for (const auto& c : s.conventions)
+      if (c.find(text) != std::string::npos) return true;
+    return false;
+  };
+  EXPECT_TRUE(says(loader_summary, "stretch [[c, d], [e, 1]] (c3vd.stretch: loader"));
+  EXPECT_TRUE(says(renderer_summary, "stretch [[c, e], [d, 1]] (c3vd.stretch: renderer"));
+}
+
 }  // namespace
 }  // namespace bodyslam

@@ -110,6 +110,11 @@ TEST(ComparisonReport, TwoSyntheticRunsGiveTablesTestsAndPlots) {
   const auto summary = nlohmann::json::parse(ReadFileToString(out / "summary.json"));
   EXPECT_EQ(summary["methods"].size(), 2u);
   EXPECT_EQ(summary["tests"]["ate"][0]["a"], "lambda2=0");
+  // The samples behind the statistics, as given.
+  ASSERT_EQ(summary["methods"][1]["samples"]["ate"].size(), 120u);
+  EXPECT_DOUBLE_EQ(summary["methods"][1]["samples"]["ate"][7].get<double>(),
+                   methods[1].metrics["ate"][7]);
+  EXPECT_EQ(summary["methods"][0]["samples"]["rte"].size(), 119u);
 }
 
 TEST(ComparisonReport, EvalJsonInputsPerFrameAndPerRun) {

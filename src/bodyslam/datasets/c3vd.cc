@@ -308,6 +308,11 @@ void C3vdOptions::Visit(OptionVisitor& v) {
           "First-release positional calibration (cfhq190l_omnidirectional_values.txt): the pixel "
           "index of the first pixel in its cx, cy (1 = MATLAB's, as the official loader's values "
           "show; 0 = use them as stored).");
+  v.Choice("stretch", stretch, {"renderer", "loader"},
+           "Order of the stretch matrix, which the release leaves ambiguous: renderer = [[c, e], "
+           "[d, 1]] as C3VD's renderer applies it (glm::mat2(c, d, e, 1)); loader = [[c, d], [e, "
+           "1]] as C3VD's Python loader applies it (up to 4 px apart at the edges of a 1350x1080 "
+           "frame).");
   v.Field("fps", fps, "Frame rate for timestamps (pose.txt carries none).");
   v.Field("depth_unit_m", depth_unit_m,
           "Metres per unit of the written depth PNGs (0.1/65535 keeps the stored values).");
@@ -381,7 +386,13 @@ ConvertSummary ConvertC3vd(const fs::path& dir, const fs::path& out, const C3vdO
                       "c3vd.intrinsics_file=FILE or c3vd.pinhole=[fx,fy,cx,cy]. Tried:",
                       tried));
     }
-    const OmniIntrinsics o = ReadOmniIntrinsics(*file, options.values_origin);
+    OmniIntrinsics o = ReadOmniIntrinsics(*file, options.values_origin);
+    // The loader's order is the renderer's with d and e exchanged; OmniProject applies the
+    // renderer's.
+    if (options.stretch == "loader") std::swap(o.d, o.e);
+    o.layout += options.stretch == "loader"
+                    ? "; stretch [[c, d], [e, 1]] (c3vd.stretch: loader, C3VD's Python loader)"
+                    : "; stretch [[c, e], [d, 1]] (c3vd.stretch: renderer, C3VD's renderer)";
     omni = o;
     if (options.undistort) {
       // The undistorted camera: same size, centred (pixel centres at integers), f = a0 * scale.

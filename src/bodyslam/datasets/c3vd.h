@@ -28,6 +28,10 @@ struct C3vdOptions {
   // first pixel at this index (1: Scaramuzza's MATLAB toolbox; C3VD's own loader uses them 1
   // less); they are shifted to 0-based pixel centres. 0 = use them as stored.
   double values_origin = 1;
+  // The order of the stretch matrix (the release is ambiguous): `renderer`, [[c, e], [d, 1]] as
+  // C3VD's renderer applies it (glm::mat2(c, d, e, 1), column-major); `loader`, [[c, d], [e, 1]]
+  // as C3VD's Python loader and the peers that read the values file apply it.
+  std::string stretch = "renderer";
   double fps = 30;  // timestamps (pose.txt carries none)
   // Written PNG unit: 0.1 / 65535 m makes each written value equal the stored uint16 value, so
   // the depth is kept exactly (C3VD stores 0-100 mm as 0-65535).

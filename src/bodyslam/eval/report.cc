@@ -261,8 +261,13 @@ ComparisonSummary WriteComparisonReport(const fs::path& out_dir,
   // summary.json
   json j;
   j["methods"] = json::array();
-  for (const auto& m : methods)
-    j["methods"].push_back({{"label", m.label}, {"sources", m.sources}});
+  // Each method's samples, the values its statistics were computed from (for an ablation with
+  // --samples runs: one per entry of `sources`, in order), for a reader's own analysis.
+  for (const auto& m : methods) {
+    json samples = json::object();
+    for (const auto& [metric, values] : m.metrics) samples[metric] = values;
+    j["methods"].push_back({{"label", m.label}, {"sources", m.sources}, {"samples", samples}});
+  }
   j["summary"] = json::array();
   for (const auto& r : summary.rows) {
     j["summary"].push_back({{"metric", r.metric},
