@@ -1,5 +1,5 @@
-// The public endoscopic datasets read as they are on disk (DESIGN.md: "Readers for the public
-// datasets' own layouts convert to this format"): detection, dispatch and the `kind:DIR`
+// The public endoscopic datasets read as they are on disk and converted to the sequence format
+// (docs/architecture.md "The sequence format"): detection, dispatch and the `kind:DIR`
 // sequence specs that `infer` and `eval` accept. Each dataset's conventions live in its own
 // file (scared.cc, hamlyn.cc, endoslam.cc, c3vd.cc); docs/datasets.md summarises them.
 #pragma once

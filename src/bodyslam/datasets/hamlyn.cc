@@ -7,8 +7,9 @@
 //       rectifiedNN/image01/NNNNNNNNNN.jpg (left), image02/ (right), depth01/, depth02/ (uint16
 //       mm), sometimes nested as rectifiedNN/rectifiedNN/; calibration NN/intrinsics.txt (3x3,
 //       or 3x4) beside extrinsics.txt. Resolutions vary: 640x480, 360x288, 720x288.
-//  [H3] The depth evaluation range used by the same peers: 1-300 mm (DESIGN.md preset hamlyn).
-//  [H4] Users' reports and peer tables of the released calibrations (e.g. a HAMLYN_INTRINSICS
+//  [H3] The depth evaluation range used by the same peers: 1-300 mm (the hamlyn preset of eval
+//  depth). [H4] Users' reports and peer tables of the released calibrations (e.g. a
+//  HAMLYN_INTRINSICS
 //       table listing rectified01 640x480 fx 383.19 cx 155.97 cy 124.33 beside rectified06
 //       640x480 fx 765.82 cx 276.47 cy 253.68 for the same rig): rectified01's file is for half
 //       the resolution of its images.

@@ -1,5 +1,5 @@
 // Metric depth for the SLAM loop and `bodyslam depth`: one interface, several backends
-// (config section `depth`, DESIGN.md "Config keys that scripts rely on"):
+// (config section `depth`, docs/architecture.md "What the commands write"):
 //   sequence     the sequence's own depth/ maps (oracle depth, ablations, synthetic data);
 //   torchscript  any scripted depth network a user exports (contract in TorchScriptOptions);
 //   zoe          the native ZoeDepth port (models/zoe) with the official weights (depth.weights);
@@ -70,7 +70,7 @@ struct ZoeOptions {
 };
 
 struct DepthOptions {
-  // zoe | torchscript | sequence | none (DESIGN.md).
+  // zoe | torchscript | sequence | none (docs/architecture.md).
   std::string backend = "sequence";
   // zoe: the official checkpoint (e.g. ZoeD_M12_N.pt); torchscript: the scripted module file.
   std::filesystem::path weights;

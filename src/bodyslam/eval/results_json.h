@@ -1,5 +1,6 @@
-// JSON documents of `bodyslam eval traj` and `bodyslam eval depth`. The layout fixed in DESIGN.md
-// comes first; the extra fields are additive (readers of the fixed layout ignore them):
+// JSON documents of `bodyslam eval traj` and `bodyslam eval depth`. The layout docs/architecture.md
+// gives ("What the commands write") comes first; the extra fields are additive (readers of the
+// fixed layout ignore them):
 //   traj: {"scale", "pairs", "ate", "rte", "rre_deg", "ape_rot_deg"} (STATS = {"rmse", "mean",
 //         "median", "std", "min", "max", "n"}) + "protocol", "align", "delta", "delta_unit",
 //         "alignment" {"scale", "rotation" (row-major 3x3), "translation"}, and with per-sample

@@ -309,7 +309,7 @@ void RegisterEval(CLI::App& app) {
   t->add_option("--delta-unit", traj->delta_unit, "frames | m (evo's path-length pairs)");
   t->add_option("--max-diff", traj->max_diff, "Max. timestamp difference (s), default 0.01");
   t->add_option("--protocol", traj->protocol, "evo | snippet5 (AF-SfMLearner's 5-frame ATE)");
-  t->add_option("--json", traj->json, "Write the metrics as JSON (layout in DESIGN.md)");
+  t->add_option("--json", traj->json, "Write the metrics as JSON (layout in docs/architecture.md)");
   t->add_flag("--print-config", traj->print_config, "Print the resolved config and exit");
   AddConfigOptions(t, &traj->config);
   t->callback([traj] { RunTraj(*traj); });

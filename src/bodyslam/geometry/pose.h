@@ -13,7 +13,7 @@ using Pose3 = Eigen::Isometry3d;
 Pose3 MakePose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t);
 
 // a_from_b = inv(world_from_a) * world_from_b: camera b's pose in camera a's frame. With a the
-// previous and b the current frame this is DESIGN.md's `prev_from_cur`.
+// previous and b the current frame this is `prev_from_cur` (docs/architecture.md "Poses").
 Pose3 RelativePose(const Pose3& world_from_a, const Pose3& world_from_b);
 
 // The same pose with its rotation projected onto SO(3) (ProjectToSO3); translation unchanged.

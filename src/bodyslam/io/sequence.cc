@@ -288,7 +288,7 @@ Sequence Sequence::Open(const fs::path& folder_or_video, const fs::path& intrins
                     seq.intrinsics_.width, "x", seq.intrinsics_.height));
   }
   seq.video_frames_ = static_cast<size_t>(seq.video_->frame_count());
-  seq.intrinsics_.fps = seq.video_->fps();  // DESIGN.md: a video's timestamps use its own fps
+  seq.intrinsics_.fps = seq.video_->fps();  // a video's timestamps use its own fps
   seq.intrinsics_.num_frames = seq.video_->frame_count();
   return seq;
 }

@@ -1,4 +1,4 @@
-// The sequence format of DESIGN.md: SEQ/rgb/*.png, optional SEQ/depth/*.png (16-bit),
+// The sequence format (docs/architecture.md): SEQ/rgb/*.png, optional SEQ/depth/*.png (16-bit),
 // optional SEQ/groundtruth.txt (TUM, world_from_cam), SEQ/intrinsics.yaml; or a video file with
 // an intrinsics file.
 #pragma once
@@ -98,7 +98,8 @@ class SequenceWriter {
   // bgr: CV_8UC3 of the intrinsics' size. depth_m: CV_32FC1 metres or empty (no depth; either
   // every frame has depth or none does). world_from_cam: either every frame has one or none.
   // The timestamp is stored in groundtruth.txt, so only when poses are given; a folder without
-  // groundtruth.txt reads back with timestamps i / fps (DESIGN.md). Errors name the frame file.
+  // groundtruth.txt reads back with timestamps i / fps (docs/architecture.md). Errors name the
+  // frame file.
   void Add(const cv::Mat& bgr, const cv::Mat& depth_m, double timestamp,
            const std::optional<geometry::Pose3>& world_from_cam);
 

@@ -14,7 +14,7 @@
 // 1e-7 m, and depth is z-depth along the optical axis (OpenCV camera: x right, y down, z forward).
 // The only losses are the depth PNG's quantisation (depth_unit_m) and float rounding.
 //
-// Output folder (DESIGN.md's sequence format plus the surface):
+// Output folder (the sequence format of docs/architecture.md plus the surface):
 //   rgb/%06d.png, depth/%06d.png (16-bit, metres = value * depth_unit_m, 0 = no surface within
 //   max_depth), groundtruth.txt (TUM world_from_cam; world = the first camera's frame, so the first
 //   pose is exactly the identity; timestamps = frame / fps), intrinsics.yaml, mesh.ply (binary:

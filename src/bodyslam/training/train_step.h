@@ -1,5 +1,6 @@
-// One CycleVO training step (DESIGN.md "One training step, precisely"): the code `bodyslam train`
-// runs for every batch and `bodyslam bench train` times, so the benchmark measures the trainer.
+// One CycleVO training step (docs/architecture.md "One CycleVO training step"): the code `bodyslam
+// train` runs for every batch and `bodyslam bench train` times, so the benchmark measures the
+// trainer.
 //
 //   CycleVoModels models(config.model, config.train);     // networks, optimisers, image pools
 //   TrainStep step(models, config.loss);

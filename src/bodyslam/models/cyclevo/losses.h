@@ -1,4 +1,4 @@
-// CycleVO losses (paper eq. 1-4; DESIGN.md "One training step, precisely").
+// CycleVO losses (paper eq. 1-4; docs/architecture.md "One CycleVO training step").
 //
 // Every loss returns a 0-dim tensor and is differentiable in all its inputs. Batch reductions are
 // means; per-sample reductions are stated per function.
@@ -70,8 +70,8 @@ struct PoseCycleTerms {
 PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recovered,
                              const LossOptions& options);
 
-// The generator side of one training step, exactly as DESIGN.md's "One training step, precisely"
-// (f1 = previous, f2 = current frame):
+// The generator side of one training step, exactly as docs/architecture.md's "One CycleVO training
+// step" (f1 = previous, f2 = current frame):
 //   M12 = P_AB(f1, f2), M21 = P_BA(f2, f1); fake2 = G_AB(f1, M12), fake1 = G_BA(f2, M21);
 //   rec1 = G_BA(fake2, M21), rec2 = G_AB(fake1, M12); M12_hat = P_AB(rec1, f2),
 //   M21_hat = P_BA(rec2, f1).

@@ -1,4 +1,5 @@
-// The CycleVO networks as LibTorch modules (paper section 3.1, Fig. 2; DESIGN.md "CycleVO").
+// The CycleVO networks as LibTorch modules (paper section 3.1, Fig. 2; docs/architecture.md "One
+// CycleVO training step").
 //
 // Frames are NCHW RGB tensors scaled to [-1, 1]. A generator sees two frames concatenated to 6
 // channels: [f_prev, f_cur] to estimate their relative pose, [f, f] to translate one frame.

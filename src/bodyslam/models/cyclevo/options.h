@@ -1,4 +1,5 @@
-// Options of the CycleVO networks and losses (paper section 3.1; DESIGN.md "CycleVO").
+// Options of the CycleVO networks and losses (paper section 3.1; docs/architecture.md "One CycleVO
+// training step").
 //
 // Torch-free on purpose: the config system, the CLI and the docs include this header.
 // Defaults are the paper's architecture and objective (eq. 1-4); the authors' public Python code

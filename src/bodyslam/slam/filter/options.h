@@ -10,7 +10,8 @@ namespace bodyslam::slam {
 
 struct UkfOptions {
   // `paper`: state t (3), prediction t_k = s_{k-1} u_k with s carried from the last update (F4).
-  // `scale`: state [t (3), log s], log s a random walk (F5). DESIGN.md makes `scale` the default.
+  // `scale`: state [t (3), log s], log s a random walk (F5). `scale` is the default
+  // (docs/architecture.md).
   std::string model = "scale";
 
   // Merwe scaled sigma points (F1): spread alpha, prior-knowledge beta (2 = Gaussian), kappa.
@@ -51,7 +52,7 @@ struct UkfOptions {
   double min_noise_factor = 0.01;
   double max_noise_factor = 100.0;
 
-  // Rotation of M_k (F9, rotation_fusion.h). `network`: CycleVO's R_k as it is (DESIGN.md's
+  // Rotation of M_k (F9, rotation_fusion.h). `network`: CycleVO's R_k as it is (the paper's
   // formulation: the filter corrects the translation only). `fused`: CycleVO's R_k and the
   // measured rotation combined by their covariances (a Kalman update on SO(3)'s tangent space).
   // `measured`: the measured rotation where there is a measurement, CycleVO's elsewhere (F10):

@@ -1,6 +1,6 @@
 // The scale filter of the SLAM loop: fuses CycleVO's unscaled translation u_k (network units)
 // with the classical estimator's metric translation z_k, both `prev_from_cur`
-// (DESIGN.md "The scale filter (UKF), precisely"; paper section 3.3). The corrected translation
+// (docs/architecture.md "The scale filter"; paper section 3.3). The corrected translation
 // replaces t in CycleVO's M_k; the rotation is rotation_fusion.h's (ukf.rotation).
 //
 //   ScaleFilter filter(options);               // options.Check() first

@@ -1,4 +1,4 @@
-// The SLAM frame loop of `bodyslam infer` (paper section 3.3, DESIGN.md "SLAM loop").
+// The SLAM frame loop of `bodyslam infer` (paper section 3.3; docs/architecture.md).
 //
 // For frame 0: identity pose, depth, keyframe 0 (the pose graph's gauge), TSDF integration. For
 // each frame k > 0:

@@ -142,7 +142,7 @@ void InferOptions::Visit(OptionVisitor& v) {
           "Frames held back (images and depth in memory) waiting for the first scale "
           "measurement; after this many without one the scale stays ukf.initial_scale (a "
           "warning) and the loop goes on. 0 = wait for ever.");
-  v.Section("ukf", ukf, "The scale filter (DESIGN.md 'The scale filter (UKF), precisely').");
+  v.Section("ukf", ukf, "The scale filter (docs/architecture.md, 'The scale filter').");
   v.Section("keyframes", keyframes, "Keyframe selection.");
   v.Section("graph", graph, "Keyframe pose graph and loop closure.");
   v.Section("map", map, "TSDF fusion and meshing (map.voxel_size in metres).");

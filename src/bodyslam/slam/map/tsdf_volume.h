@@ -40,10 +40,8 @@
 // ExtractMesh (blocks) run on cv::parallel_for_ (OpenCV's thread pool: cv::setNumThreads).
 // Results do not depend on the thread count. A TsdfVolume is not safe for concurrent calls.
 //
-// Cost, measured once (320x256, 1 mm voxels, 30 frames of a synthetic colon, 2-core machine):
-// ~7 ms CPU per frame for ~220k voxels visited, about 17x less CPU than Open3D 0.16's
-// ScalableTSDFVolume side by side on the same frames; `bodyslam bench tsdf` is the place to
-// re-measure.
+// Cost: `bodyslam bench tsdf` measures it side by side with Open3D's ScalableTSDFVolume
+// (figures in docs/performance.md).
 #pragma once
 
 #include <Eigen/Core>
@@ -62,7 +60,8 @@
 
 namespace bodyslam::slam {
 
-// The `map.*` config keys (DESIGN.md fixes `map.voxel_size`). Lengths in metres.
+// The `map.*` config keys (`map.voxel_size` is a contract key: scripts rely on it). Lengths in
+// metres.
 struct TsdfOptions {
   // Voxel edge length. 1 mm suits colon-scale scenes (lumen radius 10-25 mm).
   double voxel_size = 0.001;

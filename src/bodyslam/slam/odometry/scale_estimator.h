@@ -1,5 +1,6 @@
-// The scale source of the SLAM loop (paper section 3.3, DESIGN.md "SLAM loop"): a metric relative
-// pose between the previous and the current pseudo-RGB-D frame (image + metric depth), from
+// The scale source of the SLAM loop (paper section 3.3; docs/architecture.md "bodyslam infer: one
+// frame"): a metric relative pose between the previous and the current pseudo-RGB-D frame (image +
+// metric depth), from
 //   orb | sift: features matched with the ratio test, the previous frame's keypoints
 //               back-projected with its depth, cv::solvePnPRansac against the current keypoints;
 //   rgbd:       OpenCV contrib's dense RGB-D odometry (cv::rgbd::RgbdOdometry, Steinbruecker et
