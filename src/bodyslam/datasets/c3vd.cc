@@ -389,8 +389,9 @@ ConvertSummary ConvertC3vd(const fs::path& dir, const fs::path& out, const C3vdO
     OmniIntrinsics o = ReadOmniIntrinsics(*file, options.values_origin);
     // The loader's order is the renderer's with d and e exchanged; OmniProject applies the
     // renderer's.
-    if (options.stretch == "loader") std::swap(o.d, o.e);
-    o.layout += options.stretch == "loader"
+    const bool loader_stretch = options.stretch == "loader";
+    if (loader_stretch) std::swap(o.d, o.e);
+    o.layout += loader_stretch
                     ? "; stretch [[c, d], [e, 1]] (c3vd.stretch: loader, C3VD's Python loader)"
                     : "; stretch [[c, e], [d, 1]] (c3vd.stretch: renderer, C3VD's renderer)";
     omni = o;

@@ -64,9 +64,6 @@ struct TrainState {
   int64_t best_step = -1;
   int world_size = 1;  // ranks of the run that wrote the checkpoint (resume needs the same)
 
-  std::vector<torch::Tensor> Buffers() const { return trainable.Buffers(); }
-  std::vector<torch::Tensor> Tensors() const { return trainable.Tensors(); }
-
   // This rank's image pools as a serialized archive (ranks > 0 send them to rank 0).
   std::string PoolBytes() const {
     torch::serialize::OutputArchive archive;
@@ -412,7 +409,7 @@ TrainSummary Trainer::Run() {
   end_step_ = request_.max_steps_this_run >= 0
                   ? std::min(t_.steps, state_->step + request_.max_steps_this_run)
                   : t_.steps;
-  buffers_ = state_->Buffers();
+  buffers_ = state_->trainable.Buffers();
   while (state_->step < end_step_) {
     const StepResult result = Step();
     if (result == StepResult::kStopped) {
@@ -495,7 +492,7 @@ void Trainer::ResumeOrStart() {
       resumed_ = true;
     }
     checkpoint_bytes.clear();
-    group_->Broadcast(state.Tensors());
+    group_->Broadcast(state.trainable.Tensors());
   }
   state.world_size = world_;
   summary_.start_step = state.step;
@@ -763,7 +760,7 @@ void Trainer::Finish() {
     ValidateAndKeepBest();
   if (is_main_ && finished && !fs::exists(run_ / "best.pt")) state.Save(run_ / "best.pt");
   if (group_ && !buffers_.empty()) group_->Broadcast(buffers_);
-  summary_.parameter_hash = HashTensors(state.Tensors());
+  summary_.parameter_hash = HashTensors(state.trainable.Tensors());
   if (group_) {
     const std::vector<uint64_t> hashes = group_->AllGather(summary_.parameter_hash);
     for (int r = 0; r < world_; ++r)
