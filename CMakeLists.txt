@@ -38,6 +38,10 @@ find_package(yaml-cpp REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d features2d rgbd)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# An enum written into JSON is a compile error instead of a silent integer: option enums go in by
+# their config names (NameOf, core/options.h).
+set_property(TARGET nlohmann_json::nlohmann_json APPEND
+             PROPERTY INTERFACE_COMPILE_DEFINITIONS JSON_DISABLE_ENUM_SERIALIZATION=1)
 find_package(Torch REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(Boost 1.74 REQUIRED)

@@ -41,7 +41,8 @@ struct DepthCommandOptions {
     CheckSection("depth", depth);
     CheckSection("output", output);
     CheckSection("runtime", runtime);
-    CheckOption(depth.backend != "none", "depth.backend", "is none: there is no depth to write");
+    CheckOption(depth.backend != depth::Backend::kNone, "depth.backend",
+                "is none: there is no depth to write");
   }
 };
 

@@ -44,7 +44,7 @@ const fs::path& SyntheticSequence() { return testing::TinySyntheticSequence(18, 
 // such biases would differ by ~2 lr between equivalent runs while changing nothing they compute.
 fs::path WriteTinyConfig(const fs::path& dir, int batch_size, int64_t steps, double timeout_s) {
   CycleVoTrainConfig c = testing::TinyTrainConfig(SyntheticSequence());
-  c.model.norm = "none";
+  c.model.norm = cyclevo::Norm::kNone;
   c.train.batch_size = batch_size;
   c.train.steps = steps;
   c.train.pool_size = 0;
@@ -52,7 +52,7 @@ fs::path WriteTinyConfig(const fs::path& dir, int batch_size, int64_t steps, dou
   c.train.checkpoint_every = 1;
   c.train.keep_checkpoints = 0;
   c.train.val_every = 0;
-  c.train.best_metric = "loss";
+  c.train.best_metric = BestMetric::kLoss;
   c.train.distributed.timeout_s = timeout_s;
   const fs::path file = dir / Str("tiny_b", batch_size, ".yaml");
   WriteFileAtomic(file, ToYaml(c, /*with_docs=*/false));
@@ -308,7 +308,7 @@ TEST(Distributed, EnvironmentIsTorchrunsAndChecked) {
   ::unsetenv("RANK");
   EXPECT_THROW(ReadDistributedEnv(), UsageError);
   DistributedOptions nccl;
-  nccl.backend = "nccl";
+  nccl.backend = CollectiveBackend::kNccl;
   try {
     ProcessGroup group(DistributedEnv{}, nccl);
     ADD_FAILURE() << "nccl accepted";

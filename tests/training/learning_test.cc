@@ -49,7 +49,7 @@ CycleVoTrainConfig TinyWarpConfig(const fs::path& train, const fs::path& val) {
   c.model.pose_hidden = 32;
   c.model.discriminator.base_width = 8;
   c.model.discriminator.n_layers = 2;
-  c.model.translate = "warp";
+  c.model.translate = cyclevo::Translate::kWarp;
   c.model.warp_focal = 22.5;  // fx 45 at 80x64, halved by resize_shorter 32
   c.loss.pair_weight = 10;
   c.loss.lambda1 = 0;
@@ -103,13 +103,13 @@ CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path
   c.data.train = {train};
   c.data.val = {val};
   c.data.crop = 48;
-  c.data.depth = "sequence";
+  c.data.depth = DataDepth::kSequence;
   c.data.augment = true;
   c.data.workers = 1;
   c.model.encoder_widths = {16, 32, 64};
   c.model.pose_conv_width = 64;
   c.model.pose_hidden = 64;
-  c.model.translate = "depth";
+  c.model.translate = cyclevo::Translate::kDepth;
   c.model.translation_unit_m = 0.01;
   c.loss.lambda1 = 0;
   c.loss.lambda2 = 0;

@@ -200,7 +200,7 @@ TEST(PairLoader, BadFrameFailsNamingItOrIsSkipped) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("rgb/000005.png"), std::string::npos) << e.what();
   }
-  o.bad_frames = "skip";
+  o.bad_frames = BadFrames::kSkip;
   PairDataset skipping({seq}, o);
   skipping.Load(4, 0, a.data(), b.data());  // falls through to (5,6) -> bad, then (6, 7)
   EXPECT_EQ(FrameOf(a.data()), 6);
@@ -287,7 +287,7 @@ fs::path MakeDepthSequence(const fs::path& dir, int frames) {
 TEST(PairDataset, DepthAndIntrinsicsOfTheCrops) {
   const fs::path seq = MakeDepthSequence(testing::TempDir() / "seq", 4);
   DataOptions o = Small();
-  o.depth = "sequence";
+  o.depth = DataDepth::kSequence;
   o.crop = 40;
   o.resize_shorter = 0;
   PairDataset dataset({seq}, o);
@@ -336,7 +336,7 @@ TEST(PairDataset, DepthAndIntrinsicsOfTheCrops) {
 TEST(PairDataset, DepthWithoutDepthMapsIsAConfigError) {
   const fs::path seq = MakeSequence(testing::TempDir() / "seq", 4);
   DataOptions o = Small();
-  o.depth = "sequence";
+  o.depth = DataDepth::kSequence;
   try {
     PairDataset dataset({seq}, o);
     FAIL() << "expected a ConfigError";

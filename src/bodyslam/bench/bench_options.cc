@@ -26,12 +26,10 @@ void TrainBenchOptions::Visit(OptionVisitor& v) {
   v.Field("pool_size", pool_size, "Image pool of the discriminators.");
   v.Field("warmup", warmup, "Untimed steps first.");
   v.Field("repeats", repeats, "Timed steps.");
-  v.Choice("conv3x3", conv3x3, {"winograd", "direct"},
-           "Our 3x3 stride-1 convolutions (train.conv3x3): winograd or direct (as the peer).");
+  v.Enum("conv3x3", conv3x3, cyclevo::kConv3x3KernelNames,
+         "Our 3x3 stride-1 convolutions (train.conv3x3): winograd or direct (as the peer).");
 }
 void TrainBenchOptions::Check() const {
-  CheckOption(conv3x3 == "winograd" || conv3x3 == "direct", "conv3x3",
-              "must be winograd or direct");
   CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
   CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
   CheckOption(pool_size >= 0, "pool_size", "must be >= 0");

@@ -42,12 +42,12 @@ struct TrainBenchOptions {
   // data.crop, train.batch_size and Adam settings replace crop, batch_size and the paper's
   // defaults (its data is not read: frames and depth are random). Empty = the paper's step.
   std::string config;
-  int crop = 128;                    // paper: 128
-  int batch_size = 4;                // paper: 4
-  int pool_size = 50;                // image pool of the discriminators (CycleGAN)
-  int warmup = 1;                    // untimed steps first
-  int repeats = 3;                   // timed steps
-  std::string conv3x3 = "winograd";  // train.conv3x3 of ours: winograd | direct
+  int crop = 128;      // paper: 128
+  int batch_size = 4;  // paper: 4
+  int pool_size = 50;  // image pool of the discriminators (CycleGAN)
+  int warmup = 1;      // untimed steps first
+  int repeats = 3;     // timed steps
+  cyclevo::Conv3x3Kernel conv3x3 = cyclevo::Conv3x3Kernel::kWinograd;  // train.conv3x3 of ours
 
   void Visit(OptionVisitor& v);
   void Check() const;

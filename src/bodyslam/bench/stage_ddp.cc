@@ -104,8 +104,8 @@ training::CycleVoTrainConfig TrainConfig(const StageContext& context, const fs::
   c.train.checkpoint_every = 1000000;  // only the final save, after the last logged step
   c.train.keep_checkpoints = 1;
   c.train.val_every = 0;
-  c.train.best_metric = "loss";
-  c.train.distributed.backend = "gloo";
+  c.train.best_metric = training::BestMetric::kLoss;
+  c.train.distributed.backend = training::CollectiveBackend::kGloo;
   c.train.distributed.timeout_s = o.timeout_s;
   c.runtime.threads = 1;
   c.runtime.log_level = "warning";
@@ -207,16 +207,17 @@ Json RunDdpStage(StageContext& context) {
       "127.0.0.1)";
   cfg["backend"] = "gloo";
   const cyclevo::NetworkOptions& m = context.options.model;
-  cfg["model"] = {{"encoder_widths", m.encoder_widths},
-                  {"residual_blocks", m.residual_blocks},
-                  {"pose_conv_width", m.pose_conv_width},
-                  {"pose_hidden", m.pose_hidden},
-                  {"norm", m.norm},
-                  {"translate", m.translate},
-                  {"discriminator",
-                   {{"variant", m.discriminator.variant},
-                    {"base_width", m.discriminator.base_width},
-                    {"n_layers", m.discriminator.n_layers}}}};
+  cfg["model"] = {
+      {"encoder_widths", m.encoder_widths},
+      {"residual_blocks", m.residual_blocks},
+      {"pose_conv_width", m.pose_conv_width},
+      {"pose_hidden", m.pose_hidden},
+      {"norm", NameOf(m.norm, cyclevo::kNormNames)},
+      {"translate", NameOf(m.translate, cyclevo::kTranslateNames)},
+      {"discriminator",
+       {{"variant", NameOf(m.discriminator.variant, cyclevo::kDiscriminatorVariantNames)},
+        {"base_width", m.discriminator.base_width},
+        {"n_layers", m.discriminator.n_layers}}}};
   cfg["model_note"] = "the `model` section (default: the paper's architecture)";
   cfg["crop"] = o.crop;
   cfg["batch_size_per_rank"] = o.batch_size;

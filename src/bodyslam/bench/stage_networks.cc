@@ -57,18 +57,19 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
           "--d-layers",
           std::to_string(net.discriminator.n_layers),
           "--norm",
-          net.norm,
+          NameOf(net.norm, cyclevo::kNormNames),
           "--init-gain",
           std::to_string(net.init_gain),
           "--pose-pool",
-          net.pose_pool,
+          NameOf(net.pose_pool, cyclevo::kPosePoolNames),
           "--flow-input",
           net.flow_input ? "1" : "0"};
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {
-  if (net.discriminator.variant != "patchgan" || net.init != "normal" || net.coordinates ||
-      net.pose_pool == "flatten")
+  if (net.discriminator.variant != cyclevo::DiscriminatorVariant::kPatchGan ||
+      net.init != cyclevo::Init::kNormal || net.coordinates ||
+      net.pose_pool == cyclevo::PosePool::kFlatten)
     throw UsageError(
         "bench: bench/cyclevo_peer.py mirrors model.discriminator.variant: patchgan, "
         "model.init: normal, model.coordinates false and model.pose_pool mean or moments only");
@@ -246,7 +247,7 @@ BenchBatch RandomBatch(const BenchedStep& step) {
 std::vector<std::string> ObjectiveArgs(const BenchedStep& step) {
   const cyclevo::LossOptions& l = step.loss;
   return {"--translate",
-          step.net.translate,
+          NameOf(step.net.translate, cyclevo::kTranslateNames),
           "--lambda1",
           std::to_string(l.lambda1),
           "--lambda2",
@@ -276,9 +277,9 @@ std::vector<std::string> ObjectiveArgs(const BenchedStep& step) {
 void RequirePeerObjective(const BenchedStep& step) {
   const cyclevo::LossOptions& l = step.loss;
   const cyclevo::LossOptions paper;
-  if (step.net.translate == "warp" || l.identity_weight != 0 || l.pair_weight != 0 ||
-      l.rotation_loss != paper.rotation_loss || l.translation_loss != paper.translation_loss ||
-      l.detach_targets != paper.detach_targets)
+  if (step.net.translate == cyclevo::Translate::kWarp || l.identity_weight != 0 ||
+      l.pair_weight != 0 || l.rotation_loss != paper.rotation_loss ||
+      l.translation_loss != paper.translation_loss || l.detach_targets != paper.detach_targets)
     throw UsageError(
         Str("bench: bench/cyclevo_peer.py mirrors model.translate decoder or depth "
             "and the loss's default pose-cycle terms without the identity and pair "
@@ -300,7 +301,7 @@ Json RunTrainStage(StageContext& context) {
   double flops = 0;
   {
     torch::manual_seed(0);
-    cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
+    cyclevo::SetWinogradConvolutions(o.conv3x3 == cyclevo::Conv3x3Kernel::kWinograd);
     training::CycleVoModels models(net, step.train);
     const BenchBatch batch = RandomBatch(step);
     // The trainer's step itself (training/train_step.h): generators with the discriminators
@@ -322,7 +323,7 @@ Json RunTrainStage(StageContext& context) {
       FlopCounter counter;
       train_step();
       flops = static_cast<double>(counter.total());
-      cyclevo::SetWinogradConvolutions(o.conv3x3 == "winograd");
+      cyclevo::SetWinogradConvolutions(o.conv3x3 == cyclevo::Conv3x3Kernel::kWinograd);
     }
     const PeakRssScope rss;
     const auto seconds = TimeCalls(std::max(0, o.warmup - 1), o.repeats, 1, train_step);
@@ -360,11 +361,12 @@ Json RunTrainStage(StageContext& context) {
   const PeerRun peer = RunPeer(context, "cyclevo_peer.py", args, "train_peer.json");
 
   Json out;
-  out["what"] = Str("one CycleVO training step (", step.name, ": translate ", net.translate,
-                    ", lambda1 ", step.loss.lambda1, ", lambda2 ", step.loss.lambda2,
-                    ", adversarial ", step.loss.adversarial_weight, ", photometric ",
-                    step.loss.photometric_weight, "; Adam updates) at crop ", net.crop, ", batch ",
-                    step.batch_size, "; random frames", net.HasDecoder() ? "" : " and depth");
+  out["what"] =
+      Str("one CycleVO training step (", step.name, ": translate ",
+          NameOf(net.translate, cyclevo::kTranslateNames), ", lambda1 ", step.loss.lambda1,
+          ", lambda2 ", step.loss.lambda2, ", adversarial ", step.loss.adversarial_weight,
+          ", photometric ", step.loss.photometric_weight, "; Adam updates) at crop ", net.crop,
+          ", batch ", step.batch_size, "; random frames", net.HasDecoder() ? "" : " and depth");
   out["objective"] = step.name;
   out["crop"] = net.crop;
   out["batch_size"] = step.batch_size;

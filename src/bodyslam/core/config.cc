@@ -170,7 +170,7 @@ class Reader : public OptionVisitor {
       return Resolve(AsString(n, k), Join(Prefix(), key));
     });
   }
-  void Choice(const char* key, std::string& value, std::initializer_list<const char*> allowed,
+  void Choice(const char* key, std::string& value, const std::vector<const char*>& allowed,
               const char* doc) override {
     auto node = Child(key);
     if (!node) return;
@@ -433,7 +433,7 @@ class Writer : public OptionVisitor {
   void Field(const char* key, std::vector<fs::path>& value, const char* doc) override {
     Line(key, Flow(value, [](const fs::path& p) { return QuoteString(p.string()); }), doc);
   }
-  void Choice(const char* key, std::string& value, std::initializer_list<const char*> allowed,
+  void Choice(const char* key, std::string& value, const std::vector<const char*>& allowed,
               const char* doc) override {
     std::string options;
     for (const char* a : allowed) options += std::string(options.empty() ? "" : "|") + a;

@@ -16,17 +16,54 @@
 //
 // Nested structs are visited with `v.Section("loss", loss)`; the parent's Check() should call
 // `CheckSection("loss", loss)` so errors carry the full key path.
+//
+// A mode is an enum with one table of its names, read once and then switched on:
+//
+//   enum class Fusion { kUkf, kMeasurement };
+//   inline constexpr EnumName<Fusion> kFusionNames[] = {{"ukf", Fusion::kUkf},
+//                                                       {"measurement", Fusion::kMeasurement}};
+//   v.Enum("fusion", fusion, kFusionNames, "Translation of each step.");
+//
+// The table gives the YAML names, the allowed list in the documented files and the error message;
+// NameOf(fusion, kFusionNames) gives the name back for logs.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
-#include <initializer_list>
 #include <string>
 #include <vector>
 
 #include "bodyslam/core/error.h"
 
 namespace bodyslam {
+
+// One value of an enumerated option: the name the config uses and the value the code switches on.
+template <typename E>
+struct EnumName {
+  const char* name;
+  E value;
+};
+
+// The config name of `value` in `names` (every value of the enum is in its table).
+template <typename E, std::size_t N>
+const char* NameOf(E value, const EnumName<E> (&names)[N]) {
+  for (const EnumName<E>& n : names)
+    if (n.value == value) return n.name;
+  return "?";
+}
+
+// The value that `name` names in `names`; a ConfigError naming `key` and the allowed names when
+// none does (for names from elsewhere than a config file: command-line flags, tests).
+template <typename E, std::size_t N>
+E ValueOf(const std::string& name, const EnumName<E> (&names)[N], const char* key) {
+  std::string allowed;
+  for (const EnumName<E>& n : names) {
+    if (name == n.name) return n.value;
+    allowed += std::string(allowed.empty() ? "" : "|") + n.name;
+  }
+  throw ConfigError(key, Str("must be one of ", allowed, ", got '", name, "'"));
+}
 
 class OptionVisitor {
  public:
@@ -47,8 +84,19 @@ class OptionVisitor {
   virtual void Field(const char* key, std::vector<std::filesystem::path>& value,
                      const char* doc) = 0;
   // A string restricted to `allowed` (an enumeration such as `cpu|cuda`).
-  virtual void Choice(const char* key, std::string& value,
-                      std::initializer_list<const char*> allowed, const char* doc) = 0;
+  virtual void Choice(const char* key, std::string& value, const std::vector<const char*>& allowed,
+                      const char* doc) = 0;
+
+  // An enum read and written by the names of its table (see the top of this file).
+  template <typename E, std::size_t N>
+  void Enum(const char* key, E& value, const EnumName<E> (&names)[N], const char* doc) {
+    std::vector<const char*> allowed;
+    for (const EnumName<E>& n : names) allowed.push_back(n.name);
+    std::string name = NameOf(value, names);
+    Choice(key, name, allowed, doc);
+    for (const EnumName<E>& n : names)
+      if (name == n.name) value = n.value;
+  }
 
   // A nested struct with its own Visit(OptionVisitor&).
   template <typename T>

@@ -146,10 +146,10 @@ void WriteSequenceDepth(DepthBackend& backend, const io::Sequence& sequence,
 }
 
 void DepthOptions::Visit(OptionVisitor& v) {
-  v.Choice("backend", backend, {"zoe", "torchscript", "sequence", "none"},
-           "Depth source: zoe (native ZoeDepth, official weights), torchscript (a scripted "
-           "depth network), sequence (the sequence's depth/ maps), none (pose-only; needs "
-           "map.enabled: false).");
+  v.Enum("backend", backend, kBackendNames,
+         "Depth source: zoe (native ZoeDepth, official weights), torchscript (a scripted "
+         "depth network), sequence (the sequence's depth/ maps), none (pose-only; needs "
+         "map.enabled: false).");
   v.Field("weights", weights,
           "zoe: the official checkpoint (ZoeD_M12_N.pt, ...); torchscript: the scripted module.");
   v.Field("min_depth", min_depth, "Depths below this (metres) are invalid (0).");
@@ -160,13 +160,10 @@ void DepthOptions::Visit(OptionVisitor& v) {
 }
 
 void DepthOptions::Check() const {
-  CheckOption(
-      backend == "zoe" || backend == "torchscript" || backend == "sequence" || backend == "none",
-      "backend", "must be zoe, torchscript, sequence or none");
-  if (backend == "zoe") {
+  if (backend == Backend::kZoe) {
     CheckOption(!weights.empty(), "weights",
                 Str("is required for depth.backend: zoe. ", kZoeWeightsHint));
-  } else if (backend == "torchscript") {
+  } else if (backend == Backend::kTorchScript) {
     CheckOption(!weights.empty(), "weights",
                 "is required for depth.backend: torchscript (a file saved with torch.jit.save)");
   }
@@ -192,12 +189,12 @@ void ApplyDepthRange(const DepthOptions& options, cv::Mat& depth_m) {
 }
 
 void CheckDepthWeightsExist(const DepthOptions& options) {
-  if (options.backend != "zoe" && options.backend != "torchscript") return;
+  if (options.backend != Backend::kZoe && options.backend != Backend::kTorchScript) return;
   if (!std::filesystem::exists(options.weights)) {
-    throw ConfigError("depth.weights",
-                      Str(options.weights.string(), " does not exist. ",
-                          options.backend == "zoe" ? kZoeWeightsHint
-                                                   : "Give the file saved with torch.jit.save."));
+    throw ConfigError("depth.weights", Str(options.weights.string(), " does not exist. ",
+                                           options.backend == Backend::kZoe
+                                               ? kZoeWeightsHint
+                                               : "Give the file saved with torch.jit.save."));
   }
 }
 
@@ -209,8 +206,8 @@ std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
   } catch (const ConfigError& e) {
     throw e.WithPrefix("depth");
   }
-  if (options.backend == "none") return std::make_unique<NoDepthBackend>();
-  if (options.backend == "sequence") {
+  if (options.backend == Backend::kNone) return std::make_unique<NoDepthBackend>();
+  if (options.backend == Backend::kSequence) {
     if (!sequence.has_depth()) {
       throw ConfigError("depth.backend", Str("is `sequence`, but ", sequence.path().string(),
                                              " has no depth/ maps (use zoe, torchscript or none)"));
@@ -218,7 +215,7 @@ std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
     return std::make_unique<SequenceDepthBackend>(options, sequence);
   }
   CheckDepthWeightsExist(options);
-  if (options.backend == "torchscript") return MakeTorchScriptDepthBackend(options, device);
+  if (options.backend == Backend::kTorchScript) return MakeTorchScriptDepthBackend(options, device);
   // zoe
   return MakeZoeDepthBackend(options, sequence, device);
 }

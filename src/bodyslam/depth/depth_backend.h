@@ -69,9 +69,16 @@ struct ZoeOptions {
   void Check() const;
 };
 
+// Where depth comes from (docs/architecture.md): the ZoeDepth port, a TorchScript module, the
+// sequence's own depth/ maps, or nowhere (pose-only).
+enum class Backend { kZoe, kTorchScript, kSequence, kNone };
+inline constexpr EnumName<Backend> kBackendNames[] = {{"zoe", Backend::kZoe},
+                                                      {"torchscript", Backend::kTorchScript},
+                                                      {"sequence", Backend::kSequence},
+                                                      {"none", Backend::kNone}};
+
 struct DepthOptions {
-  // zoe | torchscript | sequence | none (docs/architecture.md).
-  std::string backend = "sequence";
+  Backend backend = Backend::kSequence;
   // zoe: the official checkpoint (e.g. ZoeD_M12_N.pt); torchscript: the scripted module file.
   std::filesystem::path weights;
   // Depths outside [min_depth, max_depth] metres are set to 0 (invalid); max_depth 0 = no limit.

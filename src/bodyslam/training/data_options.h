@@ -9,6 +9,15 @@
 
 namespace bodyslam::training {
 
+enum class BadFrames { kFail, kSkip };
+inline constexpr EnumName<BadFrames> kBadFramesNames[] = {{"fail", BadFrames::kFail},
+                                                          {"skip", BadFrames::kSkip}};
+
+// Depth of the training frames: none, or each source's own depth/ maps.
+enum class DataDepth { kNone, kSequence };
+inline constexpr EnumName<DataDepth> kDataDepthNames[] = {{"none", DataDepth::kNone},
+                                                          {"sequence", DataDepth::kSequence}};
+
 struct DataOptions {
   // Training sources: sequence folders (rgb/ + intrinsics.yaml) or video files, in any mix.
   std::vector<std::filesystem::path> train;
@@ -41,12 +50,12 @@ struct DataOptions {
   int cache_mb = 1024;
   // A frame that cannot be read: `fail` stops with the frame's file, `skip` logs it, uses the
   // next pair instead and records it in the run's skipped_frames.txt.
-  std::string bad_frames = "fail";
+  BadFrames bad_frames = BadFrames::kFail;
   // Depth of the training frames, for model.translate: depth (view synthesis). `none`: no
   // depth is loaded. `sequence`: each source's own depth/ maps (synthetic data, or RGB-D
   // sequences), brought to the crop like the frames (area resize, pixels without depth stay 0).
   // For a plain video, write the depth maps of a depth network into the sequence first.
-  std::string depth = "none";
+  DataDepth depth = DataDepth::kNone;
 
   void Visit(OptionVisitor& v) {
     v.Field("train", train, "Training sources: sequence folders or video files (any mix).");
@@ -66,11 +75,11 @@ struct DataOptions {
     v.Field("workers", workers, "Background decode/crop threads (0 = in the training thread).");
     v.Field("prefetch", prefetch, "Batches prepared ahead.");
     v.Field("cache_mb", cache_mb, "MiB of cropped frames cached after first decode (0 = none).");
-    v.Choice("bad_frames", bad_frames, {"fail", "skip"},
-             "Unreadable frame: fail naming it, or skip it and record it.");
-    v.Choice("depth", depth, {"none", "sequence"},
-             "Depth of the training frames for model.translate: depth: none, or each source's "
-             "depth/ maps.");
+    v.Enum("bad_frames", bad_frames, kBadFramesNames,
+           "Unreadable frame: fail naming it, or skip it and record it.");
+    v.Enum("depth", depth, kDataDepthNames,
+           "Depth of the training frames for model.translate: depth: none, or each source's "
+           "depth/ maps.");
   }
   void Check() const {
     CheckOption(crop >= 8, "crop", Str("must be >= 8, got ", crop));

@@ -79,12 +79,10 @@ struct ProcessGroup::Impl {
 ProcessGroup::ProcessGroup(const DistributedEnv& env, const DistributedOptions& options)
     : env_(env), options_(options), impl_(std::make_unique<Impl>()) {
   options.Check();
-  if (options.backend == "nccl")
+  if (options.backend == CollectiveBackend::kNccl)
     throw ConfigError("train.distributed.backend",
                       "nccl needs a CUDA build of LibTorch with NCCL; this build is CPU-only and "
                       "has no NCCL: use gloo");
-  if (options.backend != "gloo")
-    throw ConfigError("train.distributed.backend", Str("unknown backend '", options.backend, "'"));
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(options.timeout_s * 1000));
   const std::string where = Str(env.master_addr, ":", env.master_port);
   try {

@@ -70,7 +70,7 @@ PairDataset::PairDataset(const std::vector<fs::path>& sources, const DataOptions
                         Str("crop ", options.crop, " is larger than the frames of '",
                             sources_[s].string(), "' (", size.width, "x", size.height,
                             options.resize_shorter > 0 ? " after resize_shorter" : "", ")"));
-    if (options.depth == "sequence" && !sequence->has_depth())
+    if (options.depth == DataDepth::kSequence && !sequence->has_depth())
       throw ConfigError(
           "data.depth",
           Str("'", sources_[s].string(), "' has no depth/ maps (data.depth: sequence reads them)"));
@@ -202,7 +202,8 @@ void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* 
   };
 
   // Under `skip`, an unreadable pair is replaced by the next readable one (deterministically).
-  const size_t attempts = options_.bad_frames == "skip" ? std::min<size_t>(pairs_.size(), 64) : 1;
+  const size_t attempts =
+      options_.bad_frames == BadFrames::kSkip ? std::min<size_t>(pairs_.size(), 64) : 1;
   for (size_t a = 0; a < attempts; ++a) {
     const PairRef& p = pairs_[(i + a) % pairs_.size()];
     try {
@@ -216,7 +217,7 @@ void PairDataset::Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* 
                 with_depth ? geometry : PairGeometry{});
       return;
     } catch (const Error& e) {
-      if (options_.bad_frames != "skip") throw;
+      if (options_.bad_frames != BadFrames::kSkip) throw;
       log::Warn("skipping an unreadable frame (data.bad_frames: skip): ", e.what());
       std::lock_guard<std::mutex> lock(impl_->skipped_mutex);
       impl_->skipped.push_back(e.what());

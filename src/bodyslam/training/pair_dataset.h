@@ -67,7 +67,7 @@ class PairDataset {
   // with the frames when augmented). Error naming the frame when its depth cannot be read.
   void Load(size_t i, uint64_t aug_seed, uint8_t* prev_rgb, uint8_t* cur_rgb,
             const PairGeometry& geometry) const;
-  bool loads_depth() const { return options_.depth == "sequence"; }
+  bool loads_depth() const { return options_.depth == DataDepth::kSequence; }
 
   // Frames skipped under `bad_frames: skip` so far, as "source: frame" lines.
   std::vector<std::string> skipped() const;

@@ -18,14 +18,14 @@ void CycleVoTrainConfig::Check() const {
     throw e.WithPrefix("model");
   }
   // The view-synthesis objective warps with the data's depth; the depth mode needs it.
-  if (model.translate == "depth")
-    CheckOption(data.depth != "none", "data.depth",
+  if (model.translate == cyclevo::Translate::kDepth)
+    CheckOption(data.depth != DataDepth::kNone, "data.depth",
                 "model.translate: depth warps with the frames' own depth: set data.depth: "
                 "sequence (each source's depth/ maps)");
   if (loss.photometric_weight > 0)
-    CheckOption(
-        model.translate == "depth", "loss.photometric_weight",
-        Str("the view-synthesis loss needs model.translate: depth, got '", model.translate, "'"));
+    CheckOption(model.translate == cyclevo::Translate::kDepth, "loss.photometric_weight",
+                Str("the view-synthesis loss needs model.translate: depth, got '",
+                    NameOf(model.translate, cyclevo::kTranslateNames), "'"));
 }
 
 }  // namespace bodyslam::training

@@ -12,12 +12,23 @@
 
 namespace bodyslam::training {
 
+enum class CollectiveBackend { kGloo, kNccl };
+inline constexpr EnumName<CollectiveBackend> kCollectiveBackendNames[] = {
+    {"gloo", CollectiveBackend::kGloo}, {"nccl", CollectiveBackend::kNccl}};
+
+// The criterion of best.pt.
+enum class BestMetric { kAte, kRte, kRre, kLoss };
+inline constexpr EnumName<BestMetric> kBestMetricNames[] = {{"ate", BestMetric::kAte},
+                                                            {"rte", BestMetric::kRte},
+                                                            {"rre", BestMetric::kRre},
+                                                            {"loss", BestMetric::kLoss}};
+
 // Data-parallel training (`bodyslam train --distributed`, see training/distributed.h). Only read
 // when the run is distributed.
 struct DistributedOptions {
   // Collective backend: gloo (CPU tensors). nccl needs a CUDA build of LibTorch with NCCL; this
   // build has none, so choosing it is a ConfigError when a distributed run starts.
-  std::string backend = "gloo";
+  CollectiveBackend backend = CollectiveBackend::kGloo;
   // Seconds the rendezvous or one collective may wait for the other ranks before every rank stops
   // with an error (a dead peer is noticed at once; a hung one after this). Must exceed the longest
   // pause rank 0 takes alone (validation on data.val, writing a checkpoint).
@@ -26,7 +37,7 @@ struct DistributedOptions {
   int bucket_mb = 25;
 
   void Visit(OptionVisitor& v) {
-    v.Choice("backend", backend, {"gloo", "nccl"}, "Collective backend (gloo on CPU).");
+    v.Enum("backend", backend, kCollectiveBackendNames, "Collective backend (gloo on CPU).");
     v.Field("timeout_s", timeout_s, "Seconds a collective waits for the other ranks.");
     v.Field("bucket_mb", bucket_mb, "Gradient all-reduce bucket size in MiB.");
   }
@@ -64,14 +75,14 @@ struct TrainOptions {
   int val_every = 1000;
   // Criterion for best.pt: validation `ate`, `rte` or `rre` (lower is better), or training
   // `loss` (the mean generator loss since the previous validation) when there is no data.val.
-  std::string best_metric = "ate";
+  BestMetric best_metric = BestMetric::kAte;
   // Steps in a row with a non-finite loss or gradient (skipped, logged) before the run stops.
   int max_nonfinite_steps = 20;
   // 3x3 stride-1 convolutions (residual blocks, decoder upsampling; ~94 % of a generator's
   // multiply-adds) on the CPU: `winograd` (oneDNN's Winograd F(4x4, 3x3), about 2.6-3x faster per
   // layer; rounds differently from direct by ~1e-6 relative) or `direct` (LibTorch's own, as
   // PyTorch). Other layers, CUDA and CPUs without AVX-512 always run direct.
-  std::string conv3x3 = "winograd";
+  cyclevo::Conv3x3Kernel conv3x3 = cyclevo::Conv3x3Kernel::kWinograd;
   // Data-parallel settings (used by `train --distributed` only).
   DistributedOptions distributed;
 
@@ -89,13 +100,13 @@ struct TrainOptions {
     v.Field("checkpoint_every", checkpoint_every, "Checkpoint every N steps.");
     v.Field("keep_checkpoints", keep_checkpoints, "Periodic checkpoints kept (0 = all).");
     v.Field("val_every", val_every, "Validate every N steps (0 = at the end only).");
-    v.Choice("best_metric", best_metric, {"ate", "rte", "rre", "loss"},
-             "Criterion for best.pt (lower is better).");
+    v.Enum("best_metric", best_metric, kBestMetricNames,
+           "Criterion for best.pt (lower is better).");
     v.Field("max_nonfinite_steps", max_nonfinite_steps,
             "Non-finite steps in a row (skipped) before stopping.");
-    v.Choice("conv3x3", conv3x3, {"winograd", "direct"},
-             "3x3 stride-1 convolutions on the CPU: winograd (oneDNN Winograd F(4x4,3x3), faster) "
-             "or direct (LibTorch's, as PyTorch).");
+    v.Enum("conv3x3", conv3x3, cyclevo::kConv3x3KernelNames,
+           "3x3 stride-1 convolutions on the CPU: winograd (oneDNN Winograd F(4x4,3x3), faster) "
+           "or direct (LibTorch's, as PyTorch).");
     v.Section("distributed", distributed, "Data-parallel training (train --distributed).");
   }
   void Check() const {
@@ -113,8 +124,6 @@ struct TrainOptions {
     CheckOption(keep_checkpoints >= 0, "keep_checkpoints", "must be >= 0");
     CheckOption(val_every >= 0, "val_every", "must be >= 0");
     CheckOption(max_nonfinite_steps >= 1, "max_nonfinite_steps", "must be >= 1");
-    CheckOption(conv3x3 == "winograd" || conv3x3 == "direct", "conv3x3",
-                "must be winograd or direct");
     CheckSection("distributed", distributed);
   }
 };

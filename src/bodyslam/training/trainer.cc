@@ -92,7 +92,8 @@ struct TrainState {
     out << YAML::Key << "step" << YAML::Value << step;
     out << YAML::Key << "world_size" << YAML::Value << world_size;
     out << YAML::Key << "objective" << YAML::Value << YAML::Flow << YAML::BeginMap;
-    out << YAML::Key << "translate" << YAML::Value << config.model.translate;
+    out << YAML::Key << "translate" << YAML::Value
+        << NameOf(config.model.translate, cyclevo::kTranslateNames);
     out << YAML::Key << "photometric_weight" << YAML::Value << config.loss.photometric_weight;
     out << YAML::Key << "lambda1" << YAML::Value << config.loss.lambda1;
     out << YAML::Key << "lambda2" << YAML::Value << config.loss.lambda2;
@@ -347,7 +348,7 @@ class Trainer {
   std::optional<PairDataset> dataset_;
   models::PoseInputSpec spec_;
   std::optional<ValidationSet> validation_;
-  std::string criterion_;  // what best.pt follows: train.best_metric, or "loss" without data.val
+  BestMetric criterion_ = BestMetric::kLoss;  // train.best_metric, or loss without data.val
   std::ofstream metrics_, val_metrics_;
   std::optional<PairLoader> loader_;
   std::optional<TrainStep> step_runner_;
@@ -388,7 +389,7 @@ Trainer::Trainer(const CycleVoTrainConfig& config, const TrainRequest& request)
       last_(ckpt_dir_ / "last.pt"),
       device_(CheckAndApplyRuntime(config)),
       spec_{config.data.crop, config.data.resize_shorter} {
-  cyclevo::SetWinogradConvolutions(t_.conv3x3 == "winograd");
+  cyclevo::SetWinogradConvolutions(t_.conv3x3 == cyclevo::Conv3x3Kernel::kWinograd);
   if (request.distributed)
     group_ = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t_.distributed);
   rank_ = group_ ? group_->rank() : 0;
@@ -502,10 +503,10 @@ void Trainer::ResumeOrStart() {
 void Trainer::OpenData() {
   dataset_.emplace(config_.data.train, config_.data);
   validation_.emplace(is_main_ ? config_.data.val : std::vector<fs::path>{}, spec_);
-  if (is_main_ && validation_->empty() && t_.best_metric != "loss")
-    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ", t_.best_metric,
-              " needs validation sequences)");
-  criterion_ = validation_->empty() ? "loss" : t_.best_metric;
+  if (is_main_ && validation_->empty() && t_.best_metric != BestMetric::kLoss)
+    log::Info("no data.val: best.pt follows the training loss (train.best_metric: ",
+              NameOf(t_.best_metric, kBestMetricNames), " needs validation sequences)");
+  criterion_ = validation_->empty() ? BestMetric::kLoss : t_.best_metric;
   log::Info("training CycleVO on ", dataset_->size(), " pairs from ", dataset_->num_sources(),
             " source(s); batch ", t_.batch_size, ", crop ", config_.data.crop, ", ", t_.steps,
             " steps, device ", device_.str());
@@ -708,7 +709,7 @@ void Trainer::Save(bool periodic) {
 void Trainer::ValidateAndKeepBest() {
   TrainState& state = *state_;
   double value;
-  if (criterion_ == "loss") {
+  if (criterion_ == BestMetric::kLoss) {
     if (loss_count_since_val_ == 0) return;
     value = loss_sum_since_val_ / loss_count_since_val_;
   } else {
@@ -725,7 +726,9 @@ void Trainer::ValidateAndKeepBest() {
                  << "," << score.sequences << std::endl;
     log::Info("validation at step ", state.step, ": ATE ", score.ate, " RTE ", score.rte, " RRE ",
               score.rre_deg, " deg (Sim3-aligned rmse, mean of ", score.sequences, " sequence(s))");
-    value = criterion_ == "ate" ? score.ate : criterion_ == "rte" ? score.rte : score.rre_deg;
+    value = criterion_ == BestMetric::kAte   ? score.ate
+            : criterion_ == BestMetric::kRte ? score.rte
+                                             : score.rre_deg;
     if (value < state.best_value) summary_.best_validation = score;
   }
   loss_sum_since_val_ = 0;
@@ -734,7 +737,8 @@ void Trainer::ValidateAndKeepBest() {
     state.best_value = value;
     state.best_step = state.step;
     state.Save(run_ / "best.pt");
-    log::Info("best.pt <- step ", state.step, " (", criterion_, " ", value, ")");
+    log::Info("best.pt <- step ", state.step, " (", NameOf(criterion_, kBestMetricNames), " ",
+              value, ")");
   }
 }
 

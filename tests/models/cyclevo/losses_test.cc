@@ -98,12 +98,13 @@ TEST(CycleVOLosses, PoseCycleFollowsTheOptions) {
   PoseCycleTerms terms = PoseCycleLoss(real, rec, options);
   EXPECT_NEAR(Value(terms.rotation), 2.0, 1e-9);
   EXPECT_NEAR(Value(terms.translation), 6.0, 1e-9);
-  options.rotation_loss = "chordal_squared";
+  options.rotation_loss = RotationLoss::kChordalSquared;
   EXPECT_NEAR(Value(PoseCycleLoss(real, rec, options).rotation), 4.0, 1e-9);
-  options.rotation_loss = "quaternion";  // (cos 45, 0, 0, sin 45) vs (1, 0, 0, 0)
+  options.rotation_loss = RotationLoss::kQuaternion;  // (cos 45, 0, 0, sin 45) vs (1, 0, 0, 0)
   EXPECT_NEAR(Value(PoseCycleLoss(real, rec, options).rotation),
               std::sqrt(std::pow(1 - std::sqrt(0.5), 2) + 0.5), 1e-6);
-  options.translation_loss = "mse_cosine";  // (1,2,3) vs 0: MSE 14/3, cosine 0 (eps) -> + 1
+  options.translation_loss =
+      TranslationLoss::kMseCosine;  // (1,2,3) vs 0: MSE 14/3, cosine 0 (eps) -> + 1
   EXPECT_NEAR(Value(PoseCycleLoss(real, rec, options).translation), 14.0 / 3 + 1.0, 1e-6);
 }
 

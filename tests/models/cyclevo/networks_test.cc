@@ -33,16 +33,16 @@ TEST(CycleVOOptions, DefaultsAreThePapers) {
   EXPECT_EQ(net.residual_blocks, 9);
   EXPECT_EQ(net.pose_conv_width, 512);
   EXPECT_EQ(net.pose_hidden, 128);
-  EXPECT_EQ(net.norm, "instance");
-  EXPECT_EQ(net.discriminator.variant, "patchgan");
+  EXPECT_EQ(net.norm, Norm::kInstance);
+  EXPECT_EQ(net.discriminator.variant, DiscriminatorVariant::kPatchGan);
   EXPECT_EQ(net.discriminator.n_layers, 3);
   EXPECT_EQ(net.LatentSize(), 32);
-  EXPECT_EQ(net.translate, "decoder");
+  EXPECT_EQ(net.translate, Translate::kDecoder);
   EXPECT_FALSE(net.coordinates);
   EXPECT_NO_THROW(net.Check());
   const LossOptions loss;
-  EXPECT_EQ(loss.rotation_loss, "chordal");
-  EXPECT_EQ(loss.translation_loss, "l1");
+  EXPECT_EQ(loss.rotation_loss, RotationLoss::kChordal);
+  EXPECT_EQ(loss.translation_loss, TranslationLoss::kL1);
   EXPECT_EQ(loss.identity_weight, 0.0);
   EXPECT_FALSE(loss.detach_targets);
   EXPECT_EQ(loss.pair_weight, 0.0);
@@ -58,9 +58,10 @@ TEST(CycleVOOptions, CheckNamesTheBadKey) {
   loss = LossOptions{};
   loss.lambda1 = -0.5;
   EXPECT_EQ(ConfigErrorKey([&] { loss.Check(); }), "lambda1");
-  loss = LossOptions{};
-  loss.rotation_loss = "euler";
-  EXPECT_EQ(ConfigErrorKey([&] { loss.Check(); }), "rotation_loss");
+  EXPECT_EQ(ConfigErrorKey([&] {
+              LoadOptions<LossOptions>(ConfigSource::FromString("rotation_loss: euler\n"));
+            }),
+            "rotation_loss");
 
   NetworkOptions net;
   net.crop = 130;  // not a multiple of 4
@@ -83,8 +84,8 @@ TEST(CycleVOOptions, LoadsFromYaml) {
   const LossOptions loss = LoadOptions<LossOptions>(source);
   EXPECT_EQ(loss.lambda2, 0.0);
   EXPECT_EQ(loss.lambda1, 10.0);
-  EXPECT_EQ(loss.rotation_loss, "quaternion");
-  EXPECT_EQ(loss.translation_loss, "mse_cosine");
+  EXPECT_EQ(loss.rotation_loss, RotationLoss::kQuaternion);
+  EXPECT_EQ(loss.translation_loss, TranslationLoss::kMseCosine);
   EXPECT_EQ(loss.identity_weight, 5.0);
   EXPECT_THROW(LoadOptions<LossOptions>(ConfigSource::FromString("rotation_loss: euler\n")),
                ConfigError);
@@ -93,7 +94,7 @@ TEST(CycleVOOptions, LoadsFromYaml) {
   EXPECT_EQ(net.residual_blocks, 3);
   // The crop is data.crop (one key for one value), not a model key.
   EXPECT_THROW(LoadOptions<NetworkOptions>(ConfigSource::FromString("crop: 64\n")), ConfigError);
-  EXPECT_EQ(net.discriminator.variant, "authors");
+  EXPECT_EQ(net.discriminator.variant, DiscriminatorVariant::kAuthors);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -150,7 +151,7 @@ TEST(CycleVONetworks, ShapesAtThePaperConfig) {
   // 70x70 PatchGAN on 128: 64, 32, 16 (stride 2), 15, 14 (stride 1).
   EXPECT_EQ(d->forward(fake).sizes(), (std::vector<int64_t>{1, 1, 14, 14}));
   NetworkOptions authors = options;
-  authors.discriminator.variant = "authors";
+  authors.discriminator.variant = DiscriminatorVariant::kAuthors;
   EXPECT_EQ(Discriminator(authors)->forward(fake).sizes(), (std::vector<int64_t>{1, 1, 8, 8}));
 }
 
@@ -173,7 +174,7 @@ TEST(CycleVONetworks, ShapesAtASmallConfig) {
   NetworkOptions other = options;
   other.encoder_widths = {8, 16};
   other.residual_blocks = 0;
-  other.norm = "none";
+  other.norm = Norm::kNone;
   other.crop = 24;
   Generator g2(other);
   const torch::Tensor f = PatternFrames(2, 24, 0.0);
@@ -196,7 +197,7 @@ TEST(CycleVONetworks, CoordinatesTellTheEncoderWhereAPixelIs) {
   torch::manual_seed(3);
   torch::NoGradGuard no_grad;
   NetworkOptions options = TinyNetworkOptions();
-  options.norm = "none";
+  options.norm = Norm::kNone;
   const torch::Tensor uniform = torch::full({1, 6, 32, 32}, 0.25);
   // Interior positions of the 8x8 feature map, away from the padded borders.
   auto interior_spread = [&](Encoder& e) {
@@ -226,22 +227,23 @@ TEST(CycleVONetworks, PosePoolsThatSeePositionsTellThemApart) {
   z.slice(2, 2, 3).slice(3, 2, 3).copy_(blob);
   moved.slice(2, 2, 3).slice(3, 6, 7).copy_(blob);
   PoseTail mean(options);
-  EXPECT_EQ(mean->pool(), PoseTailImpl::Pool::kMean);
+  EXPECT_EQ(mean->pool(), PosePool::kMean);
   EXPECT_LT((mean->Raw(z) - mean->Raw(moved)).abs().max().item<double>(), 1e-7);
-  const std::vector<std::pair<std::string, int64_t>> pools = {{"moments", 3}, {"flatten", 4 * 4}};
+  const std::vector<std::pair<PosePool, int64_t>> pools = {{PosePool::kMoments, 3},
+                                                           {PosePool::kFlatten, 4 * 4}};
   for (const auto& [pool, per_channel] : pools) {
-    SCOPED_TRACE(pool);
+    SCOPED_TRACE(NameOf(pool, kPosePoolNames));
     options.pose_pool = pool;
     PoseTail tail(options);
-    EXPECT_NE(tail->pool(), PoseTailImpl::Pool::kMean);
+    EXPECT_NE(tail->pool(), PosePool::kMean);
     EXPECT_EQ(tail->named_parameters()["hidden.weight"].size(1),
               options.pose_conv_width * per_channel);
     EXPECT_GT((tail->Raw(z) - tail->Raw(moved)).abs().max().item<double>(), 1e-5);
     // At initialisation its outputs are near the identity, as the averaging tail's.
     EXPECT_NEAR(tail->forward(z).q[0][0].item<double>(), 1.0, 0.05);
   }
-  options.pose_pool = "max";
-  EXPECT_THROW(options.Check(), ConfigError);
+  EXPECT_THROW(LoadOptions<NetworkOptions>(ConfigSource::FromString("pose_pool: max\n")),
+               ConfigError);
 }
 
 TEST(CycleVONetworks, RejectsWrongInputs) {
@@ -259,7 +261,7 @@ TEST(CycleVONetworks, RejectsWrongInputs) {
 TEST(CycleVONetworks, PoseTailGivesRotations) {
   torch::manual_seed(4);
   NetworkOptions options = TinyNetworkOptions();
-  options.init = "torch";  // larger weights than N(0, 0.02): rotations far from the identity
+  options.init = Init::kTorch;  // larger weights than N(0, 0.02): rotations far from the identity
   Generator g(options);
   {
     // Spread the outputs further so the test covers large rotations and negative w.
@@ -394,7 +396,7 @@ TEST(CycleVOWarp, RotationAndTranslationMoveKnownPixels) {
 TEST(CycleVOWarp, GeneratorWarpsWithItsDepthAndPassesGradientToThePose) {
   torch::manual_seed(12);
   NetworkOptions o = TinyNetworkOptions();
-  o.translate = "warp";
+  o.translate = Translate::kWarp;
   o.warp_focal = 20;
   Generator g(o);
   const torch::Tensor f = PatternFrames(2, 32, 0.0);

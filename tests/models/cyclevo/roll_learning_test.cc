@@ -70,7 +70,7 @@ std::vector<AxisScore> TrainOnRotations(const std::string& pool, int steps) {
   net.encoder_widths = {16, 32, 64};
   net.pose_conv_width = 128;
   net.pose_hidden = 128;
-  net.pose_pool = pool;
+  net.pose_pool = ValueOf(pool, kPosePoolNames, "pose_pool");
   Encoder encoder(net);
   PoseTail tail(net);
   InitWeights(*encoder, net);

@@ -121,7 +121,7 @@ TEST(WinogradConv, OtherShapesAndTheSwitchTakeConv2dExactly) {
 TEST(WinogradConv, ResidualBlockThroughForwardLayersMatchesItsModules) {
   if (!WinogradAvailable()) GTEST_SKIP() << "oneDNN has no Winograd kernels on this CPU";
   torch::manual_seed(6);
-  ResidualBlock block(32, "instance");
+  ResidualBlock block(32, Norm::kInstance);
   const torch::Tensor x = torch::randn({2, 32, 12, 12});
   std::vector<torch::Tensor> outs, grads;
   for (const bool on : {false, true}) {

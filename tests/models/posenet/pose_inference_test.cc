@@ -31,7 +31,7 @@ cyclevo::NetworkOptions SmallNetwork(const std::string& norm, int crop = 48) {
   o.encoder_widths = {16, 32, 48};
   o.pose_conv_width = 40;
   o.pose_hidden = 24;
-  o.norm = norm;
+  o.norm = ValueOf(norm, cyclevo::kNormNames, "norm");
   return o;
 }
 
@@ -112,10 +112,10 @@ INSTANTIATE_TEST_SUITE_P(Norms, PoseInferenceNorm, ::testing::Values("instance",
 TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
   torch::manual_seed(5);
   cyclevo::NetworkOptions o = SmallNetwork("instance");
-  o.pose_pool = "moments";
+  o.pose_pool = cyclevo::PosePool::kMoments;
   ExpectFastPathMatchesTheModules(o);
   // `flatten` still runs the modules' forward.
-  o.pose_pool = "flatten";
+  o.pose_pool = cyclevo::PosePool::kFlatten;
   Net flat(o);
   EXPECT_THROW(FastPoseNet(*flat.encoder, *flat.pose_tail, o.crop, "fp32"), Error);
 }
@@ -125,7 +125,7 @@ TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
 TEST(PoseInference, ForwardMatchesTheModulesWithTheFlowInput) {
   torch::manual_seed(6);
   cyclevo::NetworkOptions o = SmallNetwork("instance");
-  o.pose_pool = "moments";
+  o.pose_pool = cyclevo::PosePool::kMoments;
   o.flow_input = true;
   ExpectFastPathMatchesTheModules(o);
   Net net(o);

@@ -32,7 +32,7 @@ fs::path MakePoseFile(const fs::path& dir, const std::string& norm) {
   o.encoder_widths = {8, 16, 32};
   o.pose_conv_width = 16;
   o.pose_hidden = 12;
-  o.norm = norm;
+  o.norm = ValueOf(norm, cyclevo::kNormNames, "norm");
   Net net(o);
   {
     torch::NoGradGuard no_grad;

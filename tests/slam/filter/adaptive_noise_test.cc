@@ -64,8 +64,8 @@ Stream MakeStream(int n, uint32_t seed, Fq sigma_q, Fr sigma_r, double missing =
 // `fixed` gets the constants of configs/infer.yaml before this change (calibrated on one seed).
 UkfOptions Options(const std::string& noise, const std::string& model = "scale") {
   UkfOptions o;
-  o.model = model;
-  o.noise = noise;
+  o.model = ValueOf(model, kUkfModelNames, "model");
+  o.noise = ValueOf(noise, kNoiseModeNames, "noise");
   o.gate_chi2 = 7.81;
   o.translation_sigma_rel = 0;
   o.translation_sigma_abs = 0.28e-3;
@@ -424,7 +424,7 @@ TEST(AdaptiveNoise, RotationFusionAdaptsToEitherInput) {
   std::normal_distribution<double> g(0, 1);
   const double deg = M_PI / 180.0;
   UkfOptions o;
-  o.rotation = "fused";
+  o.rotation = RotationSource::kFused;
   for (int constant_network = 0; constant_network < 2; ++constant_network) {
     RotationFusion fusion(o);
     double e_fused = 0, e_net = 0, e_meas = 0;
@@ -463,14 +463,14 @@ TEST(AdaptiveNoise, RotationFusionAdaptsToEitherInput) {
 }
 
 TEST(AdaptiveNoise, OptionsParseOnceAndNameTheKey) {
-  EXPECT_EQ(ParseNoiseMode("adaptive"), NoiseMode::kAdaptive);
-  EXPECT_EQ(ParseNoiseMode("fixed"), NoiseMode::kFixed);
-  EXPECT_EQ(NoiseModeName(NoiseMode::kFixed), "fixed");
-  EXPECT_THROW(ParseNoiseMode("sage"), ConfigError);
-  EXPECT_EQ(ParseRotationMode("measured"), RotationMode::kMeasured);
-  const auto o = LoadOptions<UkfOptions>(ConfigSource::FromString("noise: fixed\n"));
-  EXPECT_EQ(ParseNoiseMode(o.noise), NoiseMode::kFixed);
-  EXPECT_EQ(UkfOptions{}.noise, "adaptive");
+  EXPECT_EQ(ValueOf("adaptive", kNoiseModeNames, "noise"), NoiseMode::kAdaptive);
+  EXPECT_EQ(std::string(NameOf(NoiseMode::kFixed, kNoiseModeNames)), "fixed");
+  EXPECT_THROW(ValueOf("sage", kNoiseModeNames, "noise"), ConfigError);
+  const auto o =
+      LoadOptions<UkfOptions>(ConfigSource::FromString("noise: fixed\nrotation: measured\n"));
+  EXPECT_EQ(o.noise, NoiseMode::kFixed);
+  EXPECT_EQ(o.rotation, RotationSource::kMeasured);
+  EXPECT_EQ(UkfOptions{}.noise, NoiseMode::kAdaptive);
   for (const char* bad : {"noise: sage\n", "forgetting: 1.0\n", "max_rejections: -1\n"}) {
     try {
       const auto b = LoadOptions<UkfOptions>(ConfigSource::FromString(bad));

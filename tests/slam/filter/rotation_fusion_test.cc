@@ -25,7 +25,7 @@ Eigen::Matrix3d Perturbed(const Eigen::Matrix3d& R, double sigma_rad, std::mt199
 // must beat both, and match the Kalman prediction sigma^2 = s_n^2 s_m^2 / (s_n^2 + s_m^2).
 TEST(FuseRotation, BeatsEitherInputWithKnownNoise) {
   UkfOptions o;
-  o.rotation = "fused";
+  o.rotation = RotationSource::kFused;
   o.rotation_sigma_deg = 1.5;
   o.measurement_rotation_sigma_deg = 0.5;
   std::mt19937 rng(3);
@@ -61,7 +61,7 @@ TEST(FuseRotation, NetworkModeAndMissingMeasurementKeepTheNetworkRotation) {
   const Eigen::Matrix3d Rn = geometry::ExpSO3(Eigen::Vector3d(0.01, 0.02, -0.03));
   const Eigen::Matrix3d Rm = geometry::ExpSO3(Eigen::Vector3d(0.0, 0.0, 0.05));
   EXPECT_TRUE(FuseRotation(o, Rn, &Rm, 100, 1).R.isApprox(Rn, 1e-15));
-  o.rotation = "fused";
+  o.rotation = RotationSource::kFused;
   const RotationFusionResult none = FuseRotation(o, Rn, nullptr);
   EXPECT_TRUE(none.R.isApprox(Rn, 1e-15));
   EXPECT_DOUBLE_EQ(none.gain, 0);
@@ -70,7 +70,7 @@ TEST(FuseRotation, NetworkModeAndMissingMeasurementKeepTheNetworkRotation) {
 
 TEST(FuseRotation, PoorerMeasurementsWeighLess) {
   UkfOptions o;
-  o.rotation = "fused";
+  o.rotation = RotationSource::kFused;
   o.rotation_sigma_deg = 1.0;
   o.measurement_rotation_sigma_deg = 1.0;
   const Eigen::Matrix3d Rn = Eigen::Matrix3d::Identity();
@@ -87,7 +87,7 @@ TEST(FuseRotation, PoorerMeasurementsWeighLess) {
 
 TEST(FuseRotation, MeasuredModeTakesTheMeasurementWithItsQuality) {
   UkfOptions o;
-  o.rotation = "measured";
+  o.rotation = RotationSource::kMeasured;
   o.rotation_sigma_deg = 0.5;
   o.measurement_rotation_sigma_deg = 2.0;  // noisier than the network: still the measurement
   const Eigen::Matrix3d Rn = geometry::ExpSO3(Eigen::Vector3d(0.01, 0.02, -0.03));
@@ -133,7 +133,7 @@ TEST(FuseRotation, MeasuredModeBeatsFusedWhenTheNetworkErrorIsABias) {
     double per_frame_rms = 0, drift_rms = 0;
   };
   const auto run = [&](const std::string& mode) {
-    o.rotation = mode;
+    o.rotation = ValueOf(mode, kRotationSourceNames, "rotation");
     Eigen::Matrix3d W_true = Eigen::Matrix3d::Identity(), W = W_true;
     Score s;
     for (int k = 0; k < kN; ++k) {

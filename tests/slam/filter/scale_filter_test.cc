@@ -61,8 +61,8 @@ Sim Simulate(int n, uint32_t seed) {
 // filter is tested in adaptive_noise_test.cc.
 UkfOptions TunedOptions(const std::string& model) {
   UkfOptions o;
-  o.model = model;
-  o.noise = "fixed";
+  o.model = ValueOf(model, kUkfModelNames, "model");
+  o.noise = NoiseMode::kFixed;
   o.measurement_sigma = kMeasSigma;
   o.translation_sigma_rel = 0.08;
   o.log_scale_sigma = 0.01;
@@ -301,7 +301,7 @@ TEST(ScaleFilter, CovarianceStaysSymmetricPositiveDefinite) {
   for (const std::string model : {"scale", "paper"}) {
     for (const std::string noise : {"fixed", "adaptive"}) {
       UkfOptions o = TunedOptions(model);
-      o.noise = noise;
+      o.noise = ValueOf(noise, kNoiseModeNames, "noise");
       ScaleFilter filter(o);
       for (size_t k = 0; k < sim.u.size(); ++k) {
         std::optional<Measurement> z = sim.z[k];
@@ -333,7 +333,7 @@ TEST(ScaleFilter, RejectsNonFiniteInputs) {
 
 TEST(UkfOptions, LoadsFromYamlAndChecksValues) {
   const auto o = LoadOptions<UkfOptions>(ConfigSource::FromString("model: paper\nalpha: 0.5\n"));
-  EXPECT_EQ(o.model, "paper");
+  EXPECT_EQ(o.model, UkfModel::kPaper);
   EXPECT_EQ(o.alpha, 0.5);
   EXPECT_THROW(LoadOptions<UkfOptions>(ConfigSource::FromString("model: kalman\n")), ConfigError);
   try {

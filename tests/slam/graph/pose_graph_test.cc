@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
 #include "bodyslam/geometry/rotation.h"
 
@@ -130,7 +131,7 @@ TEST(PoseGraph, LoopEdgeCorrectsSystematicDrift) {
     const Pose3 loop = geometry::RelativePose(with.truth[kPoses - 1], with.truth[0]);
     with.graph.AddEdge({kPoses - 1, 0, loop, Information(0.2e-3, 0.1), EdgeKind::kLoop});
     PoseGraphOptions o;
-    o.loop_loss = loss;
+    o.loop_loss = ValueOf(loss, kLoopLossNames, "loop_loss");
     const PoseGraphSummary s = with.graph.Optimize(o);
     const double rmse_with = PositionRmse(with.graph, with.truth);
     std::printf(
@@ -195,7 +196,7 @@ TEST(PoseGraph, RobustLossLimitsAWrongLoop) {
     PoseGraphOptions o;
     o.loop_gate_chi2 = 0;   // no gate: only the loss protects the trajectory
     o.loop_loss_scale = 1;  // Cauchy beyond one standard deviation of the allowed discrepancy
-    o.loop_loss = robust ? "cauchy" : "none";
+    o.loop_loss = robust ? LoopLoss::kCauchy : LoopLoss::kNone;
     const PoseGraphSummary s = g.Optimize(o);
     ASSERT_TRUE(s.usable);
     EXPECT_EQ(s.loop_edges_rejected, 0);
@@ -240,8 +241,10 @@ TEST(PoseGraph, RejectsBadInput) {
   // No edges: nothing to optimise.
   EXPECT_TRUE(g.Optimize(PoseGraphOptions{}).usable);
   PoseGraphOptions bad;
-  bad.loop_loss = "tukey";
+  bad.max_iterations = 0;
   EXPECT_THROW(g.Optimize(bad), ConfigError);
+  EXPECT_THROW(LoadOptions<PoseGraphOptions>(ConfigSource::FromString("loop_loss: tukey\n")),
+               ConfigError);
 }
 
 TEST(EdgeCovariance, ChainedCovarianceMatchesMonteCarlo) {

@@ -32,7 +32,7 @@ TEST(UkfInformation, LoopCorrectionGoesToPredictionOnlyFrames) {
   UkfOptions uo;
   // Fixed noise: the measurements here are exact, and the adaptive estimates would (rightly)
   // find both inputs noise-free; this test is about the graph using the filter's covariance.
-  uo.noise = "fixed";
+  uo.noise = NoiseMode::kFixed;
   uo.measurement_sigma = 0.3e-3;
   ScaleFilter filter(uo);
   std::vector<Eigen::Matrix3d> cov;

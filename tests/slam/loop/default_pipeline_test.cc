@@ -74,15 +74,15 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
                 .norm();
 
   const InferOptions fused = DefaultOptions();
-  ASSERT_EQ(fused.pose.source, "cyclevo");
-  ASSERT_EQ(fused.depth.backend, "sequence");
+  ASSERT_EQ(fused.pose.source, PoseSourceKind::kCycleVo);
+  ASSERT_EQ(fused.depth.backend, depth::Backend::kSequence);
   const InferSummary s_fused = RunInfer(fused, seq_dir, bodyslam::testing::TempDir("fused"));
   InferOptions feature = DefaultOptions();
-  feature.pose.source = "feature";
+  feature.pose.source = PoseSourceKind::kFeature;
   feature.map.enabled = false;
   const InferSummary s_feature = RunInfer(feature, seq_dir, bodyslam::testing::TempDir("feature"));
   InferOptions cyclevo = DefaultOptions();
-  cyclevo.depth.backend = "none";
+  cyclevo.depth.backend = depth::Backend::kNone;
   cyclevo.map.enabled = false;
   const InferSummary s_cyclevo = RunInfer(cyclevo, seq_dir, bodyslam::testing::TempDir("cyclevo"));
 
@@ -90,8 +90,8 @@ TEST(DefaultPipeline, FusedLoopBeatsEitherInputUnderALightingChangeAndFastMotion
   // recovery.
   InferOptions old = DefaultOptions();
   old.map.enabled = false;
-  old.scale.method = "orb";
-  old.ukf.noise = "fixed";
+  old.scale.method = ScaleMethod::kOrb;
+  old.ukf.noise = NoiseMode::kFixed;
   old.ukf.rotation_sigma_deg = 0.73;
   old.ukf.translation_sigma_rel = 0.0;
   old.ukf.translation_sigma_abs = 0.00028;

@@ -27,8 +27,8 @@ TEST(FeatureMode, ComposesTheMeasuredPosesAndWritesSteps) {
   const fs::path seq_dir = bodyslam::testing::TempDir("feature_seq");
   sim::RenderSynthetic(so, seq_dir);
   InferOptions o;
-  o.pose.source = "feature";  // no checkpoint needed
-  o.depth.backend = "sequence";
+  o.pose.source = PoseSourceKind::kFeature;  // no checkpoint needed
+  o.depth.backend = depth::Backend::kSequence;
   o.map.enabled = false;
   o.output.write_depth = false;
   o.output.write_steps = true;

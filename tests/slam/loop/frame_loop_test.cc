@@ -61,13 +61,13 @@ class FrameLoopTest : public ::testing::Test {
   // per-frame lengths and directions; metric depth from the sequence.
   static InferOptions OracleOptions() {
     InferOptions o;
-    o.pose.source = "groundtruth";
+    o.pose.source = PoseSourceKind::kGroundTruth;
     o.pose.groundtruth_scale = 10.0;
     o.pose.groundtruth_length_noise = 0.15;
     o.pose.groundtruth_scale_drift = 0.02;
     o.pose.groundtruth_direction_noise_deg = 2.0;
     o.pose.groundtruth_seed = 1;
-    o.depth.backend = "sequence";
+    o.depth.backend = depth::Backend::kSequence;
     o.map.enabled = false;
     o.output.write_depth = false;
     o.runtime.threads = 2;
@@ -101,10 +101,10 @@ OracleRun RunOracle(const InferOptions& base, const fs::path& sequence, int64_t 
   fused.pose.groundtruth_seed = seed;
   const InferSummary s_fused = RunInfer(fused, sequence, bodyslam::testing::TempDir("fused"));
   InferOptions raw = fused;
-  raw.fusion = "measurement";
+  raw.fusion = Fusion::kMeasurement;
   const InferSummary s_raw = RunInfer(raw, sequence, bodyslam::testing::TempDir("raw"));
   InferOptions net = fused;
-  net.fusion = "network";
+  net.fusion = Fusion::kNetwork;
   const InferSummary s_net = RunInfer(net, sequence, bodyslam::testing::TempDir("net"));
   const io::Sequence seq = io::Sequence::Open(sequence);
   eval::TrajectoryEvalOptions eo;
@@ -215,7 +215,7 @@ TEST_F(FrameLoopTest, ReportMeasuresTheMapAgainstTheTrueSurface) {
   o.pose.groundtruth_length_noise = 0;
   o.pose.groundtruth_scale_drift = 0;
   o.pose.groundtruth_direction_noise_deg = 0;
-  o.fusion = "network";  // the oracle's exact metric translation
+  o.fusion = Fusion::kNetwork;  // the oracle's exact metric translation
   o.map.enabled = true;
   o.map.preview_width = 0;
   // The sequence from its 11th frame on: the world of the ground truth (and of SEQ/mesh.ply) is
@@ -293,7 +293,7 @@ TEST_F(FrameLoopTest, WritesEveryOutputWellFormed) {
   }
   EXPECT_TRUE(fs::exists(out / "intrinsics.yaml"));
   const auto config = LoadOptions<InferOptions>(ConfigSource::FromFile(out / "config.yaml"));
-  EXPECT_EQ(config.pose.source, "groundtruth");
+  EXPECT_EQ(config.pose.source, PoseSourceKind::kGroundTruth);
   EXPECT_TRUE(config.map.enabled);
   EXPECT_NE(ReadFileToString(out / "log.txt").find("done: 60 frames"), std::string::npos);
 }
@@ -302,10 +302,10 @@ TEST_F(FrameLoopTest, PoseOnlyModeWithThePoseNetworkWritesATrajectoryAndNoMap) {
   const fs::path pose_file = bodyslam::testing::TempDir("posefile") / "tiny_pose.pt";
   testing::WriteTinyPoseFile(pose_file);
   InferOptions o;
-  o.pose.source = "cyclevo";
+  o.pose.source = PoseSourceKind::kCycleVo;
   o.pose.checkpoint = pose_file;
   o.pose.batch = 7;  // 59 pairs: 8 full batches and one of 3
-  o.depth.backend = "none";
+  o.depth.backend = depth::Backend::kNone;
   o.map.enabled = false;
   o.runtime.threads = 2;
   const fs::path out = bodyslam::testing::TempDir("pose_only");
@@ -337,9 +337,9 @@ TEST_F(FrameLoopTest, PosePrecisionBf16RunsTheNetworkInBfloat16) {
   const fs::path pose_file = bodyslam::testing::TempDir("posefile_bf16") / "tiny_pose.pt";
   testing::WriteTinyPoseFile(pose_file);
   InferOptions o;
-  o.pose.source = "cyclevo";
+  o.pose.source = PoseSourceKind::kCycleVo;
   o.pose.checkpoint = pose_file;
-  o.depth.backend = "none";
+  o.depth.backend = depth::Backend::kNone;
   o.map.enabled = false;
   const fs::path out32 = bodyslam::testing::TempDir("pose_fp32");
   RunInfer(o, *sequence_, out32);

@@ -43,13 +43,13 @@ fs::path BackAndForthSequence() {
 // graph's odometry edges are told), metric depth from the sequence, translations from the UKF.
 InferOptions DriftingOptions(bool loops) {
   InferOptions o;
-  o.pose.source = "groundtruth";
+  o.pose.source = PoseSourceKind::kGroundTruth;
   o.pose.groundtruth_scale = 10.0;
   o.pose.groundtruth_length_noise = 0.1;
   o.pose.groundtruth_direction_noise_deg = 2.0;
   o.pose.groundtruth_rotation_noise_deg = 0.5;
   o.pose.groundtruth_seed = 4;
-  o.depth.backend = "sequence";
+  o.depth.backend = depth::Backend::kSequence;
   o.map.enabled = false;
   o.output.write_depth = false;
   o.graph.pose_graph.odometry_rotation_sigma_deg = 0.5;

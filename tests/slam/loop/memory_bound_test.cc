@@ -60,13 +60,13 @@ fs::path PingPong(const fs::path& src, size_t frames, const fs::path& dst) {
 
 InferOptions MappedOracle() {
   InferOptions o;
-  o.pose.source = "groundtruth";
+  o.pose.source = PoseSourceKind::kGroundTruth;
   o.pose.groundtruth_scale = 10.0;
   o.pose.groundtruth_length_noise = 0.1;
   o.pose.groundtruth_direction_noise_deg = 2.0;
   o.pose.groundtruth_rotation_noise_deg = 0.5;
   o.pose.groundtruth_seed = 4;
-  o.depth.backend = "sequence";
+  o.depth.backend = depth::Backend::kSequence;
   o.graph.pose_graph.odometry_rotation_sigma_deg = 0.5;
   o.map.preview_width = 0;
   o.map.tsdf.voxel_size = 0.002;

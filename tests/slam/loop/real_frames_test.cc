@@ -25,7 +25,7 @@ TEST(RealFrames, JhuSinusPoseOnlyRunsEndToEndWithSfmAte) {
 
   InferOptions o;
   o.pose.checkpoint = checkpoint;
-  o.depth.backend = "none";
+  o.depth.backend = depth::Backend::kNone;
   o.map.enabled = false;
   o.runtime.threads = 2;
   const fs::path out = bodyslam::testing::TempDir("jhu");

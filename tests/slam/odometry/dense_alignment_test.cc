@@ -60,7 +60,7 @@ DenseAlignment AlignPair(const DenseAlignmentOptions& o, double cur_gain, bool t
 TEST(DenseAlignment, RecoversAKnownMotionFromIdentity) {
   for (const std::string terms : {"both", "photometric", "geometric"}) {
     DenseAlignmentOptions o;
-    o.terms = terms;
+    o.terms = ValueOf(terms, kDenseTermsNames, "terms");
     const DenseAlignment a = AlignPair(o, 1.0);
     ASSERT_TRUE(a.ok) << terms << ": " << a.reason;
     const Errors e = ErrorsOf(a.cur_from_ref, TrueRefFromCur());
@@ -80,7 +80,7 @@ TEST(DenseAlignment, EstimatesTheExposureChange) {
   // above the +1 of log(1 + gray) (the scene's gray levels are mostly 60-200), and the pose
   // stays as accurate as without the change.
   DenseAlignmentOptions o;
-  o.terms = "photometric";
+  o.terms = DenseTerms::kPhotometric;
   const DenseAlignment a = AlignPair(o, 1.3);
   ASSERT_TRUE(a.ok) << a.reason;
   const Errors e = ErrorsOf(a.cur_from_ref, TrueRefFromCur());
@@ -94,7 +94,7 @@ TEST(DenseAlignment, EstimatesTheExposureChange) {
 TEST(DenseAlignment, GeometryAloneAlignsAnUntexturedSurface) {
   // Uniform albedo: only the shading and the depth carry the motion.
   DenseAlignmentOptions o;
-  o.terms = "geometric";
+  o.terms = DenseTerms::kGeometric;
   const DenseAlignment a = AlignPair(o, 1.0, /*textured=*/false);
   ASSERT_TRUE(a.ok) << a.reason;
   const Errors e = ErrorsOf(a.cur_from_ref, TrueRefFromCur());
@@ -214,7 +214,7 @@ TEST(DenseTracking, UndoesLensDistortion) {
       Distort(surface.Render(TrueRefFromCur(), pinhole, 1.0), pinhole, distortion);
   const auto error_mm = [&](const io::Intrinsics& in) {
     ScaleEstimatorOptions o;
-    o.method = "dense";
+    o.method = ScaleMethod::kDense;
     const ScaleEstimator est(o, in);
     const ScaleResult r =
         est.Estimate(est.Prepare(ref.bgr, ref.depth), est.Prepare(cur.bgr, cur.depth));
@@ -251,7 +251,7 @@ TEST(DenseTracking, KeyframesKeepTheChainFromDrifting) {
   }
   const auto end_error = [&](double keyframe_overlap) {
     ScaleEstimatorOptions o;
-    o.method = "dense";
+    o.method = ScaleMethod::kDense;
     o.dense.keyframe_overlap = keyframe_overlap;
     const ScaleEstimator est(o, in);
     PreparedFrame prev = est.Prepare(views[0].bgr, views[0].depth);

@@ -58,7 +58,7 @@ void ExpectCloseToTruth(const ScaleResult& r, const std::string& method) {
 
 TEST(ScaleEstimator, RecoversKnownMotionWithOrb) {
   ScaleEstimatorOptions o;
-  o.method = "orb";
+  o.method = ScaleMethod::kOrb;
   const ScaleEstimator est(o, testing::SceneIntrinsics());
   const Pair& p = TexturedPair();
   const ScaleResult r = est.Estimate(p.prev.bgr, p.prev.depth, p.cur.bgr, p.cur.depth);
@@ -69,7 +69,7 @@ TEST(ScaleEstimator, RecoversKnownMotionWithOrb) {
 
 TEST(ScaleEstimator, RecoversKnownMotionWithSift) {
   ScaleEstimatorOptions o;
-  o.method = "sift";
+  o.method = ScaleMethod::kSift;
   const ScaleEstimator est(o, testing::SceneIntrinsics());
   const Pair& p = TexturedPair();
   ExpectCloseToTruth(est.Estimate(p.prev.bgr, p.prev.depth, p.cur.bgr, p.cur.depth), "sift");
@@ -78,8 +78,8 @@ TEST(ScaleEstimator, RecoversKnownMotionWithSift) {
 TEST(ScaleEstimator, RecoversKnownMotionWithRgbdOdometry) {
   for (const std::string variant : {"rgbd", "rgbd_icp"}) {
     ScaleEstimatorOptions o;
-    o.method = "rgbd";
-    o.rgbd.variant = variant;
+    o.method = ScaleMethod::kRgbd;
+    o.rgbd.variant = ValueOf(variant, kRgbdVariantNames, "variant");
     const ScaleEstimator est(o, testing::SceneIntrinsics());
     const Pair& p = TexturedPair();
     ExpectCloseToTruth(est.Estimate(p.prev.bgr, p.prev.depth, p.cur.bgr, p.cur.depth),
@@ -109,7 +109,7 @@ TEST(ScaleEstimator, TexturelessPairGivesNoMeasurementWithReason) {
   const testing::SceneView b = flat.Render(TruePrevFromCur(), in);
   for (const std::string method : {"orb", "sift", "rgbd"}) {
     ScaleEstimatorOptions o;
-    o.method = method;
+    o.method = ValueOf(method, kScaleMethodNames, "method");
     const ScaleEstimator est(o, in);
     const ScaleResult r = est.Estimate(a.bgr, a.depth, b.bgr, b.depth);
     EXPECT_FALSE(r.measurement) << method;
@@ -132,7 +132,7 @@ TEST(ScaleEstimator, InvalidDepthGivesNoMeasurementWithReason) {
   const cv::Mat no_depth = cv::Mat::zeros(p.prev.depth.size(), CV_32FC1);
   for (const std::string method : {"orb", "rgbd"}) {
     ScaleEstimatorOptions o;
-    o.method = method;
+    o.method = ValueOf(method, kScaleMethodNames, "method");
     const ScaleEstimator est(o, testing::SceneIntrinsics());
     const ScaleResult r = est.Estimate(p.prev.bgr, no_depth, p.cur.bgr, p.cur.depth);
     EXPECT_FALSE(r.measurement) << method;
@@ -154,9 +154,9 @@ TEST(ScaleEstimator, UnrelatedFramesGiveNoMeasurement) {
 TEST(ScaleEstimatorOptions, LoadsAndChecks) {
   const auto o = LoadOptions<ScaleEstimatorOptions>(
       ConfigSource::FromString("method: sift\npnp:\n  min_inliers: 30\nrgbd:\n  variant: icp\n"));
-  EXPECT_EQ(o.method, "sift");
+  EXPECT_EQ(o.method, ScaleMethod::kSift);
   EXPECT_EQ(o.pnp.min_inliers, 30);
-  EXPECT_EQ(o.rgbd.variant, "icp");
+  EXPECT_EQ(o.rgbd.variant, RgbdVariant::kIcp);
   try {
     LoadOptions<ScaleEstimatorOptions>(ConfigSource::FromString("pnp:\n  min_inliers: 2\n"));
     FAIL() << "expected ConfigError";

@@ -31,7 +31,7 @@ TEST(ScaleEstimatorSynth, RecoversTheRenderedMotion) {
   ASSERT_TRUE(seq.has_depth() && seq.has_groundtruth());
   for (const std::string method : {"orb", "sift", "rgbd"}) {
     ScaleEstimatorOptions o;
-    o.method = method;
+    o.method = ValueOf(method, kScaleMethodNames, "method");
     const ScaleEstimator est(o, seq.intrinsics());
     std::vector<double> t_rel, r_deg;
     PreparedFrame prev = est.Prepare(seq.Rgb(0), seq.Depth(0));

@@ -170,12 +170,13 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
                              const LossOptions& options) {
   const RelativePose target = options.detach_targets ? real.Detached() : real;
   PoseCycleTerms terms;
-  if (options.rotation_loss == "quaternion") {
+  if (options.rotation_loss == RotationLoss::kQuaternion) {
     terms.rotation = QuaternionDistance(target.q, recovered.q);
   } else {
-    terms.rotation = ChordalLoss(target.R, recovered.R, options.rotation_loss == "chordal_squared");
+    terms.rotation =
+        ChordalLoss(target.R, recovered.R, options.rotation_loss == RotationLoss::kChordalSquared);
   }
-  terms.translation = options.translation_loss == "mse_cosine"
+  terms.translation = options.translation_loss == TranslationLoss::kMseCosine
                           ? TranslationMseCosine(target.t, recovered.t)
                           : TranslationL1(target.t, recovered.t);
   return terms;

@@ -16,15 +16,18 @@ constexpr int kMaxWidthMultiplier = 8;  // PatchGAN width cap (64 * 8 = 512)
 
 // Convs feeding a BatchNorm need no bias (the norm's shift replaces it); CycleGAN keeps the bias
 // for InstanceNorm (no affine) and for no norm.
-bool UseBias(const std::string& norm) { return norm != "batch"; }
+bool UseBias(Norm norm) { return norm != Norm::kBatch; }
 
-void AddNorm(nn::Sequential& seq, const std::string& norm, int channels) {
-  if (norm == "instance") {
-    seq->push_back(nn::InstanceNorm2d(nn::InstanceNorm2dOptions(channels)));
-  } else if (norm == "batch") {
-    seq->push_back(nn::BatchNorm2d(nn::BatchNorm2dOptions(channels)));
-  } else {
-    TORCH_CHECK(norm == "none", "cyclevo: unknown norm '", norm, "'");
+void AddNorm(nn::Sequential& seq, Norm norm, int channels) {
+  switch (norm) {
+    case Norm::kInstance:
+      seq->push_back(nn::InstanceNorm2d(nn::InstanceNorm2dOptions(channels)));
+      break;
+    case Norm::kBatch:
+      seq->push_back(nn::BatchNorm2d(nn::BatchNorm2dOptions(channels)));
+      break;
+    case Norm::kNone:
+      break;
   }
 }
 
@@ -143,7 +146,7 @@ torch::Tensor WarpFrame(const torch::Tensor& source, const torch::Tensor& target
 // ---------------------------------------------------------------------------------------------
 // Modules
 
-ResidualBlockImpl::ResidualBlockImpl(int channels, const std::string& norm) {
+ResidualBlockImpl::ResidualBlockImpl(int channels, Norm norm) {
   block_ = nn::Sequential();
   block_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(1)));
   block_->push_back(Conv(channels, channels, 3, 1, 0, UseBias(norm)));
@@ -214,14 +217,10 @@ PoseTailImpl::PoseTailImpl(const NetworkOptions& options) {
   conv_ = register_module(
       "conv", Conv(options.encoder_widths.back(), options.pose_conv_width, 3, 2, 1, true));
   const int64_t side = (options.LatentSize() + 1) / 2;  // the stride-2 conv's output side
-  int64_t per_channel = 1;
-  if (options.pose_pool == "moments") {
-    pool_ = Pool::kMoments;
-    per_channel = 3;
-  } else if (options.pose_pool == "flatten") {
-    pool_ = Pool::kFlatten;
-    per_channel = side * side;
-  }
+  pool_ = options.pose_pool;
+  const int64_t per_channel = pool_ == PosePool::kMoments   ? 3
+                              : pool_ == PosePool::kFlatten ? side * side
+                                                            : 1;
   const int64_t inputs = options.pose_conv_width * per_channel;
   hidden_ = register_module("hidden", nn::Linear(inputs, options.pose_hidden));
   out_ = register_module("out", nn::Linear(options.pose_hidden, kPoseDims));
@@ -237,13 +236,13 @@ void PoseTailImpl::ResetOutputBias() {
 torch::Tensor PoseTailImpl::Raw(const torch::Tensor& z) {
   torch::Tensor x = torch::relu(conv_->forward(z));
   switch (pool_) {
-    case Pool::kMean:  // [B, C]
+    case PosePool::kMean:  // [B, C]
       x = x.mean({2, 3});
       break;
-    case Pool::kMoments:  // [B, 3C]
+    case PosePool::kMoments:  // [B, 3C]
       x = MomentsPool(x);
       break;
-    case Pool::kFlatten:  // [B, C s^2], divided by s: the mean's scale at initialisation
+    case PosePool::kFlatten:  // [B, C s^2], divided by s: the mean's scale at initialisation
       x = x.flatten(1) / static_cast<double>(x.size(2));
       break;
   }
@@ -283,7 +282,7 @@ DecoderImpl::DecoderImpl(const NetworkOptions& options) {
     layers_->push_back(nn::ReLU());
   }
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
-  if (options.translate == "warp") {
+  if (options.translate == Translate::kWarp) {
     layers_->push_back(Conv(widths[0], 1, 7, 1, 0, true));  // disparity logit
   } else {
     layers_->push_back(Conv(widths[0], kImageChannels, 7, 1, 0, true));
@@ -317,7 +316,7 @@ torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::
   TORCH_CHECK(options_.HasDecoder(),
               "cyclevo: model.translate: depth has no decoder; its frames are warped with the "
               "data's depth (WarpWithIntrinsics)");
-  if (options_.translate == "warp")
+  if (options_.translate == Translate::kWarp)
     return WarpFrame(frame, TargetDepth(frame, pose7), pose7, options_.WarpFocal());
   const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));
   return decoder->forward(conditioning->forward(z, pose7));
@@ -325,7 +324,7 @@ torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::
 
 torch::Tensor GeneratorImpl::TargetDepth(const torch::Tensor& frame, const torch::Tensor& pose7) {
   CheckFrames(frame, kImageChannels, "Generator::TargetDepth");
-  TORCH_CHECK(options_.translate == "warp",
+  TORCH_CHECK(options_.translate == Translate::kWarp,
               "cyclevo: TargetDepth needs model.translate: warp (the decoder outputs frames)");
   const torch::Tensor z = encoder->forward(torch::cat({frame, frame}, 1));
   const torch::Tensor logit = decoder->forward(conditioning->forward(z, pose7));
@@ -344,7 +343,7 @@ DiscriminatorImpl::DiscriminatorImpl(const NetworkOptions& options) {
   layers_ = nn::Sequential();
   layers_->push_back(Conv(kImageChannels, width(0), 4, 2, 1, true));
   layers_->push_back(leaky());
-  if (d.variant == "patchgan") {
+  if (d.variant == DiscriminatorVariant::kPatchGan) {
     // CycleGAN's NLayerDiscriminator: n_layers - 1 more stride-2 convs, one stride-1, the output.
     for (int i = 1; i < d.n_layers; ++i) {
       layers_->push_back(Conv(width(i - 1), width(i), 4, 2, 1, bias));
@@ -378,7 +377,7 @@ torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& image) {
 // Helpers
 
 void InitWeights(torch::nn::Module& module, const NetworkOptions& options) {
-  if (options.init != "normal") return;
+  if (options.init != Init::kNormal) return;
   torch::NoGradGuard no_grad;
   for (const auto& child : module.modules(/*include_self=*/false)) {
     if (auto* conv = child->as<nn::Conv2d>()) {

@@ -78,7 +78,7 @@ struct ViewGeometry {
 // x + block(x), block = [ReflectionPad(1), Conv3x3, Norm, ReLU, ReflectionPad(1), Conv3x3, Norm].
 class ResidualBlockImpl : public torch::nn::Module {
  public:
-  ResidualBlockImpl(int channels, const std::string& norm);
+  ResidualBlockImpl(int channels, Norm norm);
   torch::Tensor forward(const torch::Tensor& x);
 
  private:
@@ -129,13 +129,12 @@ class PoseTailImpl : public torch::nn::Module {
   // Sets the final Linear's bias to the identity motion (done at construction and after
   // InitWeights).
   void ResetOutputBias();
-  enum class Pool { kMean, kMoments, kFlatten };  // model.pose_pool
-  Pool pool() const { return pool_; }
+  PosePool pool() const { return pool_; }
 
  private:
   torch::nn::Conv2d conv_{nullptr};
   torch::nn::Linear hidden_{nullptr}, out_{nullptr};
-  Pool pool_ = Pool::kMean;
+  PosePool pool_ = PosePool::kMean;
 };
 TORCH_MODULE(PoseTail);
 

@@ -5,16 +5,14 @@
 namespace bodyslam::cyclevo {
 
 void DiscriminatorOptions::Visit(OptionVisitor& v) {
-  v.Choice("variant", variant, {"patchgan", "authors"},
-           "PatchGAN variant: CycleGAN's NLayerDiscriminator (70x70 for n_layers 3) or the "
-           "authors' code's one.");
+  v.Enum("variant", variant, kDiscriminatorVariantNames,
+         "PatchGAN variant: CycleGAN's NLayerDiscriminator (70x70 for n_layers 3) or the "
+         "authors' code's one.");
   v.Field("base_width", base_width, "Channels of the first discriminator conv.");
   v.Field("n_layers", n_layers, "Stride-2 layers after the first conv (3 = 70x70 PatchGAN).");
 }
 
 void DiscriminatorOptions::Check() const {
-  CheckOption(variant == "patchgan" || variant == "authors", "variant",
-              "must be patchgan or authors");
   CheckOption(base_width >= 1, "base_width", "must be >= 1");
   CheckOption(n_layers >= 1 && n_layers <= 6, "n_layers", "must be in [1, 6]");
 }
@@ -25,10 +23,10 @@ void NetworkOptions::Visit(OptionVisitor& v) {
   v.Field("residual_blocks", residual_blocks, "Residual blocks of the decoder.");
   v.Field("pose_conv_width", pose_conv_width, "Channels of the pose tail's stride-2 conv.");
   v.Field("pose_hidden", pose_hidden, "Hidden units of the pose tail's MLP.");
-  v.Choice("pose_pool", pose_pool, {"mean", "moments", "flatten"},
-           "How the pose tail reduces its conv map: the average over positions (mean, the "
-           "paper's), the average and its first moments in x and y (moments: sees a roll), or "
-           "every position with its own weights (flatten).");
+  v.Enum("pose_pool", pose_pool, kPosePoolNames,
+         "How the pose tail reduces its conv map: the average over positions (mean, the "
+         "paper's), the average and its first moments in x and y (moments: sees a roll), or "
+         "every position with its own weights (flatten).");
   v.Field("coordinates", coordinates,
           "Append each pixel's x and y in [-1, 1] to the encoder's input (CoordConv; not the "
           "paper's): lets the pose network tell where a motion is seen.");
@@ -36,14 +34,14 @@ void NetworkOptions::Visit(OptionVisitor& v) {
           "Append the dense optical flow prev -> cur (pyramidal Lucas-Kanade, units of 2 px) to "
           "the encoder's input (not the paper's): the network reads sub-pixel motion, a roll "
           "above all, that it does not learn to measure on smooth tissue.");
-  v.Choice("norm", norm, {"instance", "batch", "none"}, "Normalisation layer after convs.");
-  v.Choice("init", init, {"normal", "torch"},
-           "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
+  v.Enum("norm", norm, kNormNames, "Normalisation layer after convs.");
+  v.Enum("init", init, kInitNames,
+         "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
   v.Field("init_gain", init_gain, "Standard deviation of the `normal` init.");
-  v.Choice("translate", translate, {"decoder", "warp", "depth"},
-           "Translate mode: G outputs the frame (decoder, the paper), the depth with which the "
-           "input frame is warped by M (warp), or no decoder: the frame is warped by M with the "
-           "data's own depth and intrinsics (depth; needs data.depth).");
+  v.Enum("translate", translate, kTranslateNames,
+         "Translate mode: G outputs the frame (decoder, the paper), the depth with which the "
+         "input frame is warped by M (warp), or no decoder: the frame is warped by M with the "
+         "data's own depth and intrinsics (depth; needs data.depth).");
   v.Field("warp_focal", warp_focal,
           "Focal length of the crop in pixels for translate: warp (0 = the crop side).");
   v.Field("translation_unit_m", translation_unit_m,
@@ -62,23 +60,17 @@ void NetworkOptions::Check() const {
   CheckOption(crop >= divisor && crop % divisor == 0, "crop",
               Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(), " for ",
                   encoder_widths.size(), " encoder widths), got ", crop));
-  CheckOption(pose_pool == "mean" || pose_pool == "moments" || pose_pool == "flatten", "pose_pool",
-              "must be mean, moments or flatten");
   CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
   CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
   CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
-  CheckOption(norm == "instance" || norm == "batch" || norm == "none", "norm",
-              "must be instance, batch or none");
-  CheckOption(init == "normal" || init == "torch", "init", "must be normal or torch");
   CheckOption(init_gain > 0, "init_gain", "must be > 0");
-  CheckOption(translate == "decoder" || translate == "warp" || translate == "depth", "translate",
-              "must be decoder, warp or depth");
   CheckOption(translation_unit_m > 0, "translation_unit_m",
               Str("must be > 0, got ", translation_unit_m));
   CheckOption(warp_focal >= 0, "warp_focal", Str("must be >= 0, got ", warp_focal));
   CheckSection("discriminator", discriminator);
   // The discriminator's stride-2 convs must leave at least a 2x2 grid for its 4x4 convs.
-  const int d_strides = discriminator.n_layers + (discriminator.variant == "authors" ? 1 : 0);
+  const int d_strides =
+      discriminator.n_layers + (discriminator.variant == DiscriminatorVariant::kAuthors ? 1 : 0);
   CheckOption(crop >> d_strides >= 2, "discriminator.n_layers",
               Str("too many stride-2 layers (", d_strides, ") for crop ", crop));
 }
@@ -89,11 +81,11 @@ void LossOptions::Visit(OptionVisitor& v) {
   v.Field("adversarial_weight", adversarial_weight, "Weight of each LSGAN generator term.");
   v.Field("identity_weight", identity_weight,
           "Weight of the identity loss (0 = paper; the authors' code uses 5).");
-  v.Choice("rotation_loss", rotation_loss, {"chordal", "chordal_squared", "quaternion"},
-           "Rotation term of the pose cycle: ||R - R_hat||_F (paper), its square, or the "
-           "authors' quaternion distance.");
-  v.Choice("translation_loss", translation_loss, {"l1", "mse_cosine"},
-           "Translation term of the pose cycle: summed L1 (paper) or MSE + cosine (authors).");
+  v.Enum("rotation_loss", rotation_loss, kRotationLossNames,
+         "Rotation term of the pose cycle: ||R - R_hat||_F (paper), its square, or the "
+         "authors' quaternion distance.");
+  v.Enum("translation_loss", translation_loss, kTranslationLossNames,
+         "Translation term of the pose cycle: summed L1 (paper) or MSE + cosine (authors).");
   v.Field("detach_targets", detach_targets,
           "Detach the real pair's poses in the pose cycle (paper: no).");
   v.Field("pair_weight", pair_weight,
@@ -122,23 +114,6 @@ void LossOptions::Check() const {
               Str("must be in [0, 1], got ", ssim_weight));
   CheckOption(photometric_scales >= 1 && photometric_scales <= 5, "photometric_scales",
               Str("must be in [1, 5], got ", photometric_scales));
-  CheckOption(rotation_loss == "chordal" || rotation_loss == "chordal_squared" ||
-                  rotation_loss == "quaternion",
-              "rotation_loss", "must be chordal, chordal_squared or quaternion");
-  CheckOption(translation_loss == "l1" || translation_loss == "mse_cosine", "translation_loss",
-              "must be l1 or mse_cosine");
-}
-
-void OptimizerOptions::Visit(OptionVisitor& v) {
-  v.Field("lr", lr, "Adam learning rate (generators and discriminators).");
-  v.Field("beta1", beta1, "Adam beta1.");
-  v.Field("beta2", beta2, "Adam beta2.");
-}
-
-void OptimizerOptions::Check() const {
-  CheckOption(lr > 0, "lr", Str("must be > 0, got ", lr));
-  CheckOption(beta1 >= 0 && beta1 < 1, "beta1", Str("must be in [0, 1), got ", beta1));
-  CheckOption(beta2 >= 0 && beta2 < 1, "beta2", Str("must be in [0, 1), got ", beta2));
 }
 
 }  // namespace bodyslam::cyclevo

@@ -13,12 +13,46 @@
 
 namespace bodyslam::cyclevo {
 
+enum class DiscriminatorVariant { kPatchGan, kAuthors };
+inline constexpr EnumName<DiscriminatorVariant> kDiscriminatorVariantNames[] = {
+    {"patchgan", DiscriminatorVariant::kPatchGan}, {"authors", DiscriminatorVariant::kAuthors}};
+
+enum class PosePool { kMean, kMoments, kFlatten };
+inline constexpr EnumName<PosePool> kPosePoolNames[] = {
+    {"mean", PosePool::kMean}, {"moments", PosePool::kMoments}, {"flatten", PosePool::kFlatten}};
+
+enum class Norm { kInstance, kBatch, kNone };
+inline constexpr EnumName<Norm> kNormNames[] = {
+    {"instance", Norm::kInstance}, {"batch", Norm::kBatch}, {"none", Norm::kNone}};
+
+enum class Init { kNormal, kTorch };
+inline constexpr EnumName<Init> kInitNames[] = {{"normal", Init::kNormal}, {"torch", Init::kTorch}};
+
+enum class Translate { kDecoder, kWarp, kDepth };
+inline constexpr EnumName<Translate> kTranslateNames[] = {
+    {"decoder", Translate::kDecoder}, {"warp", Translate::kWarp}, {"depth", Translate::kDepth}};
+
+enum class RotationLoss { kChordal, kChordalSquared, kQuaternion };
+inline constexpr EnumName<RotationLoss> kRotationLossNames[] = {
+    {"chordal", RotationLoss::kChordal},
+    {"chordal_squared", RotationLoss::kChordalSquared},
+    {"quaternion", RotationLoss::kQuaternion}};
+
+// 3x3 stride-1 convolutions on the CPU (train.conv3x3, bench train.conv3x3).
+enum class Conv3x3Kernel { kWinograd, kDirect };
+inline constexpr EnumName<Conv3x3Kernel> kConv3x3KernelNames[] = {
+    {"winograd", Conv3x3Kernel::kWinograd}, {"direct", Conv3x3Kernel::kDirect}};
+
+enum class TranslationLoss { kL1, kMseCosine };
+inline constexpr EnumName<TranslationLoss> kTranslationLossNames[] = {
+    {"l1", TranslationLoss::kL1}, {"mse_cosine", TranslationLoss::kMseCosine}};
+
 // The two PatchGAN discriminators D_A (judges previous frames) and D_B (judges current frames).
 struct DiscriminatorOptions {
   // `patchgan`: CycleGAN's NLayerDiscriminator (n_layers stride-2 4x4 convs, then two stride-1
   // 4x4 convs; n_layers = 3 is the 70x70 PatchGAN). `authors`: the authors' code's variant
   // (n_layers + 1 stride-2 4x4 convs, ZeroPad(1,0,1,0), a 4x4 conv; output H/2^(n_layers+1)).
-  std::string variant = "patchgan";
+  DiscriminatorVariant variant = DiscriminatorVariant::kPatchGan;
   // Channels of the first conv; doubled after every stride-2 conv, capped at 8x.
   int base_width = 64;
   // Number of stride-2 layers after the first (patchgan); see `variant` for `authors`.
@@ -61,12 +95,12 @@ struct NetworkOptions {
   //   [-1, 1] across the map, [B, 3C]. A roll is the curl of the motion field, sum(x v_y - y v_x),
   //   and a forward step its divergence: both are linear in these moments.
   // `flatten`: every position with its own weights, [B, C s^2].
-  std::string pose_pool = "mean";
+  PosePool pose_pool = PosePool::kMean;
   // Normalisation after convs: `instance` (CycleGAN's InstanceNorm2d, no affine), `batch`, `none`.
-  std::string norm = "instance";
+  Norm norm = Norm::kInstance;
   // Weight initialisation: `normal` (CycleGAN: N(0, init_gain) weights, zero biases) or `torch`
   // (LibTorch's default Kaiming-uniform, as the authors' code leaves it).
-  std::string init = "normal";
+  Init init = Init::kNormal;
   double init_gain = 0.02;
   // What translate mode's decoder G produces (not the paper's architecture unless `decoder`):
   // `decoder` (the paper): G outputs the translated frame itself (Tanh, 3 channels).
@@ -81,7 +115,7 @@ struct NetworkOptions {
   // intrinsics (each training sequence's intrinsics.yaml, scaled by the resize and shifted by the
   // crop): view synthesis of the real neighbouring frame, so M must carry the motion. The
   // learning objective of configs/cyclevo_vs.yaml (with loss.photometric_weight).
-  std::string translate = "decoder";
+  Translate translate = Translate::kDecoder;
   // Focal length of the crop in its pixels for `translate: warp` (the frames' fx after
   // data.resize_shorter; cropping keeps it). 0 = the crop side (a 53 degree field of view).
   double warp_focal = 0.0;
@@ -102,7 +136,7 @@ struct NetworkOptions {
   // The focal length translate mode `warp` uses (warp_focal, or the crop side when 0).
   double WarpFocal() const { return warp_focal > 0 ? warp_focal : static_cast<double>(crop); }
   // Translate `depth` warps with the data's depth: no decoder or pose conditioning is built.
-  bool HasDecoder() const { return translate != "depth"; }
+  bool HasDecoder() const { return translate != Translate::kDepth; }
 };
 
 struct LossOptions {
@@ -121,10 +155,10 @@ struct LossOptions {
   // Rotation term of L_cycPose: `chordal` = ||R - R_hat||_F per sample (eq. 3, the paper),
   // `chordal_squared` = ||R - R_hat||_F^2, `quaternion` = ||q - q_hat||_2 of the unit quaternions
   // (the authors' code).
-  std::string rotation_loss = "chordal";
+  RotationLoss rotation_loss = RotationLoss::kChordal;
   // Translation term of L_cycPose: `l1` = sum_i |t_i - t_hat_i| per sample (eq. 4, the paper),
   // `mse_cosine` = mean_i (t_i - t_hat_i)^2 + (1 - cos(t, t_hat)) per sample (authors' variant).
-  std::string translation_loss = "l1";
+  TranslationLoss translation_loss = TranslationLoss::kL1;
   // Detach the pose-cycle targets (the poses of the real pair). The paper and the authors' code
   // let the gradient flow into both sides.
   bool detach_targets = false;
@@ -152,17 +186,6 @@ struct LossOptions {
   // of the warped source there, per sample and channel, not differentiated) before comparing: a
   // gain change between frames (auto-exposure, the light's distance) is not motion.
   bool gain_compensation = true;
-
-  void Visit(OptionVisitor& v);
-  void Check() const;
-};
-
-// Adam for the generators (one optimiser for both) and for each discriminator (paper and
-// CycleGAN: lr 2e-4, betas 0.5 / 0.999).
-struct OptimizerOptions {
-  double lr = 2e-4;
-  double beta1 = 0.5;
-  double beta2 = 0.999;
 
   void Visit(OptionVisitor& v);
   void Check() const;

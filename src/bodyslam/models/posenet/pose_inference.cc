@@ -168,11 +168,11 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
   } else if (precision != "fp32") {
     throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
   }
-  if (encoder.coordinates() || tail.pool() == cyclevo::PoseTailImpl::Pool::kFlatten)
+  if (encoder.coordinates() || tail.pool() == cyclevo::PosePool::kFlatten)
     throw Error(
         "FastPoseNet: model.coordinates and model.pose_pool flatten run the modules' "
         "forward");
-  moments_ = tail.pool() == cyclevo::PoseTailImpl::Pool::kMoments;
+  moments_ = tail.pool() == cyclevo::PosePool::kMoments;
   flow_input_ = encoder.flow_input();
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
@@ -208,16 +208,16 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
     if (!conv) throw Error(Str("FastPoseNet: unexpected encoder layer ", layers[i]->name()));
     Stage s = conv_stage(*conv);
     ++i;
-    s.norm = "none";
+    s.norm = cyclevo::Norm::kNone;
     if (i < layers.size()) {
       if (auto* in = layers[i]->as<nn::InstanceNorm2d>()) {
         if (in->options.affine() || in->options.track_running_stats())
           throw Error("FastPoseNet: affine / tracked instance norm is not supported");
-        s.norm = "instance";
+        s.norm = cyclevo::Norm::kInstance;
         s.eps = in->options.eps();
         ++i;
       } else if (auto* bn = layers[i]->as<nn::BatchNorm2d>()) {
-        s.norm = "batch";
+        s.norm = cyclevo::Norm::kBatch;
         s.eps = bn->options.eps();
         s.bn_mean = bn->running_mean.detach().clone();
         s.bn_var = bn->running_var.detach().clone();
@@ -252,7 +252,7 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
 
   // Pack each convolution's weights for its input size (batch 1; other batches reuse them).
   tail_conv_.fused_relu = true;
-  for (Stage& s : stages_) s.fused_relu = s.norm == "none";
+  for (Stage& s : stages_) s.fused_relu = s.norm == cyclevo::Norm::kNone;
   if (PrepackOp() && RunOp()) {
     int64_t side = crop + 2 * reflection_pad_;
     auto pack = [&](Stage& s) {
@@ -294,9 +294,9 @@ torch::Tensor FastPoseNet::Encode(torch::Tensor x) const {
   for (const Stage& s : stages_) {
     if (x.scalar_type() != conv_dtype_) x = x.to(conv_dtype_);
     torch::Tensor y = Conv(s, x);
-    if (s.norm == "instance") {
+    if (s.norm == cyclevo::Norm::kInstance) {
       InstanceNormReluInPlace(y, s.eps);
-    } else if (s.norm == "batch") {
+    } else if (s.norm == cyclevo::Norm::kBatch) {
       y = at::batch_norm(y, s.bn_weight, s.bn_bias, s.bn_mean, s.bn_var, /*training=*/false, 0.0,
                          s.eps, /*cudnn_enabled=*/false)
               .contiguous(cl);

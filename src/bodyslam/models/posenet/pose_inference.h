@@ -51,9 +51,9 @@ class FastPoseNet {
     int64_t stride = 1, padding = 0;
     c10::IValue packed;       // mkldnn_prepacked conv context (None: at::conv2d)
     bool fused_relu = false;  // the packed convolution applies the ReLU
-    std::string norm;         // "instance", "batch", "none"
+    cyclevo::Norm norm = cyclevo::Norm::kNone;
     double eps = 1e-5;
-    torch::Tensor bn_mean, bn_var, bn_weight, bn_bias;  // norm == "batch"
+    torch::Tensor bn_mean, bn_var, bn_weight, bn_bias;  // norm batch
   };
   torch::Tensor Conv(const Stage& s, const torch::Tensor& x) const;
   torch::Tensor Encode(torch::Tensor x) const;  // x: padded NHWC input

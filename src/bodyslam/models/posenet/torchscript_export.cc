@@ -111,8 +111,7 @@ void WritePoseTorchScript(torch::nn::Module& encoder, torch::nn::Module& pose_ta
                           const PoseInputSpec& spec, const fs::path& out) {
   const auto* e = encoder.as<cyclevo::EncoderImpl>();
   const auto* p = pose_tail.as<cyclevo::PoseTailImpl>();
-  if ((e && (e->coordinates() || e->flow_input())) ||
-      (p && p->pool() != cyclevo::PoseTailImpl::Pool::kMean))
+  if ((e && (e->coordinates() || e->flow_input())) || (p && p->pool() != cyclevo::PosePool::kMean))
     throw Error(
         "TorchScript export: model.coordinates, model.flow_input and model.pose_pool other than "
         "mean are not exported yet; use the pose file");

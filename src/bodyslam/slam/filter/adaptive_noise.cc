@@ -38,16 +38,6 @@ Eigen::Matrix3d Sym(const Eigen::Matrix3d& a) { return 0.5 * (a + a.transpose())
 
 }  // namespace
 
-NoiseMode ParseNoiseMode(const std::string& name) {
-  if (name == "adaptive") return NoiseMode::kAdaptive;
-  if (name == "fixed") return NoiseMode::kFixed;
-  throw ConfigError("noise", Str("is '", name, "', expected adaptive or fixed"));
-}
-
-std::string NoiseModeName(NoiseMode mode) {
-  return mode == NoiseMode::kAdaptive ? "adaptive" : "fixed";
-}
-
 FadingCovariance::FadingCovariance(double forgetting) : forgetting_(forgetting) {}
 
 void FadingCovariance::Reset(const Eigen::Matrix3d& value, double weight) {

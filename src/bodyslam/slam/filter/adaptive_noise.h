@@ -51,12 +51,6 @@
 
 namespace bodyslam::slam {
 
-// ukf.noise, parsed once from its option string.
-enum class NoiseMode { kAdaptive, kFixed };
-// "adaptive" | "fixed"; anything else throws ConfigError naming the key `noise`.
-NoiseMode ParseNoiseMode(const std::string& name);
-std::string NoiseModeName(NoiseMode mode);
-
 // An exponentially weighted mean of symmetric 3x3 samples with a prior weight (F13).
 class FadingCovariance {
  public:

@@ -3,9 +3,9 @@
 namespace bodyslam::slam {
 
 void UkfOptions::Visit(OptionVisitor& v) {
-  v.Choice("model", model, {"paper", "scale"},
-           "paper: state t, prediction s_{k-1} u_k with s from the last update; scale: state "
-           "[t, log s], log s a random walk.");
+  v.Enum("model", model, kUkfModelNames,
+         "paper: state t, prediction s_{k-1} u_k with s from the last update; scale: state "
+         "[t, log s], log s a random walk.");
   v.Field("alpha", alpha, "Sigma-point spread (Merwe scaled unscented transform).");
   v.Field("beta", beta, "Prior-distribution parameter of the sigma weights (2 = Gaussian).");
   v.Field("kappa", kappa, "Secondary sigma-point scaling.");
@@ -27,11 +27,11 @@ void UkfOptions::Visit(OptionVisitor& v) {
           "Reprojection RMSE (pixels) of a nominal measurement.");
   v.Field("min_noise_factor", min_noise_factor, "Lower clamp of the quality factor of R.");
   v.Field("max_noise_factor", max_noise_factor, "Upper clamp of the quality factor of R.");
-  v.Choice("rotation", rotation, {"network", "fused", "measured"},
-           "Rotation of each step: network (CycleVO's, as it is), fused (CycleVO's and the "
-           "measured rotation weighted by rotation_sigma_deg / measurement_rotation_sigma_deg) "
-           "or measured (the measured rotation where there is one, CycleVO's elsewhere: for a "
-           "network whose rotation error is a bias, not independent per frame).");
+  v.Enum("rotation", rotation, kRotationSourceNames,
+         "Rotation of each step: network (CycleVO's, as it is), fused (CycleVO's and the "
+         "measured rotation weighted by rotation_sigma_deg / measurement_rotation_sigma_deg) "
+         "or measured (the measured rotation where there is one, CycleVO's elsewhere: for a "
+         "network whose rotation error is a bias, not independent per frame).");
   v.Field("rotation_sigma_deg", rotation_sigma_deg,
           "Per-axis std (degrees) of CycleVO's relative-rotation error per frame.");
   v.Field("measurement_rotation_sigma_deg", measurement_rotation_sigma_deg,
@@ -39,10 +39,10 @@ void UkfOptions::Visit(OptionVisitor& v) {
   v.Field("gate_chi2", gate_chi2,
           "Reject translation measurements whose normalised innovation squared (chi-square, 3 "
           "dof; 7.81 = 95%) exceeds this; the step is then prediction-only (0 = off).");
-  v.Choice("noise", noise, {"adaptive", "fixed"},
-           "Noise levels: adaptive (estimated online per sequence from the inputs: the "
-           "measurement's from its second differences, the network's from the innovations) or "
-           "fixed (translation_sigma_*, measurement_sigma, *rotation_sigma_deg).");
+  v.Enum("noise", noise, kNoiseModeNames,
+         "Noise levels: adaptive (estimated online per sequence from the inputs: the "
+         "measurement's from its second differences, the network's from the innovations) or "
+         "fixed (translation_sigma_*, measurement_sigma, *rotation_sigma_deg).");
   v.Field("forgetting", forgetting,
           "Forgetting factor of the adaptive noise estimates (they average over ~1/(1-b) frames).");
   v.Field("max_rejections", max_rejections,
@@ -53,7 +53,6 @@ void UkfOptions::Visit(OptionVisitor& v) {
 }
 
 void UkfOptions::Check() const {
-  CheckOption(model == "paper" || model == "scale", "model", "must be paper or scale");
   CheckOption(alpha > 0 && alpha <= 1, "alpha", "must be in (0, 1]");
   CheckOption(beta >= 0, "beta", "must be >= 0");
   CheckOption(kappa >= 0, "kappa", "must be >= 0");
@@ -68,12 +67,9 @@ void UkfOptions::Check() const {
   CheckOption(min_noise_factor > 0, "min_noise_factor", "must be > 0");
   CheckOption(max_noise_factor >= min_noise_factor, "max_noise_factor",
               "must be >= min_noise_factor");
-  CheckOption(rotation == "network" || rotation == "fused" || rotation == "measured", "rotation",
-              "must be network, fused or measured");
   CheckOption(rotation_sigma_deg > 0, "rotation_sigma_deg", "must be > 0");
   CheckOption(measurement_rotation_sigma_deg > 0, "measurement_rotation_sigma_deg", "must be > 0");
   CheckOption(gate_chi2 >= 0, "gate_chi2", "must be >= 0 (0 = no gate)");
-  CheckOption(noise == "adaptive" || noise == "fixed", "noise", "must be adaptive or fixed");
   CheckOption(forgetting > 0 && forgetting < 1, "forgetting", "must be in (0, 1)");
   CheckOption(max_rejections >= 0, "max_rejections", "must be >= 0 (0 = never restart)");
   CheckOption(min_translation_norm > 0, "min_translation_norm", "must be > 0");

@@ -2,17 +2,30 @@
 // comments in propagator.h (process model), updater.h (measurement model) and ukf.h (sigma points).
 #pragma once
 
-#include <string>
-
 #include "bodyslam/core/options.h"
 
 namespace bodyslam::slam {
+
+enum class UkfModel { kPaper, kScale };
+inline constexpr EnumName<UkfModel> kUkfModelNames[] = {{"paper", UkfModel::kPaper},
+                                                        {"scale", UkfModel::kScale}};
+
+// Where the rotation of M_k comes from (F9, F10).
+enum class RotationSource { kNetwork, kFused, kMeasured };
+inline constexpr EnumName<RotationSource> kRotationSourceNames[] = {
+    {"network", RotationSource::kNetwork},
+    {"fused", RotationSource::kFused},
+    {"measured", RotationSource::kMeasured}};
+
+enum class NoiseMode { kAdaptive, kFixed };
+inline constexpr EnumName<NoiseMode> kNoiseModeNames[] = {{"adaptive", NoiseMode::kAdaptive},
+                                                          {"fixed", NoiseMode::kFixed}};
 
 struct UkfOptions {
   // `paper`: state t (3), prediction t_k = s_{k-1} u_k with s carried from the last update (F4).
   // `scale`: state [t (3), log s], log s a random walk (F5). `scale` is the default
   // (docs/architecture.md).
-  std::string model = "scale";
+  UkfModel model = UkfModel::kScale;
 
   // Merwe scaled sigma points (F1): spread alpha, prior-knowledge beta (2 = Gaussian), kappa.
   // alpha = 1, kappa = 0 gives 2n points of weight 1/(2n) and a zero-weight centre for the mean:
@@ -60,7 +73,7 @@ struct UkfOptions {
   // shipped checkpoint predicts almost no rotation, so its error is the true rotation itself,
   // lag-1 autocorrelation 0.99): weighting it by its per-frame error treats the bias as
   // independent noise, and the share of it that enters every frame integrates into drift.
-  std::string rotation = "network";
+  RotationSource rotation = RotationSource::kNetwork;
   // Per-axis standard deviation (degrees) of CycleVO's relative-rotation error per frame, and of
   // a measured rotation of nominal quality (scaled like R by the quality factor, F8).
   double rotation_sigma_deg = 1.0;
@@ -76,7 +89,7 @@ struct UkfOptions {
   // differences, the network's (translation, and rotation where it is fused) by covariance
   // matching of the innovations; translation_sigma_*, measurement_sigma, rotation_sigma_deg and
   // measurement_rotation_sigma_deg are then unused by the filter. `fixed`: those constants.
-  std::string noise = "adaptive";
+  NoiseMode noise = NoiseMode::kAdaptive;
   // Forgetting factor b of the adaptive estimates (F13): they average over ~1 / (1 - b) frames.
   double forgetting = 0.98;
   // A run of this many consecutive measurements rejected by the gate means the prediction, not

@@ -15,14 +15,14 @@ Eigen::Matrix3d Propagator::TranslationNoise(const Eigen::Vector3d& t_pred) cons
 }
 
 void Propagator::Predict(ScaleFilterState& state, const Eigen::Vector3d& u) const {
-  const double s = options_.model == "paper" ? state.scale : std::exp(state.x(3));
+  const double s = options_.model == UkfModel::kPaper ? state.scale : std::exp(state.x(3));
   Predict(state, u, TranslationNoise(s * u));
 }
 
 void Propagator::Predict(ScaleFilterState& state, const Eigen::Vector3d& u,
                          const Eigen::Matrix3d& Q_t) const {
   const SigmaParams params{options_.alpha, options_.beta, options_.kappa};
-  if (options_.model == "paper") {
+  if (options_.model == UkfModel::kPaper) {
     const double s = state.scale;
     // (F4)
     const auto f = [&](const Eigen::VectorXd&) -> Eigen::VectorXd { return s * u; };

@@ -18,11 +18,11 @@ RotationFusionResult FuseRotation(const UkfOptions& o, const Eigen::Matrix3d& R_
   RotationFusionResult r;
   r.R = R_n;
   r.sigma_rad = std::sqrt(var_n);
-  if (o.rotation == "network" || R_m == nullptr) return r;
+  if (o.rotation == RotationSource::kNetwork || R_m == nullptr) return r;
   if (!R_m->allFinite()) throw Error("FuseRotation: non-finite measured rotation");
   const double var_m = std::pow(o.measurement_rotation_sigma_deg * kDegToRad, 2) *
                        QualityFactor(o, inliers, rmse_px);
-  if (o.rotation == "measured") {  // (F10)
+  if (o.rotation == RotationSource::kMeasured) {  // (F10)
     r.gain = 1.0;
     r.R = geometry::ProjectToSO3(*R_m);
     r.sigma_rad = std::sqrt(var_m);
@@ -34,13 +34,6 @@ RotationFusionResult FuseRotation(const UkfOptions& o, const Eigen::Matrix3d& R_
   r.R = geometry::ProjectToSO3(geometry::ExpSO3(r.gain * z) * R_n);
   r.sigma_rad = std::sqrt((1.0 - r.gain) * var_n);
   return r;
-}
-
-RotationMode ParseRotationMode(const std::string& name) {
-  if (name == "network") return RotationMode::kNetwork;
-  if (name == "fused") return RotationMode::kFused;
-  if (name == "measured") return RotationMode::kMeasured;
-  throw ConfigError("rotation", Str("is '", name, "', expected network, fused or measured"));
 }
 
 namespace {
@@ -55,14 +48,12 @@ double MeanSigma(const Eigen::Matrix3d& cov) { return std::sqrt(std::max(0.0, co
 }  // namespace
 
 RotationFusion::RotationFusion(const UkfOptions& options)
-    : options_(Checked(options)),
-      mode_(ParseRotationMode(options.rotation)),
-      noise_(ParseNoiseMode(options.noise)),
-      estimator_(options.forgetting) {}
+    : options_(Checked(options)), estimator_(options.forgetting) {}
 
 RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eigen::Matrix3d* R_m,
                                           int inliers, double rmse_px) {
-  if (noise_ == NoiseMode::kFixed) return FuseRotation(options_, R_n, R_m, inliers, rmse_px);
+  if (options_.noise == NoiseMode::kFixed)
+    return FuseRotation(options_, R_n, R_m, inliers, rmse_px);
   if (!R_n.allFinite()) throw Error("RotationFusion: non-finite CycleVO rotation");
   RotationFusionResult r;
   r.R = R_n;
@@ -70,7 +61,8 @@ RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eige
   if (R_m == nullptr) {
     r.sigma_rad = estimator_.initialized() ? MeanSigma(estimator_.PredictionNoise())
                                            : options_.rotation_sigma_deg * M_PI / 180.0;
-    if (mode_ != RotationMode::kNetwork && last_step_ > 0 && estimator_.has_motion_noise()) {
+    if (options_.rotation != RotationSource::kNetwork && last_step_ > 0 &&
+        estimator_.has_motion_noise()) {
       // (F18): CycleVO's rotation fused with the last measured frame's.
       const double g = static_cast<double>(steps_ - last_step_);
       const Eigen::Matrix3d Q = estimator_.PredictionNoise();
@@ -93,16 +85,16 @@ RotationFusionResult RotationFusion::Step(const Eigen::Matrix3d& R_n, const Eige
   if (!estimator_.initialized()) estimator_.Initialize(m, z, kMinPriorRotationVariance);
   const Eigen::Matrix3d Q = estimator_.PredictionNoise();
   const Eigen::Matrix3d R = estimator_.MeasurementNoise(c);
-  switch (mode_) {
-    case RotationMode::kNetwork:
+  switch (options_.rotation) {
+    case RotationSource::kNetwork:
       r.sigma_rad = MeanSigma(Q);
       break;
-    case RotationMode::kMeasured:
+    case RotationSource::kMeasured:
       r.R = Rm;
       r.gain = 1.0;
       r.sigma_rad = MeanSigma(R);
       break;
-    case RotationMode::kFused: {
+    case RotationSource::kFused: {
       const Eigen::Matrix3d K = (Q + R).ldlt().solve(Q.transpose()).transpose();  // Q (Q + R)^-1
       r.R = geometry::ProjectToSO3(geometry::ExpSO3(K * z) * R_n);
       r.gain = K.trace() / 3.0;

@@ -41,16 +41,11 @@ struct RotationFusionResult {
   double gain = 0;       // K of (F9); 0 without a measurement
 };
 
-// With options.rotation == "network", Fuse returns R_n unchanged (and sigma_n) even when a
-// measurement is given. Throws Error on non-finite rotations.
+// With options.rotation network, Fuse returns R_n unchanged (and sigma_n) even when a measurement
+// is given. Throws Error on non-finite rotations.
 RotationFusionResult FuseRotation(const UkfOptions& options, const Eigen::Matrix3d& R_network,
                                   const Eigen::Matrix3d* R_measured, int inliers = 0,
                                   double rmse_px = 0);
-
-// ukf.rotation, parsed once.
-enum class RotationMode { kNetwork, kFused, kMeasured };
-// "network" | "fused" | "measured"; anything else throws ConfigError naming `rotation`.
-RotationMode ParseRotationMode(const std::string& name);
 
 // The rotation of each step of the loop, with fixed (F9, F10) or adaptive (F16) noise.
 class RotationFusion {
@@ -63,13 +58,11 @@ class RotationFusion {
   RotationFusionResult Step(const Eigen::Matrix3d& R_network, const Eigen::Matrix3d* R_measured,
                             int inliers = 0, double rmse_px = 0);
 
-  RotationMode mode() const { return mode_; }
+  RotationSource mode() const { return options_.rotation; }
   const NoiseEstimator& noise() const { return estimator_; }
 
  private:
   UkfOptions options_;
-  RotationMode mode_;
-  NoiseMode noise_;
   NoiseEstimator estimator_;
   // The last step with a measurement (F18): its rotation and covariance.
   Eigen::Matrix3d last_R_ = Eigen::Matrix3d::Identity();

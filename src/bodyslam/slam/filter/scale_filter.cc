@@ -20,13 +20,12 @@ const UkfOptions& Checked(const UkfOptions& options) {
 
 ScaleFilter::ScaleFilter(const UkfOptions& options)
     : options_(Checked(options)),
-      noise_(ParseNoiseMode(options.noise)),
       propagator_(options),
       updater_(options),
       estimator_(options.forgetting) {
   state_.scale = options_.initial_scale;
   const double t_var = options_.translation_sigma_abs * options_.translation_sigma_abs;
-  if (options_.model == "paper") {
+  if (options_.model == UkfModel::kPaper) {
     state_.x = Eigen::VectorXd::Zero(3);
     state_.P = t_var * Eigen::MatrixXd::Identity(3, 3);
   } else {
@@ -43,7 +42,7 @@ void ScaleFilter::InitializeScale(const Eigen::Vector3d& u, const Measurement& z
   if (u_norm <= options_.min_translation_norm || z_norm <= options_.min_translation_norm) return;
   state_.scale = z_norm / u_norm;
   state_.scale_initialized = true;
-  if (options_.model == "scale") {
+  if (options_.model == UkfModel::kScale) {
     state_.x(3) = std::log(state_.scale);
     state_.P.row(3).setZero();
     state_.P.col(3).setZero();
@@ -57,7 +56,7 @@ void ScaleFilter::TakeMeasurement(const Eigen::Vector3d& u, const Measurement& z
   state_.P.topRows<3>().setZero();
   state_.P.leftCols<3>().setZero();
   state_.P.topLeftCorner<3, 3>() = R;
-  if (options_.model == "paper") {
+  if (options_.model == UkfModel::kPaper) {
     const double u_norm = u.norm(), t_norm = z.t_metric_prev_from_cur.norm();
     if (u_norm > options_.min_translation_norm && t_norm > options_.min_translation_norm)
       state_.scale = t_norm / u_norm;
@@ -71,12 +70,12 @@ void ScaleFilter::Recover(const Eigen::Vector3d& u, const Measurement& z,
   const double u_norm = u.norm(), t_norm = t.norm();
   if (u_norm > options_.min_translation_norm && t_norm > options_.min_translation_norm) {
     state_.scale = t_norm / u_norm;
-    if (options_.model == "scale") {
+    if (options_.model == UkfModel::kScale) {
       state_.x(3) = std::log(state_.scale);
       state_.P(3, 3) = options_.initial_log_scale_sigma * options_.initial_log_scale_sigma;
     }
   }
-  if (noise_ == NoiseMode::kAdaptive) {
+  if (options_.noise == NoiseMode::kAdaptive) {
     estimator_.RestartPrediction();
   } else {
     // The fixed process noise, inflated by the rejected run's mean NIS / 3 (decaying back to 1
@@ -94,11 +93,11 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
     throw Error(Str("ScaleFilter: non-finite measured translation at step ", state_.steps));
   ++state_.steps;
   if (z && !state_.scale_initialized) InitializeScale(u, *z);
-  const bool adaptive = noise_ == NoiseMode::kAdaptive;
+  const bool adaptive = options_.noise == NoiseMode::kAdaptive;
 
   ScaleFilterResult r;
   if (adaptive) {
-    const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
+    const double s = options_.model == UkfModel::kPaper ? state_.scale : std::exp(state_.x(3));
     // The first measurement sets the noise estimates' prior (errors as large as the motion).
     if (z && !estimator_.initialized())
       estimator_.Initialize(z->t_metric_prev_from_cur, z->t_metric_prev_from_cur - s * u,
@@ -113,7 +112,7 @@ ScaleFilterResult ScaleFilter::Step(const Eigen::Vector3d& u, const std::optiona
     }
     propagator_.Predict(state_, u, r.process_noise);
   } else {
-    const double s = options_.model == "paper" ? state_.scale : std::exp(state_.x(3));
+    const double s = options_.model == UkfModel::kPaper ? state_.scale : std::exp(state_.x(3));
     r.process_noise = q_inflation_ * propagator_.TranslationNoise(s * u);
     propagator_.Predict(state_, u, r.process_noise);
   }

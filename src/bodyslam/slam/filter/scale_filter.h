@@ -78,7 +78,7 @@ class ScaleFilter {
 
   const ScaleFilterState& state() const { return state_; }
   const UkfOptions& options() const { return options_; }
-  NoiseMode noise_mode() const { return noise_; }
+  NoiseMode noise_mode() const { return options_.noise; }
   // The adaptive estimates (ukf.noise: adaptive); not initialised before the first measurement.
   const NoiseEstimator& noise() const { return estimator_; }
 
@@ -90,7 +90,6 @@ class ScaleFilter {
   void Recover(const Eigen::Vector3d& u, const Measurement& z, const Eigen::Matrix3d& R);
 
   UkfOptions options_;
-  NoiseMode noise_;
   Propagator propagator_;
   Updater updater_;
   ScaleFilterState state_;

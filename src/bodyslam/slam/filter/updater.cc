@@ -48,7 +48,7 @@ UpdateOutcome Updater::Update(ScaleFilterState& state, const Measurement& z,
   out.innovation = inn.innovation;
   out.S = inn.S;
   out.applied = true;
-  if (options_.model == "paper") {
+  if (options_.model == UkfModel::kPaper) {
     const double u_norm = u.norm();
     const double s = state.x.head<3>().norm() / std::max(u_norm, options_.min_translation_norm);
     // A vanishing u or t carries no scale: keep the previous one.

@@ -19,7 +19,7 @@ namespace bodyslam::slam {
 
 void PoseGraphOptions::Visit(OptionVisitor& v) {
   v.Field("max_iterations", max_iterations, "Levenberg-Marquardt iterations per optimisation.");
-  v.Choice("loop_loss", loop_loss, {"none", "huber", "cauchy"}, "Robust loss on loop edges.");
+  v.Enum("loop_loss", loop_loss, kLoopLossNames, "Robust loss on loop edges.");
   v.Field("loop_loss_scale", loop_loss_scale,
           "Scale of the loop loss, in standard deviations of the loop-vs-odometry discrepancy.");
   v.Field("loop_gate_chi2", loop_gate_chi2,
@@ -39,8 +39,6 @@ void PoseGraphOptions::Visit(OptionVisitor& v) {
 
 void PoseGraphOptions::Check() const {
   CheckOption(max_iterations >= 1, "max_iterations", "must be >= 1");
-  CheckOption(loop_loss == "none" || loop_loss == "huber" || loop_loss == "cauchy", "loop_loss",
-              "must be none, huber or cauchy");
   CheckOption(loop_loss_scale > 0, "loop_loss_scale", "must be > 0");
   CheckOption(loop_gate_chi2 >= 0, "loop_gate_chi2", "must be >= 0 (0 = no gate)");
   CheckOption(optimize_every >= 1, "optimize_every", "must be >= 1");
@@ -307,10 +305,16 @@ PoseGraphSummary PoseGraph::Optimize(const PoseGraphOptions& options, OptimizeSc
         ++s.loop_edges_rejected;
         continue;
       }
-      if (options.loop_loss == "huber")
-        loss = new ceres::HuberLoss(scale);
-      else if (options.loop_loss == "cauchy")
-        loss = new ceres::CauchyLoss(scale);
+      switch (options.loop_loss) {
+        case LoopLoss::kNone:
+          break;
+        case LoopLoss::kHuber:
+          loss = new ceres::HuberLoss(scale);
+          break;
+        case LoopLoss::kCauchy:
+          loss = new ceres::CauchyLoss(scale);
+          break;
+      }
     }
     // Upper Cholesky factor of the information; for a merely semi-definite one,
     // diag(sqrt(lambda)) V^T, which has the same product S^T S.

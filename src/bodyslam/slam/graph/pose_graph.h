@@ -36,9 +36,13 @@
 
 namespace bodyslam::slam {
 
+enum class LoopLoss { kNone, kHuber, kCauchy };
+inline constexpr EnumName<LoopLoss> kLoopLossNames[] = {
+    {"none", LoopLoss::kNone}, {"huber", LoopLoss::kHuber}, {"cauchy", LoopLoss::kCauchy}};
+
 struct PoseGraphOptions {
-  int max_iterations = 100;          // Levenberg-Marquardt iterations
-  std::string loop_loss = "cauchy";  // robust loss on loop edges: none | huber | cauchy
+  int max_iterations = 100;                // Levenberg-Marquardt iterations
+  LoopLoss loop_loss = LoopLoss::kCauchy;  // robust loss on loop edges
   // Scale of the loop loss in standard deviations of the loop-vs-chain discrepancy (see above).
   // Large by default: odometry covariances rarely account for systematic drift (monocular scale
   // drift), and a verified loop that closes such drift must keep its pull.

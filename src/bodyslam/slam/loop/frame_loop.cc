@@ -275,7 +275,7 @@ bool FrameLoop::ReadFrame(size_t k, cv::Mat& bgr) {
     const std::string name = seq_.FrameName(k);
     std::string what = e.what();
     if (what.find(name) == std::string::npos) what = Str(name, ": ", what);
-    if (o_.input.on_bad_frame != "skip")
+    if (o_.input.on_bad_frame != BadFrames::kSkip)
       throw Error(Str(what, " (input.on_bad_frame: skip would leave the frame out)"));
     log::Warn(what, "; frame skipped (input.on_bad_frame: skip)");
     summary_.skipped.push_back(k);
@@ -332,7 +332,7 @@ void FrameLoop::BuildStages() {
     if (use_graph_ && o_.graph.loops.enabled) loops_.emplace(o_.graph.loops, seq_.intrinsics());
   }
   if (o_.map.enabled) tsdf_.emplace(o_.map.tsdf);
-  use_keyframes_ = use_graph_ || (tsdf_ && o_.map.integrate == "keyframes");
+  use_keyframes_ = use_graph_ || (tsdf_ && o_.map.integrate == Integrate::kKeyframes);
   if (use_keyframes_) selector_.emplace(o_.keyframes);
   if (o_.output.write_depth && !pose_only_) {
     EnsureDirectory(out_ / "depth");
@@ -385,23 +385,25 @@ void FrameLoop::Start() {
         "translations UNSCALED (network units); no scale estimation, filter, pose graph "
         "or map");
   } else {
-    const bool adaptive = ParseNoiseMode(o_.ukf.noise) == NoiseMode::kAdaptive;
+    const bool adaptive = o_.ukf.noise == NoiseMode::kAdaptive;
     log::Info(
         "translation: ",
         fusion_mode_ == FusionMode::kUkf
-            ? Str("scale UKF (model ", o_.ukf.model, ", noise ", o_.ukf.noise,
+            ? Str("scale UKF (model ", NameOf(o_.ukf.model, kUkfModelNames), ", noise ",
+                  NameOf(o_.ukf.noise, kNoiseModeNames),
                   adaptive ? ": estimated online from the inputs" : "", ")")
         : fusion_mode_ == FusionMode::kFeature ? std::string("the feature odometry's (no network)")
                                                : std::string(FusionModeName(fusion_mode_)),
         "; rotation: ",
         fusion_mode_ == FusionMode::kFeature ? "the feature odometry's"
-        : o_.ukf.rotation == "fused"
+        : o_.ukf.rotation == RotationSource::kFused
             ? (adaptive ? std::string("fused (noise estimated online)")
                         : Str("fused (network ", o_.ukf.rotation_sigma_deg, " deg, measurement ",
                               o_.ukf.measurement_rotation_sigma_deg, " deg per axis)"))
-        : o_.ukf.rotation == "measured" ? "the measured one, the network's where none"
-                                        : "the network's",
-        "; scale measurements: ", o_.scale.method);
+        : o_.ukf.rotation == RotationSource::kMeasured
+            ? "the measured one, the network's where none"
+            : "the network's",
+        "; scale measurements: ", NameOf(o_.scale.method, kScaleMethodNames));
   }
 
   world_from_cam_.assign(n, Pose3::Identity());
@@ -425,7 +427,8 @@ void FrameLoop::StartFromFirstFrame() {
       StageTimer::Scoped t(timer_, "depth");
       first_depth_ = depth_->Depth(first_, prev_bgr_);
     }
-    if (o_.scene_lengths == "first_depth" && !pose_only_) TakeSceneLengths(first_depth_);
+    if (o_.scene_lengths == SceneLengths::kFirstDepth && !pose_only_)
+      TakeSceneLengths(first_depth_);
   } catch (...) {
     RethrowForFrame(seq_, first_);
   }
@@ -605,7 +608,7 @@ void FrameLoop::WriteTiming() {
                       {"keyframes", keyframe_frames_.size()},
                       {"loop_edges", summary_.loop_edges},
                       {"loop_candidates", summary_.loop_candidates}};
-  timing["scene_lengths"] = {{"mode", o_.scene_lengths},
+  timing["scene_lengths"] = {{"mode", NameOf(o_.scene_lengths, kSceneLengthsNames)},
                              {"first_depth_median_m", summary_.scene_depth_median_m},
                              {"first_depth_p99_m", summary_.scene_depth_p99_m},
                              {"voxel_size_m", o_.map.tsdf.voxel_size},
@@ -796,7 +799,7 @@ void FrameLoop::PostPose(size_t k, const cv::Mat& bgr, const cv::Mat& depth, con
   // Keyframes, pose graph, anchors.
   const bool is_keyframe =
       use_keyframes_ && selector_->Consider(static_cast<int>(k), world_from_cam_[k]);
-  const bool fused = tsdf_ && (o_.map.integrate == "all" || is_keyframe);
+  const bool fused = tsdf_ && (o_.map.integrate == Integrate::kAll || is_keyframe);
   // A keyframe whose depth the scale did not need gets it now (loop detector, map).
   const cv::Mat d =
       depth.empty() && !pose_only_ && (is_keyframe || fused) ? DepthOf(k, bgr) : depth;
@@ -817,7 +820,7 @@ bool FrameLoop::PairMeasured(size_t pair) const {
 }
 
 bool FrameLoop::NeedsDepthNow(size_t pair) const {
-  return o_.map.integrate == "all" || (estimator_ && PairMeasured(pair + 1));
+  return o_.map.integrate == Integrate::kAll || (estimator_ && PairMeasured(pair + 1));
 }
 
 cv::Mat FrameLoop::DepthOf(size_t k, const cv::Mat& bgr) {

@@ -5,24 +5,21 @@
 namespace bodyslam::slam {
 
 void InferInputOptions::Visit(OptionVisitor& v) {
-  v.Choice("on_bad_frame", on_bad_frame, {"fail", "skip"},
-           "A frame whose image cannot be read (missing, truncated, corrupt, another size): "
-           "fail (stop with an error naming it), or skip (warn naming it, no trajectory line for "
-           "it; the next good frame pairs with the previous good one; listed in the log, "
-           "timing.json and OUT/skipped_frames.txt).");
+  v.Enum("on_bad_frame", on_bad_frame, kBadFramesNames,
+         "A frame whose image cannot be read (missing, truncated, corrupt, another size): "
+         "fail (stop with an error naming it), or skip (warn naming it, no trajectory line for "
+         "it; the next good frame pairs with the previous good one; listed in the log, "
+         "timing.json and OUT/skipped_frames.txt).");
 }
 
-void InferInputOptions::Check() const {
-  CheckOption(on_bad_frame == "fail" || on_bad_frame == "skip", "on_bad_frame",
-              "must be fail or skip");
-}
+void InferInputOptions::Check() const {}  // on_bad_frame is an enum: nothing to check
 
 void PoseSourceOptions::Visit(OptionVisitor& v) {
-  v.Choice("source", source, {"cyclevo", "groundtruth", "feature"},
-           "cyclevo: the pose network of `checkpoint`; groundtruth: an oracle from "
-           "groundtruth.txt (true rotations, true translation directions, wrong scale) for "
-           "ablations and tests; feature: no network, the feature odometry's metric relative "
-           "pose alone (needs depth).");
+  v.Enum("source", source, kPoseSourceKindNames,
+         "cyclevo: the pose network of `checkpoint`; groundtruth: an oracle from "
+         "groundtruth.txt (true rotations, true translation directions, wrong scale) for "
+         "ablations and tests; feature: no network, the feature odometry's metric relative "
+         "pose alone (needs depth).");
   v.Field("checkpoint", checkpoint,
           "Exported pose file (bodyslam export) or a training checkpoint (source: cyclevo).");
   v.Field("batch", batch, "Frame pairs per network call.");
@@ -45,9 +42,7 @@ void PoseSourceOptions::Visit(OptionVisitor& v) {
 }
 
 void PoseSourceOptions::Check() const {
-  CheckOption(source == "cyclevo" || source == "groundtruth" || source == "feature", "source",
-              "must be cyclevo, groundtruth or feature");
-  if (source == "cyclevo") {
+  if (source == PoseSourceKind::kCycleVo) {
     CheckOption(!checkpoint.empty(), "checkpoint",
                 "is required for pose.source: cyclevo (an exported pose file)");
   }
@@ -78,9 +73,9 @@ void GraphSectionOptions::Check() const {
 void MapSectionOptions::Visit(OptionVisitor& v) {
   v.Field("enabled", enabled,
           "TSDF map, mesh.ply, cloud.ply and preview.png (false = trajectory only, --no-map).");
-  v.Choice("integrate", integrate, {"keyframes", "all"},
-           "Frames fused into the TSDF: keyframes, or every frame (keeps every frame's depth "
-           "and colour in memory for re-integration).");
+  v.Enum("integrate", integrate, kIntegrateNames,
+         "Frames fused into the TSDF: keyframes, or every frame (keeps every frame's depth "
+         "and colour in memory for re-integration).");
   v.Field("reintegrate_translation", reintegrate_translation,
           "After a pose-graph update, re-integrate frames whose pose moved more than this "
           "(metres) ...");
@@ -96,8 +91,6 @@ void MapSectionOptions::Visit(OptionVisitor& v) {
 }
 
 void MapSectionOptions::Check() const {
-  CheckOption(integrate == "keyframes" || integrate == "all", "integrate",
-              "must be keyframes or all");
   CheckOption(reintegrate_translation >= 0, "reintegrate_translation", "must be >= 0");
   CheckOption(reintegrate_rotation_deg >= 0, "reintegrate_rotation_deg", "must be >= 0");
   CheckOption(reintegrate_keep >= -1, "reintegrate_keep", "must be >= -1 (-1 = all, 0 = none)");
@@ -130,14 +123,14 @@ void InferOptions::Visit(OptionVisitor& v) {
   v.Section("scale", scale,
             "Metric translation from the pseudo-RGB-D pair (features + PnP, or dense RGB-D "
             "odometry).");
-  v.Choice("fusion", fusion, {"ukf", "measurement", "network"},
-           "Translation of each step: ukf (CycleVO's translation fused with the metric "
-           "measurement), measurement (the measurement alone; the scaled network translation "
-           "where there is none), network (unscaled network translation).");
-  v.Choice("scene_lengths", scene_lengths, {"fixed", "first_depth"},
-           "Depth ranges, voxel size, largest step, keyframe spacing and depth PNG unit: fixed "
-           "(the metres configured), or first_depth (from the first frame's depth map: median d, "
-           "99th percentile p; e.g. max_depth 3 p, voxel d / 30; slam/loop/scene_lengths.h).");
+  v.Enum("fusion", fusion, kFusionNames,
+         "Translation of each step: ukf (CycleVO's translation fused with the metric "
+         "measurement), measurement (the measurement alone; the scaled network translation "
+         "where there is none), network (unscaled network translation).");
+  v.Enum("scene_lengths", scene_lengths, kSceneLengthsNames,
+         "Depth ranges, voxel size, largest step, keyframe spacing and depth PNG unit: fixed "
+         "(the metres configured), or first_depth (from the first frame's depth map: median d, "
+         "99th percentile p; e.g. max_depth 3 p, voxel d / 30; slam/loop/scene_lengths.h).");
   v.Field("scale_wait_frames", scale_wait_frames,
           "Frames held back (images and depth in memory) waiting for the first scale "
           "measurement; after this many without one the scale stays ukf.initial_scale (a "
@@ -155,10 +148,6 @@ void InferOptions::Check() const {
   CheckSection("pose", pose);
   CheckSection("depth", depth);
   CheckSection("scale", scale);
-  CheckOption(fusion == "ukf" || fusion == "measurement" || fusion == "network", "fusion",
-              "must be ukf, measurement or network");
-  CheckOption(scene_lengths == "fixed" || scene_lengths == "first_depth", "scene_lengths",
-              "must be fixed or first_depth");
   CheckOption(scale_wait_frames >= 0, "scale_wait_frames", "must be >= 0 (0 = wait for ever)");
   CheckSection("ukf", ukf);
   CheckSection("keyframes", keyframes);
@@ -166,8 +155,8 @@ void InferOptions::Check() const {
   CheckSection("map", map);
   CheckSection("output", output);
   CheckSection("runtime", runtime);
-  if (pose.source == "feature") {
-    CheckOption(depth.backend != "none", "pose.source",
+  if (pose.source == PoseSourceKind::kFeature) {
+    CheckOption(depth.backend != depth::Backend::kNone, "pose.source",
                 "is feature (the feature odometry alone), which needs metric depth: choose a "
                 "depth backend (depth.backend)");
   }

@@ -19,6 +19,28 @@
 
 namespace bodyslam::slam {
 
+enum class BadFrames { kFail, kSkip };
+inline constexpr EnumName<BadFrames> kBadFramesNames[] = {{"fail", BadFrames::kFail},
+                                                          {"skip", BadFrames::kSkip}};
+
+enum class PoseSourceKind { kCycleVo, kGroundTruth, kFeature };
+inline constexpr EnumName<PoseSourceKind> kPoseSourceKindNames[] = {
+    {"cyclevo", PoseSourceKind::kCycleVo},
+    {"groundtruth", PoseSourceKind::kGroundTruth},
+    {"feature", PoseSourceKind::kFeature}};
+
+enum class Integrate { kKeyframes, kAll };
+inline constexpr EnumName<Integrate> kIntegrateNames[] = {{"keyframes", Integrate::kKeyframes},
+                                                          {"all", Integrate::kAll}};
+
+enum class Fusion { kUkf, kMeasurement, kNetwork };
+inline constexpr EnumName<Fusion> kFusionNames[] = {
+    {"ukf", Fusion::kUkf}, {"measurement", Fusion::kMeasurement}, {"network", Fusion::kNetwork}};
+
+enum class SceneLengths { kFixed, kFirstDepth };
+inline constexpr EnumName<SceneLengths> kSceneLengthsNames[] = {
+    {"fixed", SceneLengths::kFixed}, {"first_depth", SceneLengths::kFirstDepth}};
+
 // Section `input`: what the loop does with frames of the sequence it cannot use.
 struct InferInputOptions {
   // A frame whose image cannot be read (missing, truncated or corrupt file, a size other than the
@@ -27,7 +49,7 @@ struct InferInputOptions {
   // good frame is paired with the previous good one: pose source, scale measurement and filter
   // step span the gap; the skipped frames are listed in the log, in timing.json's
   // skipped_frames and in OUT/skipped_frames.txt, one name per line).
-  std::string on_bad_frame = "fail";
+  BadFrames on_bad_frame = BadFrames::kFail;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;
@@ -42,7 +64,7 @@ struct PoseSourceOptions {
   // odometry alone (the scale estimator's full metric relative pose, R and t; where it gives no
   // measurement the previous step's motion is repeated): the classical baseline of the
   // benchmark. Needs a depth backend; `fusion` and `ukf` are then unused.
-  std::string source = "cyclevo";
+  PoseSourceKind source = PoseSourceKind::kCycleVo;
   // Exported pose file (`bodyslam export`) or training checkpoint (G_AB's encoder + pose tail).
   std::filesystem::path checkpoint;
   int batch = 8;  // frame pairs per network call
@@ -79,7 +101,7 @@ struct GraphSectionOptions {
 // Section `map`: TSDF fusion (TsdfOptions' keys inline: voxel_size, truncation, ...).
 struct MapSectionOptions {
   bool enabled = true;
-  std::string integrate = "keyframes";  // keyframes | all (frames fused into the volume)
+  Integrate integrate = Integrate::kKeyframes;
   // After a pose-graph update, frames whose pose moved more than this are re-integrated.
   double reintegrate_translation = 1e-4;  // metres
   double reintegrate_rotation_deg = 0.05;
@@ -128,7 +150,7 @@ struct InferOptions {
   // the metric measurement), measurement (the metric measurement alone where there is one, else
   // the network translation times the last measured scale), network (the network's translation,
   // unscaled: pose-only). depth.backend: none forces network.
-  std::string fusion = "ukf";
+  Fusion fusion = Fusion::kUkf;
   // Until the first scale measurement (fusion ukf / measurement) frames are held back with their
   // images and depth, then rescaled and mapped. When none has come after this many frames, the
   // scale stays ukf.initial_scale (a warning), the held frames go on to keyframes, graph and map,
@@ -138,7 +160,7 @@ struct InferOptions {
   // keyframe spacing, the depth PNGs' unit): fixed (the metres configured), or first_depth (set
   // from the first frame's depth map, for depth sources of unknown range such as ZoeDepth on
   // endoscopy; the rules: scene_lengths.h). OUT/config.yaml holds the values used.
-  std::string scene_lengths = "fixed";
+  SceneLengths scene_lengths = SceneLengths::kFixed;
   UkfOptions ukf;
   KeyframeOptions keyframes;
   GraphSectionOptions graph;
@@ -150,7 +172,7 @@ struct InferOptions {
   // ConfigError naming the key, e.g. `depth.backend` when it is none while map.enabled.
   void Check() const;
   // True in pose-only mode (depth.backend: none): no scale, filter, graph or map.
-  bool PoseOnly() const { return depth.backend == "none"; }
+  bool PoseOnly() const { return depth.backend == depth::Backend::kNone; }
 };
 
 }  // namespace bodyslam::slam

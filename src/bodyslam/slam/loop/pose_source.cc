@@ -135,14 +135,14 @@ std::vector<geometry::Pose3> GroundTruthOraclePoses(const PoseSourceOptions& o,
 std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
                                            const io::Sequence& sequence,
                                            const std::string& device) {
-  if (options.source == "groundtruth") {
+  if (options.source == PoseSourceKind::kGroundTruth) {
     if (!sequence.has_groundtruth()) {
       throw ConfigError("pose.source", Str("is groundtruth, but ", sequence.path().string(),
                                            " has no groundtruth.txt"));
     }
     return std::make_unique<GroundTruthPoseSource>(options, sequence);
   }
-  if (options.source == "feature") return std::make_unique<NoNetworkPoseSource>();
+  if (options.source == PoseSourceKind::kFeature) return std::make_unique<NoNetworkPoseSource>();
   return std::make_unique<CycleVoPoseSource>(options, device);
 }
 

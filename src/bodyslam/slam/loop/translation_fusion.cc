@@ -34,8 +34,8 @@ class UkfFusion : public TranslationFusion {
   FusionStep Step(const FusionInput& in, const std::string& frame) override {
     FusionStep s;
     s.R = in.rotation.R;
-    s.rotation_sigma =
-        o_.ukf.rotation != "network" ? in.rotation.sigma_rad : NetworkRotationSigma(o_);
+    s.rotation_sigma = o_.ukf.rotation != RotationSource::kNetwork ? in.rotation.sigma_rad
+                                                                   : NetworkRotationSigma(o_);
     const ScaleFilterResult r = filter_.Step(in.source.translation(), in.z);
     if (r.recovered)
       log::Warn(frame, ": scale filter: ", o_.ukf.max_rejections,
@@ -56,8 +56,8 @@ class UkfFusion : public TranslationFusion {
   double Scale() const override { return filter_.state().scale; }
   std::string Summary() const override {
     const ScaleFilterState& f = filter_.state();
-    return Str("scale filter (noise ", o_.ukf.noise, "): ", f.updates, " measurements applied, ",
-               f.gated, " rejected by the gate, ", f.prediction_outliers,
+    return Str("scale filter (noise ", NameOf(o_.ukf.noise, kNoiseModeNames), "): ", f.updates,
+               " measurements applied, ", f.gated, " rejected by the gate, ", f.prediction_outliers,
                " applied over a prediction outlier, ", f.recoveries, " lock-out recoveries");
   }
   FusionMode mode() const override { return FusionMode::kUkf; }
@@ -156,9 +156,9 @@ class FeatureOdometry : public TranslationFusion {
 
 FusionMode ChooseFusionMode(const InferOptions& o, bool pose_only) {
   if (pose_only) return FusionMode::kNetwork;
-  if (o.pose.source == "feature") return FusionMode::kFeature;
-  if (o.fusion == "ukf") return FusionMode::kUkf;
-  if (o.fusion == "measurement") return FusionMode::kMeasurement;
+  if (o.pose.source == PoseSourceKind::kFeature) return FusionMode::kFeature;
+  if (o.fusion == Fusion::kUkf) return FusionMode::kUkf;
+  if (o.fusion == Fusion::kMeasurement) return FusionMode::kMeasurement;
   return FusionMode::kNetwork;
 }
 

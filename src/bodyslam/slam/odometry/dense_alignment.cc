@@ -15,10 +15,10 @@
 namespace bodyslam::slam {
 
 void DenseAlignmentOptions::Visit(OptionVisitor& v) {
-  v.Choice("terms", terms, {"photometric", "geometric", "both"},
-           "Residuals aligned: log intensity with the pair's exposure and light falloff "
-           "estimated (photometric), the current depth against the predicted one (geometric), "
-           "or both, each normalised by its own robust scale.");
+  v.Enum("terms", terms, kDenseTermsNames,
+         "Residuals aligned: log intensity with the pair's exposure and light falloff "
+         "estimated (photometric), the current depth against the predicted one (geometric), "
+         "or both, each normalised by its own robust scale.");
   v.Field("levels", levels, "Pyramid levels, each half the size of the one before.");
   v.Field("max_width", max_width,
           "Wider frames are halved until they are at most this wide before the pyramid (the "
@@ -33,8 +33,6 @@ void DenseAlignmentOptions::Visit(OptionVisitor& v) {
 }
 
 void DenseAlignmentOptions::Check() const {
-  CheckOption(terms == "photometric" || terms == "geometric" || terms == "both", "terms",
-              "must be photometric, geometric or both");
   CheckOption(levels >= 1 && levels <= 8, "levels", "must be in [1, 8]");
   CheckOption(iterations >= 1, "iterations", "must be >= 1");
   CheckOption(max_width >= 32, "max_width", "must be >= 32");
@@ -363,8 +361,8 @@ double SeenFraction(const DensePyramid::Level& from, const DensePyramid::Level& 
 // Which residuals (D1, D2) to use: as options.terms says, the geometric one only where the
 // current frame has depth.
 std::pair<bool, bool> TermsOf(const DenseAlignmentOptions& options, const DensePyramid& cur) {
-  return {options.terms != "geometric",
-          options.terms != "photometric" && !cur.levels[0].depth.empty()};
+  return {options.terms != DenseTerms::kGeometric,
+          options.terms != DenseTerms::kPhotometric && !cur.levels[0].depth.empty()};
 }
 
 geometry::Pose3 ApplyStep(const Vec6& d, const geometry::Pose3& T) {

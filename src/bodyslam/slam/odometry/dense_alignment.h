@@ -37,9 +37,15 @@
 
 namespace bodyslam::slam {
 
+// The residuals aligned: photometric (D1), geometric (D2) or both.
+enum class DenseTerms { kPhotometric, kGeometric, kBoth };
+inline constexpr EnumName<DenseTerms> kDenseTermsNames[] = {
+    {"photometric", DenseTerms::kPhotometric},
+    {"geometric", DenseTerms::kGeometric},
+    {"both", DenseTerms::kBoth}};
+
 struct DenseAlignmentOptions {
-  // photometric (D1) | geometric (D2) | both
-  std::string terms = "both";
+  DenseTerms terms = DenseTerms::kBoth;
   int levels = 4;       // pyramid levels, each half the size of the one before (1 = full only)
   int iterations = 20;  // most Gauss-Newton iterations per level
   // Frames wider than this are halved until they fit before the pyramid is built: the finest

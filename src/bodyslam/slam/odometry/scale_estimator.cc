@@ -13,8 +13,8 @@
 namespace bodyslam::slam {
 
 void RgbdOdometryOptions::Visit(OptionVisitor& v) {
-  v.Choice("variant", variant, {"rgbd", "icp", "rgbd_icp"},
-           "Dense odometry: photometric (RgbdOdometry), geometric (ICPOdometry) or both.");
+  v.Enum("variant", variant, kRgbdVariantNames,
+         "Dense odometry: photometric (RgbdOdometry), geometric (ICPOdometry) or both.");
   v.Field("max_depth_diff", max_depth_diff,
           "Correspondences with a larger depth difference are dropped (metres).");
   v.Field("iterations", iterations, "Iterations per pyramid level (finest first).");
@@ -23,8 +23,6 @@ void RgbdOdometryOptions::Visit(OptionVisitor& v) {
 }
 
 void RgbdOdometryOptions::Check() const {
-  CheckOption(variant == "rgbd" || variant == "icp" || variant == "rgbd_icp", "variant",
-              "must be rgbd, icp or rgbd_icp");
   CheckOption(max_depth_diff > 0, "max_depth_diff", "must be > 0");
   CheckOption(!iterations.empty() &&
                   std::all_of(iterations.begin(), iterations.end(), [](int i) { return i >= 1; }),
@@ -35,10 +33,10 @@ void RgbdOdometryOptions::Check() const {
 }
 
 void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
-  v.Choice("method", method, {"orb", "sift", "rgbd", "dense"},
-           "Scale source: ORB or SIFT features + PnP RANSAC on the previous depth, OpenCV's "
-           "dense RGB-D odometry, or dense direct alignment (intensity with exposure and light "
-           "falloff, and depth) tracked frame to keyframe.");
+  v.Enum("method", method, kScaleMethodNames,
+         "Scale source: ORB or SIFT features + PnP RANSAC on the previous depth, OpenCV's "
+         "dense RGB-D odometry, or dense direct alignment (intensity with exposure and light "
+         "falloff, and depth) tracked frame to keyframe.");
   v.Field("min_depth", min_depth, "Smallest usable depth (metres).");
   v.Field("max_depth", max_depth, "Largest usable depth (metres).");
   v.Field("min_texture", min_texture,
@@ -58,7 +56,6 @@ void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
 }
 
 void ScaleEstimatorOptions::Check() const {
-  ParseScaleMethod(method);
   CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
   CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
   CheckOption(min_texture >= 0, "min_texture", "must be >= 0");
@@ -80,14 +77,6 @@ struct DenseTrack {
   geometry::Pose3 velocity = geometry::Pose3::Identity();  // cur_from_prev of the last pair
 };
 
-ScaleMethod ParseScaleMethod(const std::string& name) {
-  if (name == "orb") return ScaleMethod::kOrb;
-  if (name == "sift") return ScaleMethod::kSift;
-  if (name == "rgbd") return ScaleMethod::kRgbd;
-  if (name == "dense") return ScaleMethod::kDense;
-  throw ConfigError("method", Str("is '", name, "', expected orb, sift, rgbd or dense"));
-}
-
 struct ScaleEstimator::Impl {
   std::unique_ptr<FeatureExtractor> features;
   cv::Ptr<cv::rgbd::Odometry> odometry;  // rgbd only
@@ -106,23 +95,20 @@ const ScaleEstimatorOptions& Checked(const ScaleEstimatorOptions& o) {
 
 ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
                                const io::Intrinsics& intrinsics)
-    : options_(Checked(options)),
-      method_(ParseScaleMethod(options_.method)),
-      intrinsics_(intrinsics),
-      impl_(std::make_unique<Impl>()) {
+    : options_(Checked(options)), intrinsics_(intrinsics), impl_(std::make_unique<Impl>()) {
   intrinsics_.Check("ScaleEstimator intrinsics");
-  const std::string type = method_ == ScaleMethod::kSift ? "sift" : "orb";
+  const std::string type = options_.method == ScaleMethod::kSift ? "sift" : "orb";
   impl_->features = std::make_unique<FeatureExtractor>(type, options_.features, intrinsics_);
   const bool distorted = std::any_of(intrinsics_.distortion.begin(), intrinsics_.distortion.end(),
                                      [](double d) { return d != 0.0; });
-  if (method_ == ScaleMethod::kDense && distorted) {
+  if (options_.method == ScaleMethod::kDense && distorted) {
     const cv::Mat K = (cv::Mat_<double>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
                        intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
     cv::initUndistortRectifyMap(K, intrinsics_.distortion, cv::Mat(), K,
                                 cv::Size(intrinsics_.width, intrinsics_.height), CV_32FC1,
                                 impl_->undistort_x, impl_->undistort_y);
   }
-  if (method_ == ScaleMethod::kRgbd) {
+  if (options_.method == ScaleMethod::kRgbd) {
     const cv::Mat K = (cv::Mat_<float>(3, 3) << intrinsics_.fx, 0, intrinsics_.cx, 0,
                        intrinsics_.fy, intrinsics_.cy, 0, 0, 1);
     const auto& r = options_.rgbd;
@@ -134,12 +120,12 @@ ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
     const double max_r = r.max_rotation_deg;
     // OpenCV's default per-level gradient threshold (10 gray levels), one per level.
     const std::vector<float> grad(r.iterations.size(), 10.f);
-    if (r.variant == "rgbd") {
+    if (r.variant == RgbdVariant::kRgbd) {
       auto o = cv::rgbd::RgbdOdometry::create(K, min_d, max_d, diff, r.iterations, grad, part);
       o->setMaxTranslation(max_t);
       o->setMaxRotation(max_r);
       impl_->odometry = o;
-    } else if (r.variant == "icp") {
+    } else if (r.variant == RgbdVariant::kIcp) {
       auto o = cv::rgbd::ICPOdometry::create(K, min_d, max_d, diff, part, r.iterations);
       o->setMaxTranslation(max_t);
       o->setMaxRotation(max_r);
@@ -163,7 +149,7 @@ PreparedFrame ScaleEstimator::Prepare(const cv::Mat& image, const cv::Mat& depth
                     " but the intrinsics say ", intrinsics_.width, "x", intrinsics_.height));
   PreparedFrame frame =
       impl_->features->Prepare(image, depth_m, options_.min_depth, options_.max_depth);
-  if (method_ == ScaleMethod::kDense) {
+  if (options_.method == ScaleMethod::kDense) {
     cv::Mat gray = frame.gray, depth = depth_m;
     if (!impl_->undistort_x.empty()) {
       cv::remap(frame.gray, gray, impl_->undistort_x, impl_->undistort_y, cv::INTER_LINEAR);
@@ -208,7 +194,7 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
     return finish(r);
   }
   // The dense method's depth term needs no texture.
-  const bool needs_texture = method_ != ScaleMethod::kDense;
+  const bool needs_texture = options_.method != ScaleMethod::kDense;
   if (needs_texture &&
       (prev.texture < options_.min_texture || cur.texture < options_.min_texture)) {
     const bool p = prev.texture < options_.min_texture;
@@ -216,9 +202,9 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
                    p ? prev.texture : cur.texture, " < ", options_.min_texture, " (min_texture)");
     return finish(r);
   }
-  if (method_ == ScaleMethod::kRgbd) {
+  if (options_.method == ScaleMethod::kRgbd) {
     r = EstimateRgbd(prev, cur);
-  } else if (method_ == ScaleMethod::kDense) {
+  } else if (options_.method == ScaleMethod::kDense) {
     r = EstimateDense(prev, cur, prior_cur_from_prev);
   } else {
     const PnpResult pnp = SolveFramePnp(prev, cur, impl_->features->norm_type(),
@@ -244,7 +230,7 @@ ScaleResult ScaleEstimator::Estimate(const PreparedFrame& prev, const PreparedFr
 ScaleResult ScaleEstimator::EstimateRgbd(const PreparedFrame& prev,
                                          const PreparedFrame& cur) const {
   ScaleResult r;
-  if (cur.depth.empty() && options_.rgbd.variant != "rgbd") {
+  if (cur.depth.empty() && options_.rgbd.variant != RgbdVariant::kRgbd) {
     r.reason = "the current frame has no depth (needed by ICP)";
     return r;
   }
@@ -396,7 +382,7 @@ ScaleResult ScaleEstimator::EstimateDense(const PreparedFrame& prev, const Prepa
 std::optional<DensePoseCosts> ScaleEstimator::ComparePoses(
     const PreparedFrame& prev, const PreparedFrame& cur, const geometry::Pose3& a_cur_from_prev,
     const geometry::Pose3& b_cur_from_prev) const {
-  if (method_ != ScaleMethod::kDense || !prev.dense || !cur.dense ||
+  if (options_.method != ScaleMethod::kDense || !prev.dense || !cur.dense ||
       prev.dense->valid_depth_pixels == 0)
     return std::nullopt;
   return slam::ComparePoses(*prev.dense, *cur.dense, a_cur_from_prev, b_cur_from_prev,

@@ -42,10 +42,20 @@
 
 namespace bodyslam::slam {
 
+enum class RgbdVariant { kRgbd, kIcp, kRgbdIcp };
+inline constexpr EnumName<RgbdVariant> kRgbdVariantNames[] = {
+    {"rgbd", RgbdVariant::kRgbd}, {"icp", RgbdVariant::kIcp}, {"rgbd_icp", RgbdVariant::kRgbdIcp}};
+
+enum class ScaleMethod { kOrb, kSift, kRgbd, kDense };
+inline constexpr EnumName<ScaleMethod> kScaleMethodNames[] = {{"orb", ScaleMethod::kOrb},
+                                                              {"sift", ScaleMethod::kSift},
+                                                              {"rgbd", ScaleMethod::kRgbd},
+                                                              {"dense", ScaleMethod::kDense}};
+
 struct RgbdOdometryOptions {
   // rgbd: photometric (cv::rgbd::RgbdOdometry); icp: geometric (cv::rgbd::ICPOdometry);
   // rgbd_icp: both terms (cv::rgbd::RgbdICPOdometry).
-  std::string variant = "rgbd";
+  RgbdVariant variant = RgbdVariant::kRgbd;
   double max_depth_diff = 0.01;  // correspondences with a larger depth difference are dropped (m)
   std::vector<int> iterations = {7, 7, 7, 10};  // Gauss-Newton iterations per pyramid level
   double max_points_part = 0.3;                 // fraction of the pixels used per level
@@ -56,8 +66,8 @@ struct RgbdOdometryOptions {
 };
 
 struct ScaleEstimatorOptions {
-  std::string method = "orb";  // orb | sift | rgbd | dense
-  double min_depth = 1e-3;     // usable depth range (metres)
+  ScaleMethod method = ScaleMethod::kOrb;
+  double min_depth = 1e-3;  // usable depth range (metres)
   double max_depth = 1.0;
   // Frames whose LocalContrast (gray levels) is below this are texture-less: no measurement.
   double min_texture = 1.0;
@@ -77,11 +87,6 @@ struct ScaleEstimatorOptions {
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;
 };
-
-// scale.method, parsed once from its option string.
-enum class ScaleMethod { kOrb, kSift, kRgbd, kDense };
-// "orb" | "sift" | "rgbd" | "dense"; anything else throws ConfigError naming the key `method`.
-ScaleMethod ParseScaleMethod(const std::string& name);
 
 struct ScaleMeasurement {
   geometry::Pose3 cur_from_prev = geometry::Pose3::Identity();  // as PnP / OpenCV give it
@@ -137,7 +142,6 @@ class ScaleEstimator {
                             const geometry::Pose3* prior_cur_from_prev) const;
   struct Impl;
   ScaleEstimatorOptions options_;
-  ScaleMethod method_;
   io::Intrinsics intrinsics_;
   std::unique_ptr<Impl> impl_;
 };
