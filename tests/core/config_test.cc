@@ -24,6 +24,15 @@ struct LossOptions {
   }
 };
 
+enum class Mode { kFast, kExact };
+constexpr EnumName<Mode> kModeNames[] = {{"fast", Mode::kFast}, {"exact", Mode::kExact}};
+
+struct ModeOptions {
+  Mode mode = Mode::kExact;
+  void Visit(OptionVisitor& v) { v.Enum("mode", mode, kModeNames, "Speed or exactness."); }
+  void Check() const {}
+};
+
 struct DataOptions {
   std::vector<fs::path> train;
   fs::path checkpoint;
@@ -189,6 +198,28 @@ TEST(Config, ChoiceAndCheckErrors) {
   EXPECT_EQ(e.key(), "loss.lambda2");
   EXPECT_NE(std::string(e.what()).find("must be >= 0"), std::string::npos);
   EXPECT_NE(e.where().find("a.yaml:2"), std::string::npos) << e.where();
+}
+
+TEST(Config, EnumsAreReadAndWrittenByTheirNames) {
+  EXPECT_EQ(LoadOptions<ModeOptions>(ConfigSource::FromString("mode: fast\n")).mode, Mode::kFast);
+  EXPECT_EQ(LoadOptions<ModeOptions>(ConfigSource::FromString("mode: exact\n")).mode, Mode::kExact);
+  ConfigSource none;
+  EXPECT_EQ(LoadOptions<ModeOptions>(none).mode, Mode::kExact);  // the default stays
+  const ConfigError e = ExpectConfigError(
+      [] { LoadOptions<ModeOptions>(ConfigSource::FromString("mode: quick\n")); });
+  EXPECT_EQ(e.key(), "mode");
+  EXPECT_NE(std::string(e.what()).find("fast|exact"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("quick"), std::string::npos) << e.what();
+  // Written by name (with the allowed names in the documented form), read back to the value.
+  ModeOptions fast;
+  fast.mode = Mode::kFast;
+  const std::string yaml = ToYaml(fast);
+  EXPECT_NE(yaml.find("fast"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("[fast|exact]"), std::string::npos) << yaml;
+  EXPECT_EQ(LoadOptions<ModeOptions>(ConfigSource::FromString(yaml)).mode, Mode::kFast);
+  EXPECT_EQ(std::string(NameOf(Mode::kExact, kModeNames)), "exact");
+  EXPECT_EQ(ValueOf("fast", kModeNames, "mode"), Mode::kFast);
+  EXPECT_THROW(ValueOf("quick", kModeNames, "mode"), ConfigError);
 }
 
 TEST(Config, MalformedOverrides) {
