@@ -332,7 +332,7 @@ TEST(C3vd, TheStretchOrderIsAnOptionThatTheConventionsName) {
     testing::WriteText(root / "camera_intrinsics.txt",
                        KeyFile(kW, kH, kCx, kCy, kA0, kA2, kA3, kA4, kC, file_d, file_e));
     datasets::ConvertOptions options;
-    options.c3vd.stretch = stretch;
+    options.c3vd.stretch = ValueOf(stretch, datasets::kStretchNames, "stretch");
     const fs::path out = testing::TempDir(name + "_out") / "seq";
     *summary = datasets::ConvertDataset(datasets::DatasetKind::kC3vd, seq, out, options);
     return io::Sequence::Open(out);

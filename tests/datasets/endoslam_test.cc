@@ -129,7 +129,7 @@ TEST(Endoslam, UnitAndDirectionOptions) {
   const auto poses = testing::Motion(2);
   ExpectPose(io::Sequence::Open(out).groundtruth()[1].world_from_cam, poses[1], "mm");
 
-  options.endoslam.pose_direction = "world_to_cam";
+  options.endoslam.pose_direction = datasets::PoseDirection::kWorldToCam;
   const fs::path out2 = testing::TempDir("endoslam_w2c_out") / "seq";
   datasets::ConvertDataset(datasets::DatasetKind::kEndoslam, traj, out2, options);
   ExpectPose(io::Sequence::Open(out2).groundtruth()[1].world_from_cam,
@@ -362,7 +362,7 @@ TEST(Endoslam, RowsAtAnotherRateNeedTimePairing) {
     EXPECT_NE(std::string(e.what()).find("endoslam.unity_pairing=time"), std::string::npos)
         << e.what();
   }
-  options.endoslam.unity_pairing = "time";
+  options.endoslam.unity_pairing = datasets::UnityPairing::kTime;
   const fs::path out = testing::TempDir("unity_60_out") / "seq";
   datasets::ConvertDataset(datasets::DatasetKind::kEndoslam, traj, out, options);
   const io::Sequence seq = io::Sequence::Open(out);

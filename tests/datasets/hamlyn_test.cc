@@ -89,7 +89,7 @@ TEST(Hamlyn, NestedTrainingLayoutWithSeparateCalibration) {
   }
 
   datasets::ConvertOptions right;
-  right.hamlyn.camera = "right";
+  right.hamlyn.camera = datasets::HamlynCamera::kRight;
   const fs::path out_right = testing::TempDir("hamlyn_right") / "seq";
   datasets::ConvertDataset(datasets::DatasetKind::kHamlyn, dir, out_right, right);
   ExpectDepth(io::Sequence::Open(out_right), 1);

@@ -16,7 +16,7 @@ TEST(SynthPath, BackAndForthRevisitsTheFirstHalfAndEndsWhereItStarted) {
   forward.frames = 41;
   forward.seed = 4;
   SynthOptions back = forward;
-  back.path = "back_and_forth";
+  back.path = SynthPath::kBackAndForth;
   const TubeScene scene(forward, 0.3);
   const std::vector<CameraState> f = MakeTrajectory(scene, forward);
   const std::vector<CameraState> b = MakeTrajectory(scene, back);
@@ -49,8 +49,8 @@ TEST(SynthPath, BackAndForthRevisitsTheFirstHalfAndEndsWhereItStarted) {
 
 TEST(SynthPath, IsAChoiceNamingItsKey) {
   const auto o = LoadOptions<SynthOptions>(ConfigSource::FromString("path: back_and_forth\n"));
-  EXPECT_EQ(o.path, "back_and_forth");
-  EXPECT_EQ(SynthOptions{}.path, "forward");
+  EXPECT_EQ(o.path, SynthPath::kBackAndForth);
+  EXPECT_EQ(SynthOptions{}.path, SynthPath::kForward);
   try {
     LoadOptions<SynthOptions>(ConfigSource::FromString("path: circle\n"));
     FAIL() << "expected a ConfigError";

@@ -199,7 +199,7 @@ TEST(Learning, TheShippedNetworkTellsWithdrawingFromAdvancing) {
   o.height = 128;
   o.fx = o.fy = 90;
   o.seed = 305;
-  o.path = "back_and_forth";
+  o.path = sim::SynthPath::kBackAndForth;
   o.speed = 0.003;
   o.wobble_deg = 12;
   o.wobble_period = 25;

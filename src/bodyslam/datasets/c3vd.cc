@@ -308,11 +308,11 @@ void C3vdOptions::Visit(OptionVisitor& v) {
           "First-release positional calibration (cfhq190l_omnidirectional_values.txt): the pixel "
           "index of the first pixel in its cx, cy (1 = MATLAB's, as the official loader's values "
           "show; 0 = use them as stored).");
-  v.Choice("stretch", stretch, {"renderer", "loader"},
-           "Order of the stretch matrix, which the release leaves ambiguous: renderer = [[c, e], "
-           "[d, 1]] as C3VD's renderer applies it (glm::mat2(c, d, e, 1)); loader = [[c, d], [e, "
-           "1]] as C3VD's Python loader applies it (up to 4 px apart at the edges of a 1350x1080 "
-           "frame).");
+  v.Enum("stretch", stretch, kStretchNames,
+         "Order of the stretch matrix, which the release leaves ambiguous: renderer = [[c, e], "
+         "[d, 1]] as C3VD's renderer applies it (glm::mat2(c, d, e, 1)); loader = [[c, d], [e, "
+         "1]] as C3VD's Python loader applies it (up to 4 px apart at the edges of a 1350x1080 "
+         "frame).");
   v.Field("fps", fps, "Frame rate for timestamps (pose.txt carries none).");
   v.Field("depth_unit_m", depth_unit_m,
           "Metres per unit of the written depth PNGs (0.1/65535 keeps the stored values).");
@@ -389,7 +389,7 @@ ConvertSummary ConvertC3vd(const fs::path& dir, const fs::path& out, const C3vdO
     OmniIntrinsics o = ReadOmniIntrinsics(*file, options.values_origin);
     // The loader's order is the renderer's with d and e exchanged; OmniProject applies the
     // renderer's.
-    const bool loader_stretch = options.stretch == "loader";
+    const bool loader_stretch = options.stretch == Stretch::kLoader;
     if (loader_stretch) std::swap(o.d, o.e);
     o.layout += loader_stretch
                     ? "; stretch [[c, d], [e, 1]] (c3vd.stretch: loader, C3VD's Python loader)"

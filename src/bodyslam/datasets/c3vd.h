@@ -14,6 +14,11 @@
 
 namespace bodyslam::datasets {
 
+// The order of C3VD's stretch matrix (see C3vdOptions::stretch).
+enum class Stretch { kRenderer, kLoader };
+inline constexpr EnumName<Stretch> kStretchNames[] = {{"renderer", Stretch::kRenderer},
+                                                      {"loader", Stretch::kLoader}};
+
 struct C3vdOptions {
   // The calibration file (C3VDv2 ships camera_intrinsics.txt); empty = searched in the sequence
   // folder and up to two levels above it.
@@ -31,7 +36,7 @@ struct C3vdOptions {
   // The order of the stretch matrix (the release is ambiguous): `renderer`, [[c, e], [d, 1]] as
   // C3VD's renderer applies it (glm::mat2(c, d, e, 1), column-major); `loader`, [[c, d], [e, 1]]
   // as C3VD's Python loader and the peers that read the values file apply it.
-  std::string stretch = "renderer";
+  Stretch stretch = Stretch::kRenderer;
   double fps = 30;  // timestamps (pose.txt carries none)
   // Written PNG unit: 0.1 / 65535 m makes each written value equal the stored uint16 value, so
   // the depth is kept exactly (C3VD stores 0-100 mm as 0-65535).

@@ -354,19 +354,18 @@ geometry::Pose3 UnityToOpenCv(const Eigen::Vector3d& t, const Eigen::Quaterniond
 void EndoslamOptions::Visit(OptionVisitor& v) {
   v.Field("position_unit_m", position_unit_m,
           "Metres per unit of the pose translations (not stated upstream; 1 = metres).");
-  v.Choice("pose_direction", pose_direction, {"cam_to_world", "world_to_cam"},
-           "What a pose row is (not stated upstream): the camera's pose in the world "
-           "(cam_to_world) or its inverse.");
+  v.Enum("pose_direction", pose_direction, kPoseDirectionNames,
+         "What a pose row is (not stated upstream): the camera's pose in the world "
+         "(cam_to_world) or its inverse.");
   v.Field("fps", fps, "Frame rate of the real cameras for timestamps (HighCam/LowCam: 20).");
   v.Field("pinhole", pinhole, "[fx, fy, cx, cy] in pixels; overrides the calibration file.");
   v.Field("calibration", calibration,
           "Calibration text file (fx/fy/cx/cy lines or a 3x3 K); empty = Calibration/cam.txt "
           "(or cam.txt.txt, intrinsics.txt) up to three levels above the trajectory.");
-  v.Choice(
-      "unity_pairing", unity_pairing, {"number", "time"},
-      "UnityCam: which CSV row is a frame's pose: number = data row NNNN for "
-      "image_NNNN (one row per rendered frame: the release's rows are 1/30 s apart), time = the "
-      "row nearest time(row 0) + NNNN / unity_fps.");
+  v.Enum("unity_pairing", unity_pairing, kUnityPairingNames,
+         "UnityCam: which CSV row is a frame's pose: number = data row NNNN for "
+         "image_NNNN (one row per rendered frame: the release's rows are 1/30 s apart), time = the "
+         "row nearest time(row 0) + NNNN / unity_fps.");
   v.Field("unity_fps", unity_fps,
           "UnityCam frame rate (30, EndoSLAM's UnityCam rate); timestamps without a time column.");
   v.Field("unity_depth_scale", unity_depth_scale,
@@ -470,11 +469,11 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
   } else {
     const double frame_dt = 1.0 / options.unity_fps;
     const bool has_time = !unity_csv.time_column.empty();
-    if (options.unity_pairing == "time" && !has_time) {
+    if (options.unity_pairing == UnityPairing::kTime && !has_time) {
       throw Error(
           Str(pose_file.string(), ": endoslam.unity_pairing=time but the CSV has no time column"));
     }
-    if (options.unity_pairing == "time") {
+    if (options.unity_pairing == UnityPairing::kTime) {
       for (size_t k = 1; k < rows.size(); ++k) {
         if (rows[k].time < rows[k - 1].time) {
           throw Error(Str(rows[k].where, ": ", unity_csv.time_column, " ", rows[k].time,
@@ -483,7 +482,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
         }
       }
     }
-    if (options.unity_pairing == "number" && has_time && rows.size() > 2) {
+    if (options.unity_pairing == UnityPairing::kNumber && has_time && rows.size() > 2) {
       // Row number = frame number only when the recorder wrote one row per frame.
       std::vector<double> dt;
       for (size_t k = 1; k < rows.size(); ++k) dt.push_back(rows[k].time - rows[k - 1].time);
@@ -499,7 +498,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
     std::vector<IndexedFile> unpaired;
     for (const auto& f : frames) {
       const PoseRow* row = nullptr;
-      if (options.unity_pairing == "number") {
+      if (options.unity_pairing == UnityPairing::kNumber) {
         if (f.index >= 0 && static_cast<size_t>(f.index) < rows.size()) row = &rows[f.index];
       } else {
         // Frame n was rendered at time(row 0) + n / unity_fps; the nearest row within half a
@@ -524,7 +523,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
       if (!items.empty() && unpaired.front().index < items.back().index) {
         throw Error(Str(unpaired.front().path.string(), ": no pose row for frame ",
                         unpaired.front().index, " (pairing by ",
-                        options.unity_pairing == "number" ? "row number" : "time",
+                        options.unity_pairing == UnityPairing::kNumber ? "row number" : "time",
                         ") although later frames have one"));
       }
       summary.Warn(Str(pose_file.string(), ": ", rows.size(), " complete pose rows; ",
@@ -533,7 +532,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
                        " on have no row and are not converted"));
     }
     if (items.empty()) throw Error(Str(pose_file.string(), ": no frame has a pose row"));
-    pairing = options.unity_pairing == "number"
+    pairing = options.unity_pairing == UnityPairing::kNumber
                   ? "frames: Frames/image_NNNN.png <-> data row NNNN of the CSV (row 0 = the first "
                     "line after the header), by the number in the file name"
                   : Str("frames: Frames/image_NNNN.png <-> the row whose ", unity_csv.time_column,
@@ -575,7 +574,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
     } else {
       pose = geometry::MakePose(item.row->q.toRotationMatrix(), t);
     }
-    if (options.pose_direction == "world_to_cam") pose = geometry::InversePose(pose);
+    if (options.pose_direction == PoseDirection::kWorldToCam) pose = geometry::InversePose(pose);
     cv::Mat depth;
     if (with_depth) {
       const auto it = depth_by_index.find(item.index);
@@ -608,7 +607,7 @@ ConvertSummary ConvertEndoslam(const fs::path& dir, const fs::path& out,
                 : " columns trans_x..z (translation) and quot_x, quot_y, quot_z, quot_w "
                   "(quaternion x, y, z, w), found by header name",
           "; translation x ", options.position_unit_m, " m per unit; rows read as ",
-          options.pose_direction),
+          NameOf(options.pose_direction, kPoseDirectionNames)),
       pairing,
       Str("intrinsics: fx, fy, cx, cy from ", pin.source, "; no distortion applied"),
       !unity ? Str("timestamps: ImageFrame / ", intr.fps, " fps")

@@ -75,8 +75,8 @@ struct Layout {
 };
 
 // image01/depth01 [H2] or color/depth [H1]; a nested rectifiedNN/rectifiedNN is followed.
-std::optional<Layout> FindLayout(const fs::path& dir, const std::string& camera) {
-  const std::string n = camera == "right" ? "02" : "01";
+std::optional<Layout> FindLayout(const fs::path& dir, HamlynCamera camera) {
+  const std::string n = camera == HamlynCamera::kRight ? "02" : "01";
   if (fs::is_directory(dir / ("image" + n)))
     return Layout{dir, dir / ("image" + n), dir / ("depth" + n)};
   if (fs::is_directory(dir / "color")) return Layout{dir, dir / "color", dir / "depth"};
@@ -90,8 +90,8 @@ fs::path Clean(const fs::path& p) { return p.lexically_normal(); }
 }  // namespace
 
 void HamlynOptions::Visit(OptionVisitor& v) {
-  v.Choice("camera", camera, {"left", "right"},
-           "Which view: left = image01 + depth01 (or color + depth), right = image02 + depth02.");
+  v.Enum("camera", camera, kHamlynCameraNames,
+         "Which view: left = image01 + depth01 (or color + depth), right = image02 + depth02.");
   v.Field("min_depth_mm", min_depth_mm, "Stored depth below this (mm) becomes invalid.");
   v.Field("max_depth_mm", max_depth_mm,
           "Stored depth above this (mm) becomes invalid (Endo-Depth saturates at 300 mm).");
@@ -216,8 +216,8 @@ ConvertSummary ConvertHamlyn(const fs::path& dir_in, const fs::path& out,
   summary.frames = writer.size();
   summary.intrinsics = intr;
   summary.conventions = {
-      Str("images: ", fs::relative(layout->images, dir).string(), "/ (", options.camera,
-          " view), ordered by frame number"),
+      Str("images: ", fs::relative(layout->images, dir).string(), "/ (",
+          NameOf(options.camera, kHamlynCameraNames), " view), ordered by frame number"),
       Str("intrinsics: fx, fy, cx, cy of ", intr_path->string(), " (3x3, or the left 3x3 of a 3x4)",
           scale == 1 ? std::string(" as stored")
                      : Str(" scaled by hamlyn.intrinsics_scale = ", scale,
@@ -235,7 +235,7 @@ ConvertSummary ConvertHamlyn(const fs::path& dir_in, const fs::path& out,
       "them, gt < 300 mm)",
       "the frame rate is not part of the folders",
   };
-  if (options.camera == "right") {
+  if (options.camera == HamlynCamera::kRight) {
     summary.uncertain.push_back(
         "the right view uses the same intrinsics.txt (rectified pair); its baseline is not "
         "applied");

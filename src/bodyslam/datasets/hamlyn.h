@@ -10,8 +10,13 @@
 
 namespace bodyslam::datasets {
 
+// left: image01 + depth01; right: image02 + depth02.
+enum class HamlynCamera { kLeft, kRight };
+inline constexpr EnumName<HamlynCamera> kHamlynCameraNames[] = {{"left", HamlynCamera::kLeft},
+                                                                {"right", HamlynCamera::kRight}};
+
 struct HamlynOptions {
-  std::string camera = "left";       // left: image01 + depth01; right: image02 + depth02
+  HamlynCamera camera = HamlynCamera::kLeft;
   double min_depth_mm = 1;           // stored depth outside [min, max] mm becomes invalid (0)
   double max_depth_mm = 300;         // Endo-Depth's saturation depth
   double fps = 30;                   // timestamps (the folders carry none)

@@ -45,10 +45,10 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
           "Amplitude of the roll about the view axis (the scope twisted), fraction of wobble_deg.");
   v.Field("camera_offset", camera_offset,
           "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
-  v.Choice("path", path, {"forward", "back_and_forth"},
-           "forward: the camera advances all the time; back_and_forth: it advances for the "
-           "first half of the frames and withdraws along the same path for the second "
-           "(revisits for loop closure).");
+  v.Enum("path", path, kSynthPathNames,
+         "forward: the camera advances all the time; back_and_forth: it advances for the "
+         "first half of the frames and withdraws along the same path for the second "
+         "(revisits for loop closure).");
   v.Field(
       "curvature", curvature,
       "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
@@ -110,8 +110,6 @@ void SynthOptions::Check() const {
   CheckOption(wobble_period > 0, "wobble_period", "must be > 0 frames");
   CheckOption(wobble_roll >= 0 && wobble_roll <= 2, "wobble_roll", "must be in [0, 2]");
   CheckOption(camera_offset >= 0 && camera_offset < 0.5, "camera_offset", "must be in [0, 0.5)");
-  CheckOption(path == "forward" || path == "back_and_forth", "path",
-              "must be forward or back_and_forth");
   CheckOption(curvature >= 0, "curvature", "must be >= 0");
   CheckOption(bend_wavelength > 0, "bend_wavelength", "must be > 0");
   CheckOption(radius_min > 0, "radius_min", "must be > 0");
@@ -192,7 +190,7 @@ double FirstCameraS(const SynthOptions& o) { return 2.0 * o.radius_max + 0.005; 
 
 // Distance travelled along the centreline at frame k, in frames of `speed` (SynthOptions::path).
 double PathSteps(const SynthOptions& o, int k) {
-  if (o.path == "back_and_forth") return std::min(k, o.frames - 1 - k);
+  if (o.path == SynthPath::kBackAndForth) return std::min(k, o.frames - 1 - k);
   return k;
 }
 

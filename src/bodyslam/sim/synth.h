@@ -32,6 +32,10 @@
 
 namespace bodyslam::sim {
 
+enum class SynthPath { kForward, kBackAndForth };
+inline constexpr EnumName<SynthPath> kSynthPathNames[] = {
+    {"forward", SynthPath::kForward}, {"back_and_forth", SynthPath::kBackAndForth}};
+
 struct SynthOptions {
   // --- Sequence and camera ---
   int frames = 300;           // number of frames
@@ -51,7 +55,7 @@ struct SynthOptions {
   // second (looking forward all the time, like an endoscope pulled back), so frame k and frame
   // frames - 1 - k are taken at the same place (up to the wobble, which follows the frame
   // index): revisits for loop closure. Frame frames - 1 is back at frame 0's position.
-  std::string path = "forward";
+  SynthPath path = SynthPath::kForward;
 
   // --- Tube geometry (metres) ---
   double curvature = 12.0;          // largest centreline curvature, 1/m (bend radius 1/curvature)

@@ -27,7 +27,7 @@ fs::path BackAndForthSequence() {
   o.height = 128;
   o.fx = o.fy = 90;
   o.seed = 6;
-  o.path = "back_and_forth";
+  o.path = sim::SynthPath::kBackAndForth;
   const fs::path dir = fs::path(BODYSLAM_BINARY_DIR) / "test_data" / "loop_seq_back_and_forth_s6";
   if (!fs::exists(dir / "intrinsics.yaml")) {
     const fs::path tmp = dir.string() + ".tmp." + std::to_string(::getpid());

@@ -83,7 +83,7 @@ TEST(BoundedMemory, BackAndForthSweepsKeepTheLoopsStateBoundedByTheScene) {
   so.height = 96;
   so.fx = so.fy = 72;
   so.seed = 8;
-  so.path = "back_and_forth";
+  so.path = sim::SynthPath::kBackAndForth;
   const fs::path one = Rendered(so, "memory_back_and_forth_s8");
   const fs::path dir = bodyslam::testing::TempDir("memory_bound");
   constexpr size_t kSweeps = 5;  // 5 x 40 frames: the tube swept out and back five times
