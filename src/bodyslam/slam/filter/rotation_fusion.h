@@ -58,7 +58,6 @@ class RotationFusion {
   RotationFusionResult Step(const Eigen::Matrix3d& R_network, const Eigen::Matrix3d* R_measured,
                             int inliers = 0, double rmse_px = 0);
 
-  RotationSource mode() const { return options_.rotation; }
   const NoiseEstimator& noise() const { return estimator_; }
 
  private:

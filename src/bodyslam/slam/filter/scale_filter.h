@@ -78,7 +78,6 @@ class ScaleFilter {
 
   const ScaleFilterState& state() const { return state_; }
   const UkfOptions& options() const { return options_; }
-  NoiseMode noise_mode() const { return options_.noise; }
   // The adaptive estimates (ukf.noise: adaptive); not initialised before the first measurement.
   const NoiseEstimator& noise() const { return estimator_; }
 
