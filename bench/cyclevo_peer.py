@@ -112,8 +112,9 @@ FLOW_LEVELS, FLOW_ITERATIONS, FLOW_WINDOW, FLOW_DAMPING, FLOW_INPUT_SCALE = 3, 5
 FLOW_NORM_WINDOW, FLOW_NORM_EPSILON = 15, 0.01
 
 
-def dense_flow(first, second):
-    """DenseFlow (dense_flow.h): pyramidal Lucas-Kanade flow first -> second [B, 2, H, W], pixels."""
+def dense_flow(first, second, levels=FLOW_LEVELS):
+    """DenseFlow (dense_flow.h): pyramidal Lucas-Kanade flow first -> second [B, 2, H, W], pixels;
+    levels: model.flow_levels."""
     def box_mean(t, side):
         r = side // 2
         return F.avg_pool2d(F.pad(t, (r, r, r, r), mode="replicate"), side, 1)
@@ -130,7 +131,7 @@ def dense_flow(first, second):
 
     with torch.no_grad():
         firsts, seconds = [grey(first)], [grey(second)]
-        while len(firsts) < FLOW_LEVELS and min(firsts[-1].shape[2:]) >= 16:
+        while len(firsts) < levels and min(firsts[-1].shape[2:]) >= 16:
             firsts.append(F.avg_pool2d(firsts[-1], 2))
             seconds.append(F.avg_pool2d(seconds[-1], 2))
         flow = None
@@ -161,11 +162,13 @@ def dense_flow(first, second):
         return flow.to(first.dtype)
 
 
-def encoder_input(pair, flow, coordinates=False):
-    """EncoderInput (networks.h): the pair, its flow (model.flow_input), pixel coordinates."""
+def encoder_input(pair, flow, coordinates=False, flow_levels=FLOW_LEVELS):
+    """EncoderInput (networks.h): the pair, its flow (model.flow_input, model.flow_levels), pixel
+    coordinates."""
     parts = [pair]
     if flow:
-        parts.append(dense_flow(pair[:, :IMAGE_CHANNELS], pair[:, IMAGE_CHANNELS:]) * FLOW_INPUT_SCALE)
+        parts.append(dense_flow(pair[:, :IMAGE_CHANNELS], pair[:, IMAGE_CHANNELS:], flow_levels)
+                     * FLOW_INPUT_SCALE)
     if coordinates:
         B, _, H, W = pair.shape
         parts.append(torch.cat([torch.linspace(-1, 1, W).view(1, 1, 1, W).expand(B, 1, H, W),
@@ -200,6 +203,7 @@ class Encoder(nn.Module):
         w = o.widths
         b = use_bias(o.norm)
         self.flow = getattr(o, "flow_input", 0)
+        self.flow_levels = getattr(o, "flow_levels", FLOW_LEVELS)
         inputs = 2 * IMAGE_CHANNELS + (2 if self.flow else 0)
         layers = [nn.ReflectionPad2d(3), nn.Conv2d(inputs, w[0], 7, 1, 0, bias=b)]
         layers += norm_layer(o.norm, w[0]) + [nn.ReLU()]
@@ -209,7 +213,7 @@ class Encoder(nn.Module):
         self.layers = nn.Sequential(*layers)
 
     def forward(self, pair):
-        return self.layers(encoder_input(pair, self.flow))
+        return self.layers(encoder_input(pair, self.flow, flow_levels=self.flow_levels))
 
 
 class PoseTail(nn.Module):
@@ -653,6 +657,7 @@ def main():
     ap.add_argument("--init-gain", type=float, default=0.02)
     ap.add_argument("--pose-pool", default="mean", choices=["mean", "moments"])
     ap.add_argument("--flow-input", type=int, default=0)
+    ap.add_argument("--flow-levels", type=int, default=FLOW_LEVELS)
     ap.add_argument("--pool", type=int, default=50)
     ap.add_argument("--translate", default="decoder", choices=["decoder", "depth"],
                     help="train: model.translate (depth = view synthesis with the data's depth)")

@@ -63,7 +63,9 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
           "--pose-pool",
           NameOf(net.pose_pool, cyclevo::kPosePoolNames),
           "--flow-input",
-          net.flow_input ? "1" : "0"};
+          net.flow_input ? "1" : "0",
+          "--flow-levels",
+          std::to_string(net.flow_levels)};
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {

@@ -61,6 +61,24 @@ TEST(DenseFlow, MeasuresAShiftOfSeveralPixelsThroughThePyramid) {
   EXPECT_NEAR(flow[0][1].median().item<double>(), dy, 0.05);
 }
 
+// model.flow_levels: a level more follows a motion that the default pyramid loses. A shift of
+// (10, -5) px on this texture (periods down to 9 px): median error 0.20 px with 3 levels, 0.03 with
+// 4; at 12 px both lose it.
+TEST(DenseFlow, AFourthLevelFollowsALargerShift) {
+  const Grid g = Centred();
+  const double dx = 10.0, dy = -5.0;
+  const torch::Tensor first = Texture(g.x, g.y), second = Texture(g.x - dx, g.y - dy);
+  auto median_error = [&](int levels, int axis, double truth) {
+    const torch::Tensor flow = Interior(DenseFlow(first, second, levels));
+    return (flow[0][axis] - truth).abs().median().item<double>();
+  };
+  EXPECT_LT(median_error(4, 0, dx), 0.06);
+  EXPECT_LT(median_error(4, 1, dy), 0.06);
+  EXPECT_GT(median_error(3, 0, dx), 0.1);
+  EXPECT_THROW(DenseFlow(first, second, 0), c10::Error);
+  EXPECT_THROW(DenseFlow(first, second, kMaxFlowLevels + 1), c10::Error);
+}
+
 TEST(DenseFlow, AGainChangeIsNotMotion) {
   const Grid g = Centred();
   const torch::Tensor first = Texture(g.x, g.y);
@@ -126,6 +144,10 @@ TEST(DenseFlow, TheKernelAndTheTensorFormAgree) {
                 .max()
                 .item<double>(),
             5e-3);
+  // With another pyramid depth (model.flow_levels) too.
+  EXPECT_LT(
+      (DenseFlow(first, second, 4) - DenseFlowOps(first, second, 4)).abs().max().item<double>(),
+      5e-3);
   // Other types take the tensor form.
   EXPECT_EQ(DenseFlow(first.to(torch::kDouble), second.to(torch::kDouble)).scalar_type(),
             torch::kDouble);

@@ -75,18 +75,20 @@ torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& secon
   return flow;
 }
 
-void CheckFrames(const torch::Tensor& first, const torch::Tensor& second) {
+void CheckInputs(const torch::Tensor& first, const torch::Tensor& second, int levels) {
   TORCH_CHECK(first.dim() == 4 && first.sizes() == second.sizes() && first.size(1) == 3,
               "cyclevo: DenseFlow expects two frames [B, 3, H, W] of one size, got ", first.sizes(),
               " and ", second.sizes());
+  TORCH_CHECK(levels >= 1 && levels <= kMaxFlowLevels, "cyclevo: DenseFlow levels must be 1..",
+              kMaxFlowLevels, ", got ", levels);
 }
 
 }  // namespace
 
-torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second) {
-  CheckFrames(first, second);
+torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second, int levels) {
+  CheckInputs(first, second, levels);
   if (!first.is_cpu() || !second.is_cpu() || first.scalar_type() != torch::kFloat32)
-    return DenseFlowOps(first, second);
+    return DenseFlowOps(first, second, levels);
   torch::NoGradGuard no_grad;
   const torch::Tensor a = first.contiguous(), b = second.contiguous();
   const int64_t batch = a.size(0), height = a.size(2), width = a.size(3);
@@ -97,17 +99,18 @@ torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second)
   const int64_t frame = 3 * height * width;
   at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i)
-      DenseFlowKernel(pa + i * frame, pb + i * frame, height, width, out + i * 2 * height * width);
+      DenseFlowKernel(pa + i * frame, pb + i * frame, height, width, out + i * 2 * height * width,
+                      levels);
   });
   return flow;
 }
 
-torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second) {
-  CheckFrames(first, second);
+torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second, int levels) {
+  CheckInputs(first, second, levels);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> firsts{NormalisedGrey(first.to(torch::kFloat32))};
   std::vector<torch::Tensor> seconds{NormalisedGrey(second.to(torch::kFloat32))};
-  while (static_cast<int>(firsts.size()) < kFlowLevels &&
+  while (static_cast<int>(firsts.size()) < levels &&
          std::min(firsts.back().size(2), firsts.back().size(3)) >= 16) {
     firsts.push_back(F::avg_pool2d(firsts.back(), F::AvgPool2dFuncOptions(2)));
     seconds.push_back(F::avg_pool2d(seconds.back(), F::AvgPool2dFuncOptions(2)));

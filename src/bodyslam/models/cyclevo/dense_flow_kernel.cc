@@ -175,11 +175,11 @@ void RefineLevel(const Plane& first, const Plane& second, Size s, Plane& fu, Pla
 }  // namespace
 
 void DenseFlowKernel(const float* first, const float* second, int64_t height, int64_t width,
-                     float* flow) {
+                     float* flow, int levels) {
   std::vector<Size> sizes{{height, width}};
   std::vector<Plane> firsts{NormalisedGrey(first, sizes[0])};
   std::vector<Plane> seconds{NormalisedGrey(second, sizes[0])};
-  while (static_cast<int>(sizes.size()) < kFlowLevels &&
+  while (static_cast<int>(sizes.size()) < levels &&
          std::min(sizes.back().height, sizes.back().width) >= 16) {
     const Size s = sizes.back(), half{s.height / 2, s.width / 2};
     firsts.push_back(Halve(firsts.back(), s, half));

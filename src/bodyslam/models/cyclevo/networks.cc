@@ -169,6 +169,7 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
   layers_ = nn::Sequential();
   coordinates_ = options.coordinates;
   flow_input_ = options.flow_input;
+  flow_levels_ = options.flow_levels;
   const int inputs = 2 * kImageChannels + (flow_input_ ? 2 : 0) + (coordinates_ ? 2 : 0);
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
   layers_->push_back(Conv(inputs, widths[0], 7, 1, 0, bias));
@@ -184,15 +185,17 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
   CheckFrames(pair, 2 * kImageChannels, "Encoder");
-  return ForwardLayers(layers_, EncoderInput(pair, flow_input_, coordinates_));
+  return ForwardLayers(layers_, EncoderInput(pair, flow_input_, coordinates_, flow_levels_));
 }
 
-torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates) {
+torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates,
+                           int flow_levels) {
   if (!flow && !coordinates) return pair;
   std::vector<torch::Tensor> parts{pair};
   if (flow)
-    parts.push_back(DenseFlow(pair.slice(1, 0, kImageChannels), pair.slice(1, kImageChannels)) *
-                    kFlowInputScale);
+    parts.push_back(
+        DenseFlow(pair.slice(1, 0, kImageChannels), pair.slice(1, kImageChannels), flow_levels) *
+        kFlowInputScale);
   if (coordinates) parts.push_back(PixelCoordinates(pair));
   return torch::cat(parts, 1);
 }

@@ -34,6 +34,9 @@ void NetworkOptions::Visit(OptionVisitor& v) {
           "Append the dense optical flow prev -> cur (pyramidal Lucas-Kanade, units of 2 px) to "
           "the encoder's input (not the paper's): the network reads sub-pixel motion, a roll "
           "above all, that it does not learn to measure on smooth tissue.");
+  v.Field("flow_levels", flow_levels,
+          "Levels of the flow's coarse-to-fine pyramid (model.flow_input); more follow larger "
+          "motions.");
   v.Enum("norm", norm, kNormNames, "Normalisation layer after convs.");
   v.Enum("init", init, kInitNames,
          "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
@@ -63,6 +66,8 @@ void NetworkOptions::Check() const {
   CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
   CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
   CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
+  CheckOption(flow_levels >= 1 && flow_levels <= kMaxFlowLevels, "flow_levels",
+              Str("must be 1..", kMaxFlowLevels, ", got ", flow_levels));
   CheckOption(init_gain > 0, "init_gain", "must be > 0");
   CheckOption(translation_unit_m > 0, "translation_unit_m",
               Str("must be > 0, got ", translation_unit_m));

@@ -174,6 +174,7 @@ FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& t
         "forward");
   moments_ = tail.pool() == cyclevo::PosePool::kMoments;
   flow_input_ = encoder.flow_input();
+  flow_levels_ = encoder.flow_levels();
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {
@@ -324,7 +325,7 @@ torch::Tensor FastPoseNet::Forward(const uint8_t* prev_rgb, const uint8_t* cur_r
 
 torch::Tensor FastPoseNet::ForwardPair(const torch::Tensor& pair) const {
   torch::Tensor x = cyclevo::EncoderInput(pair.to(torch::kFloat32), flow_input_,
-                                          /*coordinates=*/false);
+                                          /*coordinates=*/false, flow_levels_);
   if (reflection_pad_ > 0)
     x = at::reflection_pad2d(x,
                              {reflection_pad_, reflection_pad_, reflection_pad_, reflection_pad_});
