@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "bodyslam/core/error.h"
+#include "bodyslam/core/precision.h"
 
 namespace bodyslam::bench {
 
@@ -56,7 +57,7 @@ void PoseBenchOptions::Check() const {
 }
 
 void DepthBenchOptions::Visit(OptionVisitor& v) {
-  v.Choice("variant", variant, {"N", "K", "NK"}, "ZoeDepth variant (ZoeD_N, ZoeD_K, ZoeD_NK).");
+  v.Enum("variant", variant, zoe::kVariantNames, "ZoeDepth variant (ZoeD_N, ZoeD_K, ZoeD_NK).");
   v.Field("height", height, "Input height.");
   v.Field("width", width, "Input width.");
   v.Field("warmup", warmup, "Untimed forwards first.");
@@ -67,8 +68,9 @@ void DepthBenchOptions::Visit(OptionVisitor& v) {
 void DepthBenchOptions::Check() const {
   CheckOption(!precisions.empty(), "precisions", "must name at least one of fp32, bf16");
   for (const auto& p : precisions)
-    CheckOption(p == "fp32" || p == "bf16", "precisions", Str("unknown precision '", p, "'"));
-  CheckOption(variant == "N" || variant == "K" || variant == "NK", "variant", "must be N, K or NK");
+    CheckOption(std::any_of(std::begin(kPrecisionNames), std::end(kPrecisionNames),
+                            [&](const auto& n) { return p == n.name; }),
+                "precisions", Str("unknown precision '", p, "' (fp32 or bf16)"));
   CheckOption(height >= 32 && width >= 32, "height", "height and width must be >= 32");
   CheckOption(warmup >= 0, "warmup", "must be >= 0");
   CheckOption(repeats >= 1, "repeats", "must be >= 1");

@@ -11,6 +11,7 @@
 #include "bodyslam/core/options.h"
 #include "bodyslam/core/runtime_options.h"
 #include "bodyslam/models/cyclevo/options.h"
+#include "bodyslam/models/zoe/zoe_config.h"
 
 namespace bodyslam::bench {
 
@@ -97,7 +98,7 @@ struct PoseBenchOptions {
 
 // Section `depth`: ZoeDepth (official full-size architecture, random weights) forward pass.
 struct DepthBenchOptions {
-  std::string variant = "N";  // N | K | NK
+  zoe::Variant variant = zoe::Variant::kN;
   int height = 384;
   int width = 512;
   int warmup = 1;

@@ -10,6 +10,7 @@
 #include "bodyslam/bench/stages.h"
 #include "bodyslam/bench/stats.h"
 #include "bodyslam/core/log.h"
+#include "bodyslam/core/precision.h"
 #include "bodyslam/core/timer.h"
 #include "bodyslam/models/zoe/zoe_model.h"
 
@@ -17,17 +18,12 @@ namespace bodyslam::bench {
 
 namespace {
 constexpr double kGiga = 1e9;
-
-zoe::Variant ParseVariant(const std::string& v) {
-  if (v == "N") return zoe::Variant::kN;
-  if (v == "K") return zoe::Variant::kK;
-  return zoe::Variant::kNK;
-}
 }  // namespace
 
 Json RunDepthStage(StageContext& context) {
   const DepthBenchOptions& o = context.options.depth;
-  log::Info("bench depth: ZoeD_", o.variant, " (official size, random weights) at ", o.height, "x",
+  const char* variant = NameOf(o.variant, zoe::kVariantNames);
+  log::Info("bench depth: ZoeD_", variant, " (official size, random weights) at ", o.height, "x",
             o.width, ", ", context.threads, " thread(s)");
   // Our rows by precision ("fp32" -> `ours`, "bf16" -> `bf16.ours`); a precision this CPU cannot
   // run gets a skip reason instead.
@@ -38,7 +34,7 @@ Json RunDepthStage(StageContext& context) {
   {
     const PeakRssScope rss;  // the model's weights are part of this stage's peak
     torch::manual_seed(0);
-    zoe::ZoeDepth model(zoe::ZoeConfig::Official(ParseVariant(o.variant)));
+    zoe::ZoeDepth model(zoe::ZoeConfig::Official(o.variant));
     model->RandomizeParameters(0);
     model->eval();
     for (const auto& p : model->parameters()) params += p.numel();
@@ -53,7 +49,7 @@ Json RunDepthStage(StageContext& context) {
         rows[precision] = ours;
         continue;
       }
-      model->SetPrecision(precision);
+      model->SetPrecision(ValueOf(precision, kPrecisionNames, "bench.depth.precisions"));
       torch::Tensor depth;
       {
         FlopCounter counter;  // one untimed pass, counted (it is also the first warm-up pass)
@@ -93,19 +89,19 @@ Json RunDepthStage(StageContext& context) {
     }
   }
   PeerRun peer;
-  if (o.variant == "NK") {
+  if (o.variant == zoe::Variant::kNK) {
     peer.absent_reason = "bench/zoe_peer.py implements ZoeD_N and ZoeD_K only";
   } else {
     peer = RunPeer(
         context, "zoe_peer.py",
-        {"--mode", "forward", "--variant", o.variant, "--height", std::to_string(o.height),
-         "--width", std::to_string(o.width), "--warmup", std::to_string(std::max(o.warmup, 1)),
-         "--repeats", std::to_string(o.repeats), "--threads", std::to_string(context.threads)},
+        {"--mode", "forward", "--variant", variant, "--height", std::to_string(o.height), "--width",
+         std::to_string(o.width), "--warmup", std::to_string(std::max(o.warmup, 1)), "--repeats",
+         std::to_string(o.repeats), "--threads", std::to_string(context.threads)},
         "depth_peer.json");
   }
 
   Json out;
-  out["what"] = Str("ZoeD_", o.variant, " forward (model(x), no flip augmentation) at ", o.height,
+  out["what"] = Str("ZoeD_", variant, " forward (model(x), no flip augmentation) at ", o.height,
                     "x", o.width, ", random weights");
   out["threads"] = context.threads;
   out["flops_per_frame"] = flops;

@@ -75,30 +75,24 @@ void TorchScriptOptions::Check() const {
 }
 
 void ZoeOptions::Visit(OptionVisitor& v) {
-  v.Choice("variant", variant, {"auto", "N", "K", "NK"},
-           "ZoeDepth variant of depth.weights; auto = from the checkpoint's keys.");
+  v.Enum("variant", variant, kZoeVariantNames,
+         "ZoeDepth variant of depth.weights; auto = from the checkpoint's keys.");
   v.Field("config", config,
           "Optional config.json (reference-fixture schema) for a ZoeDepth of non-official "
           "sizes; empty = the official model of the variant.");
-  v.Choice("mode", mode, {"infer", "eval"},
-           "infer: keep the aspect ratio, sides multiples of 32 (hub `infer`); eval: the fixed "
-           "network size (384x512 N/NK, 384x768 K).");
+  v.Enum("mode", mode, kZoeResizeNames,
+         "infer: keep the aspect ratio, sides multiples of 32 (hub `infer`); eval: the fixed "
+         "network size (384x512 N/NK, 384x768 K).");
   v.Field("flip_aug", flip_aug, "Average with the horizontally flipped frame (2 network passes).");
   v.Field("pad_input", pad_input, "Reflect-pad the frame before the network (official infer).");
   v.Field("batch_size", batch_size,
           "Frames per network call in `bodyslam depth` (ZoeD_NK routes a batch as one).");
-  v.Choice("precision", precision, {"fp32", "bf16"},
-           "CPU kernel precision: fp32 (exact) or bf16 (BEiT GEMMs + decoder convolutions in "
-           "bfloat16 on AVX512-BF16 CPUs, ~3x faster; falls back to fp32 elsewhere).");
+  v.Enum("precision", precision, kPrecisionNames,
+         "CPU kernel precision: fp32 (exact) or bf16 (BEiT GEMMs + decoder convolutions in "
+         "bfloat16 on AVX512-BF16 CPUs, ~3x faster; falls back to fp32 elsewhere).");
 }
 
-void ZoeOptions::Check() const {
-  CheckOption(variant == "auto" || variant == "N" || variant == "K" || variant == "NK", "variant",
-              "must be auto, N, K or NK");
-  CheckOption(mode == "infer" || mode == "eval", "mode", "must be infer or eval");
-  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
-  CheckOption(precision == "fp32" || precision == "bf16", "precision", "must be fp32 or bf16");
-}
+void ZoeOptions::Check() const { CheckOption(batch_size >= 1, "batch_size", "must be >= 1"); }
 
 std::vector<cv::Mat> DepthBackend::DepthBatch(const std::vector<size_t>& frame_indices,
                                               const std::vector<cv::Mat>& bgrs) {

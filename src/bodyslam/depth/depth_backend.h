@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "bodyslam/core/options.h"
+#include "bodyslam/core/precision.h"
 
 namespace bodyslam::io {
 class Sequence;
@@ -48,22 +49,31 @@ struct TorchScriptOptions {
 
 // `depth.backend: zoe`: the native ZoeDepth port (models/zoe) run as the official `infer()` does
 // (resize rule, normalisation, reflect padding, flip averaging, bicubic back to the frame size).
+enum class ZoeVariant { kAuto, kN, kK, kNK };
+inline constexpr EnumName<ZoeVariant> kZoeVariantNames[] = {{"auto", ZoeVariant::kAuto},
+                                                            {"N", ZoeVariant::kN},
+                                                            {"K", ZoeVariant::kK},
+                                                            {"NK", ZoeVariant::kNK}};
+enum class ZoeResize { kInfer, kEval };
+inline constexpr EnumName<ZoeResize> kZoeResizeNames[] = {{"infer", ZoeResize::kInfer},
+                                                          {"eval", ZoeResize::kEval}};
+
 struct ZoeOptions {
   // auto: from the checkpoint's keys (router -> NK, two values per attractor -> K, else N).
-  std::string variant = "auto";  // auto | N | K | NK
+  ZoeVariant variant = ZoeVariant::kAuto;
   // Optional: a ZoeDepth config.json in the reference-fixture schema (fixtures/zoe/*/config.json)
   // for a model of non-official sizes; empty = the official hub model of the variant.
   std::filesystem::path config;
   // infer: aspect ratio kept, sides multiples of 32 (the hub's `infer` config); eval: the fixed
   // network size (384x512 for N/NK, 384x768 for K), as config_mode='eval'.
-  std::string mode = "infer";
+  ZoeResize mode = ZoeResize::kInfer;
   bool flip_aug = true;   // average with the horizontally flipped frame (two network passes)
   bool pad_input = true;  // reflect padding before the network, cropped after
   int batch_size = 1;     // frames per network call in `bodyslam depth` (one route per batch: NK)
   // Kernel precision on the CPU: fp32 (exact: what the reference fixtures check) or bf16 (BEiT's
   // GEMMs and the DPT decoder's convolutions in bfloat16 with float accumulation; AVX512-BF16
   // CPUs; elsewhere it falls back to fp32 with a warning). Depth within ~1-2 % of fp32's.
-  std::string precision = "fp32";  // fp32 | bf16
+  Precision precision = Precision::kFp32;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

@@ -16,18 +16,26 @@
 namespace bodyslam::depth {
 namespace {
 
-zoe::Variant VariantFromOption(const std::string& v) {
-  if (v == "K") return zoe::Variant::kK;
-  if (v == "NK") return zoe::Variant::kNK;
+// depth.zoe.variant when it names one (not auto).
+zoe::Variant VariantFromOption(ZoeVariant v) {
+  switch (v) {
+    case ZoeVariant::kK:
+      return zoe::Variant::kK;
+    case ZoeVariant::kNK:
+      return zoe::Variant::kNK;
+    case ZoeVariant::kN:
+    case ZoeVariant::kAuto:
+      break;
+  }
   return zoe::Variant::kN;
 }
 
 // The model described by options.zoe for the checkpoint `state`.
 zoe::ZoeConfig ChooseConfig(const DepthOptions& options, const checkpoint::NamedTensors& state) {
   const std::string file = options.weights.string();
-  const zoe::Variant variant = options.zoe.variant == "auto"
-                                   ? zoe::DetectVariant(state, file)
-                                   : VariantFromOption(options.zoe.variant);
+  const bool from_keys = options.zoe.variant == ZoeVariant::kAuto;
+  const zoe::Variant variant =
+      from_keys ? zoe::DetectVariant(state, file) : VariantFromOption(options.zoe.variant);
   zoe::ZoeConfig config;
   if (options.zoe.config.empty()) {
     config = zoe::ZoeConfig::Official(variant);
@@ -38,10 +46,10 @@ zoe::ZoeConfig ChooseConfig(const DepthOptions& options, const checkpoint::Named
           "depth.zoe.config",
           Str(options.zoe.config.string(), " describes ", zoe::VariantName(config.variant),
               ", but ", file, " is ", zoe::VariantName(variant),
-              options.zoe.variant == "auto" ? " (from its keys)" : " (depth.zoe.variant)"));
+              from_keys ? " (from its keys)" : " (depth.zoe.variant)"));
     }
   }
-  if (options.zoe.mode == "eval") config.prep.keep_aspect_ratio = false;
+  if (options.zoe.mode == ZoeResize::kEval) config.prep.keep_aspect_ratio = false;
   config.infer.with_flip_aug = options.zoe.flip_aug;
   config.infer.pad_input = options.zoe.pad_input;
   return config;
@@ -77,17 +85,19 @@ class ZoeDepthBackend : public DepthBackend {
     }
     model_->eval();
     model_->to(device_);
-    std::string precision = options.zoe.precision;
-    if (precision == "bf16" && (!device_.is_cpu() || !zoe::ZoeDepthImpl::Bf16Supported())) {
+    Precision precision = options.zoe.precision;
+    if (precision == Precision::kBf16 &&
+        (!device_.is_cpu() || !zoe::ZoeDepthImpl::Bf16Supported())) {
       log::Warn("depth.zoe.precision: bf16 needs the CPU with AVX512-BF16 instructions (",
                 device_.is_cpu() ? "this CPU has none" : "runtime.device is not cpu",
                 "); running fp32");
-      precision = "fp32";
+      precision = Precision::kFp32;
     }
     model_->SetPrecision(precision);
     log::Info("depth: zoe ", zoe::VariantName(config.variant), " from ", file, " on ", device, " (",
-              options.zoe.mode, " resize, flip ", options.zoe.flip_aug ? "on" : "off", ", batch ",
-              options.zoe.batch_size, ", ", precision, ")");
+              NameOf(options.zoe.mode, kZoeResizeNames), " resize, flip ",
+              options.zoe.flip_aug ? "on" : "off", ", batch ", options.zoe.batch_size, ", ",
+              NameOf(precision, kPrecisionNames), ")");
   }
 
   cv::Mat Depth(size_t frame_index, const cv::Mat& bgr) override {

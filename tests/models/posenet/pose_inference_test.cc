@@ -94,7 +94,7 @@ void ExpectFastPathMatchesTheModules(const cyclevo::NetworkOptions& o) {
   const torch::Tensor pair = torch::rand({3, 6, o.crop, o.crop}) * 2 - 1;
   torch::NoGradGuard no_grad;
   const torch::Tensor expected = net.pose_tail->forward(net.encoder->forward(pair)).M;
-  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, "fp32");
+  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, Precision::kFp32);
   const torch::Tensor got = fast.ForwardPair(pair);
   ASSERT_EQ(got.sizes(), expected.sizes());
   EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
@@ -117,7 +117,7 @@ TEST(PoseInference, ForwardMatchesTheModulesWithTheMomentsPool) {
   // `flatten` still runs the modules' forward.
   o.pose_pool = cyclevo::PosePool::kFlatten;
   Net flat(o);
-  EXPECT_THROW(FastPoseNet(*flat.encoder, *flat.pose_tail, o.crop, "fp32"), Error);
+  EXPECT_THROW(FastPoseNet(*flat.encoder, *flat.pose_tail, o.crop, Precision::kFp32), Error);
 }
 
 // model.flow_input: the fast path computes the pair's flow as the modules do, on float pairs and
@@ -143,7 +143,7 @@ TEST(PoseInference, ForwardMatchesTheModulesWithTheFlowInput) {
   torch::NoGradGuard no_grad;
   const torch::Tensor pair = torch::cat({frames[0].unsqueeze(0), frames[1].unsqueeze(0)}, 1);
   const torch::Tensor expected = net.pose_tail->forward(net.encoder->forward(pair)).M;
-  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, "fp32");
+  const FastPoseNet fast(*net.encoder, *net.pose_tail, o.crop, Precision::kFp32);
   const torch::Tensor got =
       fast.Forward(bytes[0].data_ptr<uint8_t>(), bytes[1].data_ptr<uint8_t>(), 1, o.crop);
   EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
@@ -225,20 +225,12 @@ TEST(PoseInference, TranslationsComeInTheNetworksUnit) {
   }
 }
 
-TEST(PoseInference, UnknownPrecisionIsAConfigError) {
-  const cyclevo::NetworkOptions o = SmallNetwork("instance", 32);
-  const fs::path file = MakePoseFile(bodyslam::testing::TempDir(), o);
-  PoseInferenceOptions bad;
-  bad.precision = "fp8";
-  EXPECT_THROW(PoseEstimator::Load(file, "cpu", bad), ConfigError);
-}
-
 TEST(PoseInference, Bf16IsCloseToFp32) {
   torch::manual_seed(5);
   const cyclevo::NetworkOptions o = SmallNetwork("instance", 40);
   const fs::path file = MakePoseFile(bodyslam::testing::TempDir(), o);
   PoseInferenceOptions bf16;
-  bf16.precision = "bf16";
+  bf16.precision = Precision::kBf16;
   std::optional<PoseEstimator> low;
   const auto prev = RandomBytes(static_cast<size_t>(2) * o.crop * o.crop * 3);
   const auto cur = RandomBytes(prev.size());

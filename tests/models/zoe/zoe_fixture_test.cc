@@ -395,11 +395,11 @@ TEST(ZoeKernels, Bf16StaysCloseToFp32) {
     SCOPED_TRACE(input);
     const auto x =
         ReadBin(set / "inputs" / (std::string(input) + ".bin"), index.at("inputs").at(input));
-    model->SetPrecision("fp32");
+    model->SetPrecision(Precision::kFp32);
     const auto fp32 = model->Forward(x).metric_depth;
     const auto fp32_infer = model->Infer(x);
-    model->SetPrecision("bf16");
-    ASSERT_EQ(model->precision(), "bf16");
+    model->SetPrecision(Precision::kBf16);
+    ASSERT_EQ(model->precision(), Precision::kBf16);
     const auto bf16 = model->Forward(x).metric_depth;
     const auto bf16_infer = model->Infer(x);
     ASSERT_EQ(bf16.scalar_type(), torch::kFloat);
@@ -415,10 +415,9 @@ TEST(ZoeKernels, Bf16StaysCloseToFp32) {
     };
     compare("forward", fp32, bf16);
     compare("infer", fp32_infer, bf16_infer);
-    model->SetPrecision("fp32");
+    model->SetPrecision(Precision::kFp32);
     EXPECT_TRUE(torch::equal(model->Forward(x).metric_depth, fp32));
   }
-  EXPECT_THROW(model->SetPrecision("fp16"), Error);
 }
 
 // The variant follows from the keys of every fixture checkpoint, and a state dict of another

@@ -343,7 +343,7 @@ TEST_F(FrameLoopTest, PosePrecisionBf16RunsTheNetworkInBfloat16) {
   o.map.enabled = false;
   const fs::path out32 = bodyslam::testing::TempDir("pose_fp32");
   RunInfer(o, *sequence_, out32);
-  o.pose.precision = "bf16";
+  o.pose.precision = Precision::kBf16;
   const fs::path out16 = bodyslam::testing::TempDir("pose_bf16");
   try {
     RunInfer(o, *sequence_, out16);

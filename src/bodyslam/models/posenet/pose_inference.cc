@@ -162,12 +162,8 @@ void InstanceNormReluInPlace(torch::Tensor& x, double eps) {
 }
 
 FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& tail, int crop,
-                         const std::string& precision) {
-  if (precision == "bf16") {
-    conv_dtype_ = torch::kBFloat16;
-  } else if (precision != "fp32") {
-    throw Error(Str("FastPoseNet: unknown precision '", precision, "' (fp32 or bf16)"));
-  }
+                         Precision precision) {
+  if (precision == Precision::kBf16) conv_dtype_ = torch::kBFloat16;
   if (encoder.coordinates() || tail.pool() == cyclevo::PosePool::kFlatten)
     throw Error(
         "FastPoseNet: model.coordinates and model.pose_pool flatten run the modules' "

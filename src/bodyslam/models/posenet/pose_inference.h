@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "bodyslam/core/precision.h"
 #include "bodyslam/models/cyclevo/networks.h"
 
 namespace bodyslam::models {
@@ -31,11 +32,11 @@ class FastPoseNet {
  public:
   // Reads the encoder's and tail's layers; throws Error when they are not the sequence the
   // encoder builds (ReflectionPad, Conv, [Norm], ReLU, then Conv stride 2, [Norm], ReLU ...).
-  // `precision` is "fp32" or "bf16". Modules must be on the CPU.
+  // Modules must be on the CPU.
   // `crop` is the input side (the convolutions' weights are packed for its activation sizes;
   // other sizes still work, at the cost of a reorder per call).
   FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& tail, int crop,
-              const std::string& precision);
+              Precision precision);
 
   // [count, 4, 4] float prev_from_cur matrices of `count` pairs of RGB uint8 crops
   // (count x crop x crop x 3 each, row-major).

@@ -58,7 +58,7 @@ struct PoseEstimator::Impl {
   PoseInputSpec spec;
   torch::Device device{torch::kCPU};
   std::unique_ptr<FastPoseNet> fast;
-  std::string precision = "fp32";
+  Precision precision = Precision::kFp32;
   int max_chunk = 1;  // pairs per forward of the fast path
   std::string provenance;
   double translation_unit_m = 1.0;  // metres per unit of the pose tail's translation
@@ -72,15 +72,12 @@ const PoseInputSpec& PoseEstimator::input() const { return impl_->spec; }
 const std::string& PoseEstimator::provenance() const { return impl_->provenance; }
 
 std::string PoseEstimator::path() const {
-  return impl_->fast ? "fast " + impl_->precision : "module";
+  return impl_->fast ? Str("fast ", NameOf(impl_->precision, kPrecisionNames)) : "module";
 }
 
 PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& device,
                                   const PoseInferenceOptions& inference) {
-  if (inference.precision != "fp32" && inference.precision != "bf16")
-    throw ConfigError("pose.precision",
-                      Str("unknown precision '", inference.precision, "' (fp32 or bf16)"));
-  if (inference.precision == "bf16" && !CpuHasBf16())
+  if (inference.precision == Precision::kBf16 && !CpuHasBf16())
     throw ConfigError("pose.precision",
                       "bf16 needs a CPU with AVX512-BF16 instructions and this one has none "
                       "(use fp32)");
@@ -129,7 +126,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
       impl.fast = std::make_unique<FastPoseNet>(*impl.net->encoder, *impl.net->pose_tail,
                                                 impl.spec.crop, inference.precision);
     } catch (const Error& e) {
-      if (inference.precision != "fp32") throw;
+      if (inference.precision != Precision::kFp32) throw;
       log::Warn("'", file.string(), "': the modules' forward runs (", e.what(), ")");
     }
     const int64_t first_layer_bytes =
@@ -138,7 +135,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& devic
         inference.max_chunk > 0
             ? inference.max_chunk
             : static_cast<int>(std::max<int64_t>(1, kMaxActivationBytes / first_layer_bytes));
-  } else if (inference.precision != "fp32") {
+  } else if (inference.precision != Precision::kFp32) {
     throw ConfigError("pose.precision", "bf16 runs only on the CPU's inference path");
   }
   return estimator;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bodyslam/core/precision.h"
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/models/posenet/frame_input.h"
 
@@ -31,7 +32,7 @@ inline constexpr int64_t kPoseFileVersion = 1;
 struct PoseInferenceOptions {
   // "fp32" (default) or "bf16" (opt-in: convolutions in bfloat16, AVX512-BF16 CPUs; poses
   // change by the bf16 rounding, see docs/performance.md).
-  std::string precision = "fp32";
+  Precision precision = Precision::kFp32;
   // true: the modules' own forward (the reference the fast path is tested against; also what
   // FLOP counters that observe aten::convolution see).
   bool module_forward = false;

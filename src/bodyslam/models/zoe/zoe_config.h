@@ -7,9 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "bodyslam/core/options.h"
+
 namespace bodyslam::zoe {
 
 enum class Variant { kN, kK, kNK };
+// The short names (N, K, NK) that configs and the peer use; VariantName gives "ZoeD_N".
+inline constexpr EnumName<Variant> kVariantNames[] = {
+    {"N", Variant::kN}, {"K", Variant::kK}, {"NK", Variant::kNK}};
 
 // timm 0.6.13 `Beit` as MiDaS' beitl16_384 backbone uses it (rel-pos bias per block, q/v bias,
 // layer scale, no absolute position embedding).

@@ -125,14 +125,12 @@ ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
 
 bool ZoeDepthImpl::Bf16Supported() { return OneDnnAvailable() && CpuHasAvx512Bf16(); }
 
-void ZoeDepthImpl::SetPrecision(const std::string& precision) {
-  if (precision != "fp32" && precision != "bf16")
-    throw Error(Str("ZoeDepth: unknown precision '", precision, "' (fp32 or bf16)"));
-  if (precision == "bf16" && !Bf16Supported())
+void ZoeDepthImpl::SetPrecision(Precision precision) {
+  if (precision == Precision::kBf16 && !Bf16Supported())
     throw Error("ZoeDepth: bf16 needs LibTorch with oneDNN and a CPU with AVX512-BF16");
-  if (precision == "bf16" && !config_.beit.onednn_gemm)
+  if (precision == Precision::kBf16 && !config_.beit.onednn_gemm)
     throw Error("ZoeDepth: bf16 runs on the oneDNN path (BeitConfig::onednn_gemm)");
-  const auto dtype = precision == "bf16" ? torch::kBFloat16 : torch::kFloat;
+  const auto dtype = precision == Precision::kBf16 ? torch::kBFloat16 : torch::kFloat;
   // The backbone and the DPT decoder (everything under core.core); the metric head stays float,
   // and so do the two transposed convolutions (layers.h).
   for (const auto& m : dpt_->modules(/*include_self=*/true)) {

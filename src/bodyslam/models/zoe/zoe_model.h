@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "bodyslam/core/precision.h"
 #include "bodyslam/models/checkpoint/state_dict_reader.h"
 #include "bodyslam/models/zoe/zoe_config.h"
 
@@ -67,9 +68,10 @@ class ZoeDepthImpl : public torch::nn::Module {
   // decoder's convolutions in bfloat16 with float accumulation (layer norms, softmax, residuals
   // and the metric head stay float). bf16 needs BeitConfig::onednn_gemm and a CPU with
   // AVX512-BF16 (Bf16Supported()); otherwise throws bodyslam::Error.
-  void SetPrecision(const std::string& precision);
-  const std::string& precision() const { return precision_; }
-  // True when SetPrecision("bf16") can run here: LibTorch with oneDNN on an AVX512-BF16 CPU.
+  void SetPrecision(Precision precision);
+  Precision precision() const { return precision_; }
+  // True when SetPrecision(Precision::kBf16) can run here: LibTorch with oneDNN on an AVX512-BF16
+  // CPU.
   static bool Bf16Supported();
 
   // Copies a state dict in by name. Strict: every model parameter/buffer must be present with its
@@ -97,7 +99,7 @@ class ZoeDepthImpl : public torch::nn::Module {
   void Load(const checkpoint::NamedTensors& state, const std::string& source, bool adopt);
 
   ZoeConfig config_;
-  std::string precision_ = "fp32";
+  Precision precision_ = Precision::kFp32;
   std::shared_ptr<Dpt> dpt_;
   std::shared_ptr<Conv> conv2_;
   std::shared_ptr<PatchTransformer> router_;

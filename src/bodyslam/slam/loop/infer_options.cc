@@ -23,9 +23,9 @@ void PoseSourceOptions::Visit(OptionVisitor& v) {
   v.Field("checkpoint", checkpoint,
           "Exported pose file (bodyslam export) or a training checkpoint (source: cyclevo).");
   v.Field("batch", batch, "Frame pairs per network call.");
-  v.Choice("precision", precision, {"fp32", "bf16"},
-           "Pose network convolutions on the CPU: fp32, or bf16 (CPUs with AVX512-BF16; faster, "
-           "poses change by bfloat16 rounding).");
+  v.Enum("precision", precision, kPrecisionNames,
+         "Pose network convolutions on the CPU: fp32, or bf16 (CPUs with AVX512-BF16; faster, "
+         "poses change by bfloat16 rounding).");
   v.Field("groundtruth_scale", groundtruth_scale,
           "Oracle: network units per metre of its translations (a deliberately wrong scale).");
   v.Field("groundtruth_direction_only", groundtruth_direction_only,
@@ -47,7 +47,6 @@ void PoseSourceOptions::Check() const {
                 "is required for pose.source: cyclevo (an exported pose file)");
   }
   CheckOption(batch >= 1, "batch", "must be >= 1");
-  CheckOption(precision == "fp32" || precision == "bf16", "precision", "must be fp32 or bf16");
   CheckOption(groundtruth_scale > 0, "groundtruth_scale", "must be > 0");
   CheckOption(groundtruth_length_noise >= 0, "groundtruth_length_noise", "must be >= 0");
   CheckOption(groundtruth_scale_drift >= 0, "groundtruth_scale_drift", "must be >= 0");

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "bodyslam/core/options.h"
+#include "bodyslam/core/precision.h"
 #include "bodyslam/core/runtime_options.h"
 #include "bodyslam/depth/depth_backend.h"
 #include "bodyslam/slam/filter/options.h"
@@ -70,7 +71,7 @@ struct PoseSourceOptions {
   int batch = 8;  // frame pairs per network call
   // Convolution precision of the pose network on the CPU: fp32, or bf16 (opt-in, CPUs with
   // AVX512-BF16: about 2.6x less CPU time, poses change by bf16 rounding; docs/performance.md).
-  std::string precision = "fp32";
+  Precision precision = Precision::kFp32;
 
   // --- source: groundtruth. The translation given to the loop is
   // u_k = groundtruth_scale * exp(w_k) * (1 + e_k) * L_k * dir_k, with dir_k the true direction
