@@ -10,6 +10,7 @@ namespace bodyslam::exe {
 
 void RegisterAblate(CLI::App& app) {
   auto request = std::make_shared<training::AblationRequest>();
+  auto samples = std::make_shared<std::string>("runs");
   CLI::App* cmd = app.add_subcommand(
       "ablate", "Train a parameter sweep x seeds, score each run and write the comparison report");
   cmd->add_option("--config", request->config,
@@ -20,7 +21,7 @@ void RegisterAblate(CLI::App& app) {
       ->required();
   cmd->add_option("--seeds", request->seeds, "Runs per setting (train.seed + 0..N-1)")
       ->default_val(3);
-  cmd->add_option("--samples", request->samples,
+  cmd->add_option("--samples", *samples,
                   "Statistics over one value per run and sequence (runs) or over per-frame errors "
                   "(frames; autocorrelated, so its p-values are too small)")
       ->default_val("runs");
@@ -30,7 +31,8 @@ void RegisterAblate(CLI::App& app) {
       ->take_all();
   cmd->add_option("--out", request->out, "Output folder: <setting>/seed_<i>/ runs and report.html")
       ->required();
-  cmd->callback([request] {
+  cmd->callback([request, samples] {
+    request->samples = ValueOf(*samples, eval::kSampleUnitNames, "--samples");
     const auto summary = training::RunAblation(*request);
     std::cout << "ablation of " << summary.settings.size() << " setting(s) x " << request->seeds
               << " seed(s)\n  report: " << summary.report.string() << "\n";

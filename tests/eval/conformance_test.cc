@@ -41,9 +41,9 @@ TrajectoryEvalResult Evaluate(const fs::path& gt, const fs::path& est, io::Traje
                               const std::string& align, double delta = 1,
                               const std::string& unit = "frames") {
   TrajectoryEvalOptions o;
-  o.align = align;
+  o.align = ValueOf(align, kAlignmentNames, "align");
   o.delta = delta;
-  o.delta_unit = unit;
+  o.delta_unit = ValueOf(unit, kDeltaUnitNames, "delta_unit");
   return EvaluateTrajectory(io::ReadTrajectory(gt, format), io::ReadTrajectory(est, format), o);
 }
 

@@ -53,7 +53,7 @@ TEST(DepthErrors, ThresholdsAreStrict) {
 
 TEST(DepthErrors, MedianScalingPerImage) {
   DepthEvalOptions o = Plain();
-  o.median_scaling = "on";
+  o.median_scaling = MedianScaling::kOn;
   // pred is gt / 2 everywhere: ratio median(gt) / median(pred) = 2, all errors vanish.
   const auto e = ComputeDepthErrors(Depth(1, 3, {2, 4, 6}), Depth(1, 3, {1, 2, 3}), o);
   EXPECT_DOUBLE_EQ(e->scale_ratio, 2.0);
@@ -65,15 +65,15 @@ TEST(DepthErrors, MedianScalingPerImage) {
   EXPECT_DOUBLE_EQ(f->scale_ratio, 2.5);
   // Presets turn it on by default.
   DepthEvalOptions hamlyn;
-  hamlyn.preset = "hamlyn";
+  hamlyn.preset = DepthPreset::kHamlyn;
   EXPECT_TRUE(hamlyn.MedianScale());
   EXPECT_FALSE(Plain().MedianScale());
 }
 
 TEST(DepthErrors, PresetMasksAndClamping) {
   DepthEvalOptions hamlyn;
-  hamlyn.preset = "hamlyn";  // 1 mm < gt < 300 mm, clamp to [1, 300] mm
-  hamlyn.median_scaling = "off";
+  hamlyn.preset = DepthPreset::kHamlyn;  // 1 mm < gt < 300 mm, clamp to [1, 300] mm
+  hamlyn.median_scaling = MedianScaling::kOff;
   // gt 0.5 mm and 350 mm masked; gt 100 mm with pred 5 m clamped to 0.3 m: abs_rel = 2.
   const auto e = ComputeDepthErrors(Depth(1, 3, {0.0005f, 0.35f, 0.1f}),
                                     Depth(1, 3, {0.1f, 0.1f, 5.0f}), hamlyn);
@@ -85,8 +85,9 @@ TEST(DepthErrors, PresetMasksAndClamping) {
   EXPECT_NEAR(low->abs_rel, (0.01 - 0.001) / 0.01, 1e-6);
 
   DepthEvalOptions scared;
-  scared.preset = "scared";  // the peers' 1e-3 mm floor: 0.5 mm is kept, only 0 is masked
-  scared.median_scaling = "off";
+  scared.preset =
+      DepthPreset::kScared;  // the peers' 1e-3 mm floor: 0.5 mm is kept, only 0 is masked
+  scared.median_scaling = MedianScaling::kOff;
   const auto s = ComputeDepthErrors(Depth(1, 3, {0.0005f, 0.0f, 0.16f}),
                                     Depth(1, 3, {0.0005f, 0.1f, 0.1f}), scared);
   EXPECT_EQ(s->valid_pixels, 1u);
@@ -118,8 +119,8 @@ TEST(DepthEvalFolders, MeansOverImagesAndPerImageValues) {
   io::WriteDepthPng(dir / "gt/000001.png", cv::Mat(3, 3, CV_32F, cv::Scalar(0.04f)), 1e-3);
   io::WriteDepthPng(dir / "pred/000001.png", cv::Mat(3, 3, CV_32F, cv::Scalar(0.08f)), 1e-3);
   DepthEvalOptions o;
-  o.preset = "scared";
-  o.median_scaling = "off";
+  o.preset = DepthPreset::kScared;
+  o.median_scaling = MedianScaling::kOff;
   const DepthEvalResult r = EvaluateDepthFolders(dir / "gt", dir / "pred", o, 1e-3, 1e-3);
   ASSERT_EQ(r.per_image.size(), 2u);
   EXPECT_NEAR(r.per_image[0].errors.abs_rel, 0.0, 1e-12);
@@ -127,7 +128,7 @@ TEST(DepthEvalFolders, MeansOverImagesAndPerImageValues) {
   EXPECT_NEAR(r.mean.abs_rel, 0.5, 1e-12);
   EXPECT_NEAR(r.mean.a1, 0.5, 1e-12);
   // With median scaling (the preset's default) both are perfect.
-  o.median_scaling = "auto";
+  o.median_scaling = MedianScaling::kAuto;
   EXPECT_NEAR(EvaluateDepthFolders(dir / "gt", dir / "pred", o, 1e-3, 1e-3).mean.abs_rel, 0.0,
               1e-12);
   // A ground truth without a prediction names the file.

@@ -127,7 +127,7 @@ void CheckPair(const json& pair) {
     const json& a = pair.at("aligns").at(align);
     if (a.contains("evo_error")) {  // evo refused to align (degenerate covariance)
       TrajectoryEvalOptions o;
-      o.align = align;
+      o.align = ValueOf(align, kAlignmentNames, "align");
       o.max_diff = max_diff;
       o.time_offset = t_offset;
       EXPECT_THROW(EvaluateTrajectory(gt, est, o), Error)
@@ -138,11 +138,12 @@ void CheckPair(const json& pair) {
     for (const json& cfg : a.at("rpe")) {
       const std::string where = name + " / align " + align + " / " + RpeName(cfg);
       TrajectoryEvalOptions o;
-      o.align = align;
+      o.align = ValueOf(align, kAlignmentNames, "align");
       o.max_diff = max_diff;
       o.time_offset = t_offset;
       o.delta = cfg.at("delta");
-      o.delta_unit = cfg.at("delta_unit");
+      o.delta_unit =
+          ValueOf(cfg.at("delta_unit").get<std::string>(), kDeltaUnitNames, "delta_unit");
       o.pairs_from_reference = cfg.at("pairs_from_reference");
       if (cfg.contains("evo_error")) {
         EXPECT_THROW(EvaluateTrajectory(gt, est, o), Error)

@@ -140,7 +140,7 @@ TEST(ComparisonReport, EvalJsonInputsPerFrameAndPerRun) {
   ASSERT_EQ(frames.tracks.size(), 1u);
   EXPECT_EQ(frames.tracks[0].gt_xyz.size(), 50u);
   CompareInputOptions per_run;
-  per_run.samples = "runs";
+  per_run.samples = SampleUnit::kRuns;
   AddCompareInput(dir / "eval.json", per_run, &runs);
   AddCompareInput(dir / "eval.json", per_run, &runs);
   ASSERT_EQ(runs.metrics["ate"].size(), 2u);

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
 #include "bodyslam/eval/error_stats.h"
 #include "bodyslam/geometry/pose.h"
@@ -108,7 +109,7 @@ TEST(EvaluateTrajectory, Sim3AlignmentRecoversAKnownSimilarity) {
     est.push_back(q);
   }
   TrajectoryEvalOptions o;
-  o.align = "sim3";
+  o.align = Alignment::kSim3;
   const auto r = EvaluateTrajectory(gt, est, o);
   EXPECT_EQ(r.pairs, 40u);
   EXPECT_NEAR(r.scale, 2.0, 1e-12);
@@ -116,7 +117,7 @@ TEST(EvaluateTrajectory, Sim3AlignmentRecoversAKnownSimilarity) {
   EXPECT_LT(r.ape_rot_stats.max, 1e-9);
   EXPECT_LT(r.rre_stats.max, 1e-9);
   // se3 cannot fix the scale: the error stays large.
-  o.align = "se3";
+  o.align = Alignment::kSe3;
   EXPECT_GT(EvaluateTrajectory(gt, est, o).ate_stats.rmse, 0.1);
 }
 
@@ -129,7 +130,7 @@ TEST(EvaluateTrajectory, RpeOfOneBadStepIsHandComputable) {
     est.push_back(Pose(i, Eigen::Vector3d(i + (i >= 3 ? 0.1 : 0.0), 0, 0)));
   }
   TrajectoryEvalOptions o;
-  o.align = "none";
+  o.align = Alignment::kNone;
   const auto r = EvaluateTrajectory(gt, est, o);
   ASSERT_EQ(r.rte.size(), 5u);
   for (size_t k = 0; k < 5; ++k) EXPECT_NEAR(r.rte[k], k == 2 ? 0.1 : 0.0, 1e-12) << k;
@@ -191,15 +192,13 @@ TEST(ErrorStats, EvoStatistics) {
 }
 
 TEST(TrajectoryEvalOptions, CheckNamesTheKey) {
-  TrajectoryEvalOptions o;
-  o.align = "affine";
   try {
-    o.Check();
+    LoadOptions<TrajectoryEvalOptions>(ConfigSource::FromString("align: affine\n"));
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), "align");
   }
-  o = {};
+  TrajectoryEvalOptions o;
   o.delta = 1.5;  // frames must be integer
   EXPECT_THROW(o.Check(), ConfigError);
 }

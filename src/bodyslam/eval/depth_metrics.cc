@@ -81,42 +81,38 @@ cv::Mat ReadDepthAny(const fs::path& path, double unit_m, const std::string& nam
 }  // namespace
 
 void DepthEvalOptions::Visit(OptionVisitor& v) {
-  v.Choice("preset", preset, {"none", "hamlyn", "scared"},
-           "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm), none 1 mm - 80 m.");
+  v.Enum("preset", preset, kDepthPresetNames,
+         "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm), none 1 mm - 80 m.");
   v.Field("min_depth", min_depth,
           "Lower depth bound in metres (mask gt > min, clamp pred); -1 = preset.");
   v.Field("max_depth", max_depth,
           "Upper depth bound in metres (mask gt < max, clamp pred); -1 = preset.");
-  v.Choice("median_scaling", median_scaling, {"auto", "on", "off"},
-           "Per-image median scaling of the prediction (auto = on for presets, off for none).");
+  v.Enum("median_scaling", median_scaling, kMedianScalingNames,
+         "Per-image median scaling of the prediction (auto = on for presets, off for none).");
   v.Field("pred_scale", pred_scale, "Fixed factor applied to predictions before median scaling.");
 }
 
 void DepthEvalOptions::Check() const {
-  CheckOption(preset == "none" || preset == "hamlyn" || preset == "scared", "preset",
-              "must be none, hamlyn or scared");
   CheckOption(min_depth >= 0 || min_depth == -1, "min_depth", "must be >= 0 (or -1 = preset)");
   CheckOption(max_depth > 0 || max_depth == -1, "max_depth", "must be > 0 (or -1 = preset)");
   const DepthEvalOptions r = Resolved();
   CheckOption(r.max_depth > r.min_depth, "max_depth",
               Str("must be > min_depth (", r.min_depth, " m)"));
   CheckOption(pred_scale > 0, "pred_scale", "must be > 0");
-  CheckOption(median_scaling == "auto" || median_scaling == "on" || median_scaling == "off",
-              "median_scaling", "must be auto, on or off");
 }
 
 bool DepthEvalOptions::MedianScale() const {
-  if (median_scaling == "auto") return preset != "none";
-  return median_scaling == "on";
+  if (median_scaling == MedianScaling::kAuto) return preset != DepthPreset::kNone;
+  return median_scaling == MedianScaling::kOn;
 }
 
 DepthEvalOptions DepthEvalOptions::Resolved() const {
   DepthEvalOptions o = *this;
   double lo = 1e-3, hi = 80.0;  // monodepth2's KITTI defaults
-  if (preset == "hamlyn") {
+  if (preset == DepthPreset::kHamlyn) {
     lo = 1e-3;  // 1 mm
     hi = 0.3;   // 300 mm
-  } else if (preset == "scared") {
+  } else if (preset == DepthPreset::kScared) {
     lo = 1e-6;  // the peers' MIN_DEPTH = 1e-3 in millimetres: only gt = 0 is masked
     hi = 0.15;  // 150 mm
   }

@@ -59,9 +59,9 @@ std::string FmtP(double p, double alpha) {
 
 json NanToNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-void AddTrajectoryJson(const json& j, const std::string& name, const std::string& samples,
+void AddTrajectoryJson(const json& j, const std::string& name, SampleUnit samples,
                        MethodSamples* into) {
-  const bool per_frame = samples == "frames" && j.contains("errors");
+  const bool per_frame = samples == SampleUnit::kFrames && j.contains("errors");
   for (const auto& key : kTrajectoryMetrics) {
     if (per_frame && j["errors"].contains(key)) {
       for (const auto& v : j["errors"][key]) into->metrics[key].push_back(v.get<double>());
@@ -84,8 +84,8 @@ void AddTrajectoryJson(const json& j, const std::string& name, const std::string
   }
 }
 
-void AddDepthJson(const json& j, const std::string& samples, MethodSamples* into) {
-  const bool per_image = samples == "frames" && j.contains("per_image");
+void AddDepthJson(const json& j, SampleUnit samples, MethodSamples* into) {
+  const bool per_image = samples == SampleUnit::kFrames && j.contains("per_image");
   for (const auto& key : kDepthMetrics) {
     if (per_image) {
       for (const auto& im : j["per_image"]) {
@@ -145,9 +145,6 @@ std::string Plot3Views(const TrackSamples& t, const std::string& method, int col
 
 void AddCompareInput(const fs::path& input, const CompareInputOptions& options,
                      MethodSamples* into) {
-  if (options.samples != "frames" && options.samples != "runs") {
-    throw UsageError(Str("--samples must be frames or runs, not ", options.samples));
-  }
   into->sources.push_back(input.string());
   if (fs::is_regular_file(input)) {
     AddJsonFile(input, options, into);
@@ -178,7 +175,7 @@ void AddCompareInput(const fs::path& input, const CompareInputOptions& options,
   const TrajectoryEvalResult r =
       EvaluateTrajectory(io::ReadTumTrajectory(gt), io::ReadTumTrajectory(est), o);
   const std::string name = input.filename().string();
-  if (options.samples == "frames") {
+  if (options.samples == SampleUnit::kFrames) {
     auto append = [&](const char* key, const std::vector<double>& v) {
       auto& dst = into->metrics[key];
       dst.insert(dst.end(), v.begin(), v.end());

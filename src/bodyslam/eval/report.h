@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "bodyslam/eval/statistics.h"
+#include "bodyslam/eval/trajectory_metrics.h"
 
 namespace bodyslam::eval {
 
@@ -58,13 +59,17 @@ ComparisonSummary WriteComparisonReport(const std::filesystem::path& out_dir,
                                         const std::vector<MethodSamples>& methods,
                                         const ReportOptions& options = {});
 
+// frames: per pose / pair / image errors from the JSON's "errors" / "per_image" (falls back to
+// runs when a JSON has none); runs: one sample per input (its rmse, or depth mean).
+enum class SampleUnit { kFrames, kRuns };
+inline constexpr EnumName<SampleUnit> kSampleUnitNames[] = {{"frames", SampleUnit::kFrames},
+                                                            {"runs", SampleUnit::kRuns}};
+
 // How LoadMethodSamples turns an input into samples.
 struct CompareInputOptions {
-  // frames: per pose / pair / image errors from the JSON's "errors" / "per_image" (falls back to
-  // runs when a JSON has none); runs: one sample per input (its rmse, or depth mean).
-  std::string samples = "frames";
-  std::filesystem::path gt;    // ground truth for run folders that carry none
-  std::string align = "sim3";  // for run folders evaluated on the fly
+  SampleUnit samples = SampleUnit::kFrames;
+  std::filesystem::path gt;            // ground truth for run folders that carry none
+  Alignment align = Alignment::kSim3;  // for run folders evaluated on the fly
   double max_diff = 0.01;
 };
 

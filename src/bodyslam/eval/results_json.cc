@@ -30,10 +30,10 @@ std::string TrajectoryResultJson(const TrajectoryEvalResult& r,
   j["rte"] = StatsJson(r.rte_stats);
   j["rre_deg"] = StatsJson(r.rre_stats);
   j["ape_rot_deg"] = StatsJson(r.ape_rot_stats);
-  j["protocol"] = r.protocol;
-  j["align"] = r.align;
+  j["protocol"] = NameOf(r.protocol, kProtocolNames);
+  j["align"] = NameOf(r.align, kAlignmentNames);
   j["delta"] = options.delta;
-  j["delta_unit"] = options.delta_unit;
+  j["delta_unit"] = NameOf(options.delta_unit, kDeltaUnitNames);
   json rot = json::array();
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) rot.push_back(r.alignment.rotation(a, b));
@@ -56,7 +56,7 @@ std::string TrajectoryResultJson(const TrajectoryEvalResult& r,
     for (const auto& [a, b] : r.rpe_pairs) pairs.push_back({a, b});
     j["errors"] = {{"timestamps", t},    {"ate", r.ate}, {"ape_rot_deg", r.ape_rot_deg},
                    {"rpe_pairs", pairs}, {"rte", r.rte}, {"rre_deg", r.rre_deg}};
-    if (r.protocol == "snippet5") j["errors"]["snippet_scales"] = r.snippet_scales;
+    if (r.protocol == Protocol::kSnippet5) j["errors"]["snippet_scales"] = r.snippet_scales;
     j["trajectory"] = {{"timestamps", t}, {"gt_xyz", gt}, {"est_xyz", est}};
   }
   return j.dump(2) + "\n";

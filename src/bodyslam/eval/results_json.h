@@ -20,7 +20,7 @@ namespace bodyslam::eval {
 struct TrajectoryJsonOptions {
   bool per_sample = true;  // write "errors" and "trajectory"
   double delta = 1;
-  std::string delta_unit = "frames";
+  DeltaUnit delta_unit = DeltaUnit::kFrames;
 };
 
 // Pretty-printed JSON text (2-space indent; numbers in the shortest form that round-trips, NaN as

@@ -408,9 +408,10 @@ void WriteRunReport(const fs::path& out_dir, const io::Sequence& sequence,
     for (size_t i = 1; i < gt.size(); ++i)
       path_m +=
           (gt[i].world_from_cam.translation() - gt[i - 1].world_from_cam.translation()).norm();
-    for (const char* align : {"sim3", "se3"}) {
+    for (const Alignment alignment : {Alignment::kSim3, Alignment::kSe3}) {
+      const char* align = NameOf(alignment, kAlignmentNames);
       TrajectoryEvalOptions o;
-      o.align = align;
+      o.align = alignment;
       try {
         const TrajectoryEvalResult r = EvaluateTrajectory(gt, est, o);
         h << "<tr><td class=\"l\">" << align << "</td><td>" << Fixed(r.ate_stats.rmse * 1e3, 2)

@@ -141,13 +141,13 @@ std::vector<std::pair<size_t, size_t>> PairsByPath(const io::Trajectory& poses, 
 }
 
 void TrajectoryEvalOptions::Visit(OptionVisitor& v) {
-  v.Choice("align", align, {"none", "se3", "sim3"},
-           "Umeyama alignment of the estimate to the ground truth (sim3 = with scale).");
-  v.Choice("protocol", protocol, {"evo", "snippet5"},
-           "evo's APE/RPE, or the 5-frame-snippet ATE of SfMLearner/AF-SfMLearner.");
+  v.Enum("align", align, kAlignmentNames,
+         "Umeyama alignment of the estimate to the ground truth (sim3 = with scale).");
+  v.Enum("protocol", protocol, kProtocolNames,
+         "evo's APE/RPE, or the 5-frame-snippet ATE of SfMLearner/AF-SfMLearner.");
   v.Field("delta", delta, "RPE pair distance (in delta_unit).");
-  v.Choice("delta_unit", delta_unit, {"frames", "m"},
-           "RPE pairs by frame index or by travelled path length (metres).");
+  v.Enum("delta_unit", delta_unit, kDeltaUnitNames,
+         "RPE pairs by frame index or by travelled path length (metres).");
   v.Field("max_diff", max_diff, "Max. timestamp difference (s) for association.");
   v.Field("time_offset", time_offset, "Offset (s) added to the estimate's timestamps.");
   v.Field("pairs_from_reference", pairs_from_reference,
@@ -156,12 +156,8 @@ void TrajectoryEvalOptions::Visit(OptionVisitor& v) {
 }
 
 void TrajectoryEvalOptions::Check() const {
-  CheckOption(align == "none" || align == "se3" || align == "sim3", "align",
-              "must be none, se3 or sim3");
-  CheckOption(protocol == "evo" || protocol == "snippet5", "protocol", "must be evo or snippet5");
-  CheckOption(delta_unit == "frames" || delta_unit == "m", "delta_unit", "must be frames or m");
   CheckOption(delta > 0, "delta", "must be > 0");
-  CheckOption(delta_unit != "frames" || delta == std::floor(delta), "delta",
+  CheckOption(delta_unit != DeltaUnit::kFrames || delta == std::floor(delta), "delta",
               "must be an integer for delta_unit frames");
   CheckOption(max_diff >= 0, "max_diff", "must be >= 0");
   CheckOption(snippet_length >= 2, "snippet_length", "must be >= 2");
@@ -238,16 +234,16 @@ TrajectoryEvalResult EvaluateTrajectory(const io::Trajectory& ref, const io::Tra
   }
 
   // Alignment (evo PoseTrajectory3D.align: umeyama(est positions, ref positions)).
-  if (options.align != "none") {
-    r.alignment =
-        geometry::Umeyama(Positions(est_assoc), Positions(r.ref), options.align == "sim3");
+  if (options.align != Alignment::kNone) {
+    r.alignment = geometry::Umeyama(Positions(est_assoc), Positions(r.ref),
+                                    options.align == Alignment::kSim3);
   }
   r.scale = r.alignment.scale;
   const Eigen::Matrix3d& Ra = r.alignment.rotation;
   const Eigen::Vector3d& ta = r.alignment.translation;
   for (const auto& sp : est_assoc) {
     io::StampedPose aligned = sp;
-    if (options.align != "none") {
+    if (options.align != Alignment::kNone) {
       // scale(s): t *= s; then transform(se3(R, t)) by left multiplication.
       Eigen::Matrix4d p = sp.world_from_cam.matrix();
       p.topRightCorner<3, 1>() *= r.alignment.scale;
@@ -270,14 +266,15 @@ TrajectoryEvalResult EvaluateTrajectory(const io::Trajectory& ref, const io::Tra
 
   // RPE.
   const io::Trajectory& pair_source = options.pairs_from_reference ? r.ref : r.est_aligned;
-  if (options.delta_unit == "frames") {
+  if (options.delta_unit == DeltaUnit::kFrames) {
     r.rpe_pairs = PairsByFrames(r.ref.size(), static_cast<size_t>(options.delta));
   } else {
     r.rpe_pairs = PairsByPath(pair_source, options.delta);
   }
   if (r.rpe_pairs.empty()) {
-    throw Error(Str("RPE: delta = ", options.delta, " (", options.delta_unit,
-                    ") produced no pose pairs among ", r.ref.size(), " associated poses"));
+    throw Error(Str("RPE: delta = ", options.delta, " (",
+                    NameOf(options.delta_unit, kDeltaUnitNames), ") produced no pose pairs among ",
+                    r.ref.size(), " associated poses"));
   }
   for (const auto& [i, j] : r.rpe_pairs) {
     const Eigen::Matrix4d q_rel =
@@ -289,7 +286,7 @@ TrajectoryEvalResult EvaluateTrajectory(const io::Trajectory& ref, const io::Tra
     r.rre_deg.push_back(std::abs(EvoRotationAngle(e.topLeftCorner<3, 3>())) * kRadToDeg);
   }
 
-  if (options.protocol == "snippet5") {
+  if (options.protocol == Protocol::kSnippet5) {
     const io::Trajectory est_raw = est_assoc;
     const SnippetResult snippets = SnippetAte(r.ref, est_raw, options.snippet_length);
     r.ate = snippets.ate;

@@ -40,13 +40,26 @@ std::vector<std::pair<size_t, size_t>> AssociateTrajectories(const io::Trajector
 std::vector<std::pair<size_t, size_t>> PairsByFrames(size_t num_poses, size_t delta);
 std::vector<std::pair<size_t, size_t>> PairsByPath(const io::Trajectory& poses, double delta_m);
 
+// Umeyama alignment of the estimate to the reference (evo's -a / -as).
+enum class Alignment { kNone, kSe3, kSim3 };
+inline constexpr EnumName<Alignment> kAlignmentNames[] = {
+    {"none", Alignment::kNone}, {"se3", Alignment::kSe3}, {"sim3", Alignment::kSim3}};
+// evo's APE / RPE, or the 5-frame-snippet ATE of SfMLearner / AF-SfMLearner.
+enum class Protocol { kEvo, kSnippet5 };
+inline constexpr EnumName<Protocol> kProtocolNames[] = {{"evo", Protocol::kEvo},
+                                                        {"snippet5", Protocol::kSnippet5}};
+// RPE pairs by frame index or by travelled path length (metres).
+enum class DeltaUnit { kFrames, kMetres };
+inline constexpr EnumName<DeltaUnit> kDeltaUnitNames[] = {{"frames", DeltaUnit::kFrames},
+                                                          {"m", DeltaUnit::kMetres}};
+
 struct TrajectoryEvalOptions {
-  std::string align = "sim3";         // none | se3 | sim3 (Umeyama, evo's -a / -as)
-  std::string protocol = "evo";       // evo | snippet5
-  double delta = 1;                   // RPE pair distance
-  std::string delta_unit = "frames";  // frames | m
-  double max_diff = 0.01;             // association window (s)
-  double time_offset = 0.0;           // added to the estimate's timestamps before association
+  Alignment align = Alignment::kSim3;
+  Protocol protocol = Protocol::kEvo;
+  double delta = 1;  // RPE pair distance
+  DeltaUnit delta_unit = DeltaUnit::kFrames;
+  double max_diff = 0.01;    // association window (s)
+  double time_offset = 0.0;  // added to the estimate's timestamps before association
   bool pairs_from_reference =
       false;               // RPE pairs from the reference's path (evo --pairs_from_reference)
   int snippet_length = 5;  // poses per snippet for protocol snippet5
@@ -57,8 +70,8 @@ struct TrajectoryEvalOptions {
 
 // Per-pose and per-pair errors of one evaluation, kept for statistics, plots and JSON.
 struct TrajectoryEvalResult {
-  std::string protocol = "evo";
-  std::string align = "sim3";
+  Protocol protocol = Protocol::kEvo;
+  Alignment align = Alignment::kSim3;
   geometry::Sim3 alignment;         // est -> ref similarity applied (identity for none)
   double scale = 1.0;               // alignment.scale (snippet5: median of the snippet scales)
   size_t pairs = 0;                 // associated poses

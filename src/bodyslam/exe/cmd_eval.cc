@@ -66,11 +66,11 @@ struct EvalCompareOptions {
   eval::CompareInputOptions input;
   eval::ReportOptions report;
   void Visit(OptionVisitor& v) {
-    v.Choice("samples", input.samples, {"frames", "runs"},
-             "Samples per method: per frame/pair/image errors, or one value (rmse) per input.");
+    v.Enum("samples", input.samples, eval::kSampleUnitNames,
+           "Samples per method: per frame/pair/image errors, or one value (rmse) per input.");
     v.Field("gt", input.gt, "Ground truth (TUM) for run folders that carry none.");
-    v.Choice("align", input.align, {"none", "se3", "sim3"},
-             "Alignment for run folders evaluated on the fly.");
+    v.Enum("align", input.align, eval::kAlignmentNames,
+           "Alignment for run folders evaluated on the fly.");
     v.Field("max_diff", input.max_diff, "Association window (s) for run folders.");
     v.Field("title", report.title, "Report title.");
     v.Field("alpha", report.alpha, "Significance level highlighted in the tests table.");
@@ -145,17 +145,20 @@ void RunTraj(const TrajArgs& args) {
   std::cout << "ground truth " << args.gt.string() << " (" << gt.size() << " poses), estimate "
             << args.est.string() << " (" << est.size() << " poses)\n"
             << "associated " << r.pairs << " poses (max. diff " << options.traj.max_diff
-            << " s), alignment " << r.align << ", scale " << std::setprecision(7) << r.scale
-            << ", protocol " << r.protocol << "\n";
+            << " s), alignment " << NameOf(r.align, eval::kAlignmentNames) << ", scale "
+            << std::setprecision(7) << r.scale << ", protocol "
+            << NameOf(r.protocol, eval::kProtocolNames) << "\n";
   char header[256];
   std::snprintf(header, sizeof(header), "%-16s %12s %12s %12s %12s %12s %12s %7s\n", "metric",
                 "rmse", "mean", "median", "std", "min", "max", "n");
-  std::cout << header
-            << StatsRow(r.protocol == "snippet5" ? "ATE (snippet)" : "ATE (APE t)", r.ate_stats)
+  const bool snippets = r.protocol == eval::Protocol::kSnippet5;
+  std::cout << header << StatsRow(snippets ? "ATE (snippet)" : "ATE (APE t)", r.ate_stats)
             << StatsRow("APE rot (deg)", r.ape_rot_stats)
-            << StatsRow(Str("RTE (", options.traj.delta, " ", options.traj.delta_unit, ")").c_str(),
+            << StatsRow(Str("RTE (", options.traj.delta, " ",
+                            NameOf(options.traj.delta_unit, eval::kDeltaUnitNames), ")")
+                            .c_str(),
                         r.rte_stats)
-            << StatsRow(r.protocol == "snippet5" ? "RE (snippet,deg)" : "RRE (deg)", r.rre_stats);
+            << StatsRow(snippets ? "RE (snippet,deg)" : "RRE (deg)", r.rre_stats);
   if (!args.json.empty()) {
     eval::TrajectoryJsonOptions jo;
     jo.per_sample = options.per_sample;

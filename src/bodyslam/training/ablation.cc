@@ -64,8 +64,6 @@ bool Finished(const fs::path& run, int64_t steps) {
 AblationSummary RunAblation(const AblationRequest& request) {
   if (request.sweeps.empty()) throw UsageError("bodyslam ablate: at least one --sweep is required");
   if (request.seeds < 1) throw UsageError("bodyslam ablate: --seeds must be >= 1");
-  if (request.samples != "frames" && request.samples != "runs")
-    throw UsageError("bodyslam ablate: --samples must be frames or runs");
   // Settings: the cartesian product of the sweeps, as lists of assignments.
   std::vector<std::vector<std::string>> settings = {{}};
   for (const auto& sweep : request.sweeps) {
@@ -132,7 +130,7 @@ AblationSummary RunAblation(const AblationRequest& request) {
         const auto& r = results[i];
         auto add = [&](const char* key, const std::vector<double>& frames, double rmse) {
           auto& v = method.metrics[key];
-          if (request.samples == "frames")
+          if (request.samples == eval::SampleUnit::kFrames)
             v.insert(v.end(), frames.begin(), frames.end());
           else
             v.push_back(rmse);
@@ -163,7 +161,8 @@ AblationSummary RunAblation(const AblationRequest& request) {
                     for (const auto& sweep : request.sweeps) s += (s.empty() ? "" : " x ") + sweep;
                     return s;
                   }() +
-                  Str(" (", request.seeds, " seed(s), ", request.samples, " samples, scored on ",
+                  Str(" (", request.seeds, " seed(s), ",
+                      NameOf(request.samples, eval::kSampleUnitNames), " samples, scored on ",
                       request.test.empty() ? std::string("data.val: biased")
                                            : Str(request.test.size(), " test sequence(s)"),
                       ")");

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "bodyslam/eval/report.h"
+
 namespace bodyslam::training {
 
 struct AblationRequest {
@@ -19,7 +21,7 @@ struct AblationRequest {
   // Samples of the statistics: `frames` (per-pose / per-pair errors pooled over seeds and
   // sequences) or `runs` (one rmse per run and validation sequence; seeds are the independent
   // units, the statistically cleaner choice when there are enough of them).
-  std::string samples = "runs";
+  eval::SampleUnit samples = eval::SampleUnit::kRuns;
   // Sequences the runs are scored on, used neither for training nor for choosing best.pt (the
   // data.val sequences do that). Empty: data.val, with a warning that the score is biased.
   std::vector<std::filesystem::path> test;

@@ -82,7 +82,7 @@ std::vector<eval::TrajectoryEvalResult> ValidationSet::Evaluate(const CroppedPos
       steps.insert(steps.end(), poses.begin(), poses.end());
     }
     eval::TrajectoryEvalOptions options;
-    options.align = "sim3";
+    options.align = eval::Alignment::kSim3;
     results.push_back(
         eval::EvaluateTrajectory(item.groundtruth, Chain(item.groundtruth, steps), options));
     if (paths) paths->push_back(item.path);
@@ -118,14 +118,14 @@ ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
       throw Error(Str("unknown baseline '", name, "'"));
     }
     eval::TrajectoryEvalOptions options;
-    options.align = "sim3";
+    options.align = eval::Alignment::kSim3;
     const std::vector<geometry::Pose3> steps(gt.size() - 1, step);
     io::Trajectory est = Chain(gt, steps);
     if (name == "straight_line") {
       // A straight line is collinear: Sim(3)/SE(3) alignment is degenerate (the rotation about the
       // line is undetermined; evo refuses it too). It moves at the true mean speed, so it is
       // scored unaligned, starting from the first ground-truth pose.
-      options.align = "none";
+      options.align = eval::Alignment::kNone;
       for (auto& pose : est) pose.world_from_cam = gt[0].world_from_cam * pose.world_from_cam;
     }
     Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options), name + " ", score,

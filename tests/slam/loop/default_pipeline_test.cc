@@ -55,7 +55,7 @@ InferOptions DefaultOptions() {
 
 double SimAte(const io::Sequence& seq, const io::Trajectory& est) {
   eval::TrajectoryEvalOptions eo;
-  eo.align = "sim3";
+  eo.align = eval::Alignment::kSim3;
   return eval::EvaluateTrajectory(seq.groundtruth(), est, eo).ate_stats.rmse;
 }
 

@@ -78,7 +78,7 @@ class FrameLoopTest : public ::testing::Test {
   static double Ate(const io::Trajectory& est) {
     const io::Sequence seq = io::Sequence::Open(*sequence_);
     eval::TrajectoryEvalOptions eo;
-    eo.align = "sim3";
+    eo.align = eval::Alignment::kSim3;
     return eval::EvaluateTrajectory(seq.groundtruth(), est, eo).ate_stats.rmse;
   }
 
@@ -108,7 +108,7 @@ OracleRun RunOracle(const InferOptions& base, const fs::path& sequence, int64_t 
   const InferSummary s_net = RunInfer(net, sequence, bodyslam::testing::TempDir("net"));
   const io::Sequence seq = io::Sequence::Open(sequence);
   eval::TrajectoryEvalOptions eo;
-  eo.align = "sim3";
+  eo.align = eval::Alignment::kSim3;
   OracleRun r;
   const auto fused_eval = eval::EvaluateTrajectory(seq.groundtruth(), s_fused.trajectory, eo);
   r.ate_fused = fused_eval.ate_stats.rmse;
@@ -193,7 +193,7 @@ TEST_F(FrameLoopTest, ScaleEveryComputesDepthOnlyWhereTheLoopUsesIt) {
     EXPECT_GT(s.mesh_triangles, 1000u);
     const io::Sequence seq = io::Sequence::Open(*sequence_);
     eval::TrajectoryEvalOptions eo;
-    eo.align = "sim3";
+    eo.align = eval::Alignment::kSim3;
     const auto r = eval::EvaluateTrajectory(seq.groundtruth(), s.trajectory, eo);
     std::cout << "scale.every " << every << ": depth on " << s.depth_frames << " of " << s.frames
               << " frames, " << s.measurements << " measurements, Sim3 ATE "

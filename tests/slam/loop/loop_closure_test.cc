@@ -68,7 +68,7 @@ TEST(LoopClosureEndToEnd, RevisitsAreDetectedAndThePoseGraphRemovesTheDrift) {
   const InferSummary without = RunInfer(DriftingOptions(false), seq_dir, out_none);
 
   eval::TrajectoryEvalOptions eo;
-  eo.align = "sim3";
+  eo.align = eval::Alignment::kSim3;
   const double ate_with =
       eval::EvaluateTrajectory(seq.groundtruth(), with.trajectory, eo).ate_stats.rmse;
   const double ate_without =

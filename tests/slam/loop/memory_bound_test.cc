@@ -126,7 +126,7 @@ TEST(BoundedMemory, BackAndForthSweepsKeepTheLoopsStateBoundedByTheScene) {
   }
   // The drift stays small over the five sweeps (Sim3 ATE against the ground truth).
   eval::TrajectoryEvalOptions eo;
-  eo.align = "sim3";
+  eo.align = eval::Alignment::kSim3;
   const double ate = eval::EvaluateTrajectory(seq.groundtruth(), b.trajectory, eo).ate_stats.rmse;
   std::printf("[memory] %zu sweeps: Sim3 ATE %.3f mm\n", kSweeps, ate * 1e3);
   EXPECT_LT(ate, 0.003);

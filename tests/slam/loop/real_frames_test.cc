@@ -49,7 +49,7 @@ TEST(RealFrames, JhuSinusPoseOnlyRunsEndToEndWithSfmAte) {
   // Sim3 ATE against the SfM trajectory (arbitrary scale: only Sim3 is meaningful), every frame
   // associated (the trajectory carries the ground truth's timestamps).
   eval::TrajectoryEvalOptions eo;
-  eo.align = "sim3";
+  eo.align = eval::Alignment::kSim3;
   const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(seq.groundtruth(), traj, eo);
   double gt_path = 0;
   for (size_t i = 1; i < seq.size(); ++i)
