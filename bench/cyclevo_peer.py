@@ -112,9 +112,10 @@ FLOW_LEVELS, FLOW_ITERATIONS, FLOW_WINDOW, FLOW_DAMPING, FLOW_INPUT_SCALE = 3, 5
 FLOW_NORM_WINDOW, FLOW_NORM_EPSILON = 15, 0.01
 
 
-def dense_flow(first, second, levels=FLOW_LEVELS):
-    """DenseFlow (dense_flow.h): pyramidal Lucas-Kanade flow first -> second [B, 2, H, W], pixels;
-    levels: model.flow_levels."""
+def dense_flow(first, second, levels=(FLOW_LEVELS,)):
+    """DenseFlow (dense_flow.h): pyramidal Lucas-Kanade flow first -> second [B, 2, H, W], pixels.
+    levels: the pyramid depths (model.flow_levels); with several, each pixel keeps the flow whose
+    window residual |second(x + flow) - first| is lowest (the first depth on ties)."""
     def box_mean(t, side):
         r = side // 2
         return F.avg_pool2d(F.pad(t, (r, r, r, r), mode="replicate"), side, 1)
@@ -129,11 +130,15 @@ def dense_flow(first, second, levels=FLOW_LEVELS):
     def box(t):
         return box_mean(t, FLOW_WINDOW)
 
-    with torch.no_grad():
-        firsts, seconds = [grey(first)], [grey(second)]
-        while len(firsts) < levels and min(firsts[-1].shape[2:]) >= 16:
-            firsts.append(F.avg_pool2d(firsts[-1], 2))
-            seconds.append(F.avg_pool2d(seconds[-1], 2))
+    def sample_at(image, flow):  # bilinear at x + flow, coordinates clamped to the frame
+        B, _, H, W = image.shape
+        u = torch.arange(W, dtype=image.dtype, device=image.device).view(1, 1, W)
+        v = torch.arange(H, dtype=image.dtype, device=image.device).view(1, H, 1)
+        sx, sy = (2.0 / (W - 1) if W > 1 else 0.0), (2.0 / (H - 1) if H > 1 else 0.0)
+        grid = torch.stack([(u + flow[:, 0]) * sx - 1, (v + flow[:, 1]) * sy - 1], 3)
+        return F.grid_sample(image, grid, mode="bilinear", padding_mode="border", align_corners=True)
+
+    def pyramid_flow(firsts, seconds):  # coarse to fine
         flow = None
         for I1, I2 in zip(reversed(firsts), reversed(seconds)):
             B, _, H, W = I1.shape
@@ -147,22 +152,35 @@ def dense_flow(first, second, levels=FLOW_LEVELS):
             ixx, ixy, iyy = ix * ix, ix * iy, iy * iy  # once per level (dense_flow.cc)
             axx, axy, ayy = box(ixx) + FLOW_DAMPING, box(ixy), box(iyy) + FLOW_DAMPING
             det = axx * ayy - axy * axy
-            u = torch.arange(W, dtype=I1.dtype, device=I1.device).view(1, 1, W)
-            v = torch.arange(H, dtype=I1.dtype, device=I1.device).view(1, H, 1)
-            sx, sy = (2.0 / (W - 1) if W > 1 else 0.0), (2.0 / (H - 1) if H > 1 else 0.0)
             for _ in range(FLOW_ITERATIONS):
-                grid = torch.stack([(u + flow[:, 0]) * sx - 1, (v + flow[:, 1]) * sy - 1], 3)
-                error = F.grid_sample(I2, grid, mode="bilinear", padding_mode="border", align_corners=True) - I1
+                error = sample_at(I2, flow) - I1
                 fu, fv = flow[:, 0:1], flow[:, 1:2]  # each pixel's own window (dense_flow.cc)
                 bx = box(ix * error) - box(ixx * fu + ixy * fv) + (axx - FLOW_DAMPING) * fu + axy * fv
                 by = box(iy * error) - box(ixy * fu + iyy * fv) + axy * fu + (ayy - FLOW_DAMPING) * fv
                 du = -(ayy * bx - axy * by) / det
                 dv = -(axx * by - axy * bx) / det
                 flow = flow + torch.cat([du, dv], 1).clamp(-1, 1)
-        return flow.to(first.dtype)
+        return flow
+
+    with torch.no_grad():
+        firsts, seconds = [grey(first)], [grey(second)]
+        while len(firsts) < max(levels) and min(firsts[-1].shape[2:]) >= 16:
+            firsts.append(F.avg_pool2d(firsts[-1], 2))
+            seconds.append(F.avg_pool2d(seconds[-1], 2))
+        best = best_residual = None
+        for depth in levels:
+            flow = pyramid_flow(firsts[:depth], seconds[:depth])
+            residual = box((sample_at(seconds[0], flow) - firsts[0]).abs())
+            if best is None:
+                best, best_residual = flow, residual
+            else:
+                better = residual < best_residual
+                best = torch.where(better, flow, best)
+                best_residual = torch.where(better, residual, best_residual)
+        return best.to(first.dtype)
 
 
-def encoder_input(pair, flow, coordinates=False, flow_levels=FLOW_LEVELS):
+def encoder_input(pair, flow, coordinates=False, flow_levels=(FLOW_LEVELS,)):
     """EncoderInput (networks.h): the pair, its flow (model.flow_input, model.flow_levels), pixel
     coordinates."""
     parts = [pair]
@@ -203,7 +221,7 @@ class Encoder(nn.Module):
         w = o.widths
         b = use_bias(o.norm)
         self.flow = getattr(o, "flow_input", 0)
-        self.flow_levels = getattr(o, "flow_levels", FLOW_LEVELS)
+        self.flow_levels = [int(l) for l in str(getattr(o, "flow_levels", FLOW_LEVELS)).split(",")]
         inputs = 2 * IMAGE_CHANNELS + (2 if self.flow else 0)
         layers = [nn.ReflectionPad2d(3), nn.Conv2d(inputs, w[0], 7, 1, 0, bias=b)]
         layers += norm_layer(o.norm, w[0]) + [nn.ReLU()]
@@ -657,7 +675,7 @@ def main():
     ap.add_argument("--init-gain", type=float, default=0.02)
     ap.add_argument("--pose-pool", default="mean", choices=["mean", "moments"])
     ap.add_argument("--flow-input", type=int, default=0)
-    ap.add_argument("--flow-levels", type=int, default=FLOW_LEVELS)
+    ap.add_argument("--flow-levels", default=str(FLOW_LEVELS), help="model.flow_levels, e.g. 3,4")
     ap.add_argument("--pool", type=int, default=50)
     ap.add_argument("--translate", default="decoder", choices=["decoder", "depth"],
                     help="train: model.translate (depth = view synthesis with the data's depth)")

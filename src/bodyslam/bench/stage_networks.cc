@@ -37,11 +37,16 @@ int64_t CountParameters(const torch::nn::Module& module) {
   return n;
 }
 
+// "64,128,256".
+std::string JoinInts(const std::vector<int>& values) {
+  std::string out;
+  for (size_t i = 0; i < values.size(); ++i) out += (i ? "," : "") + std::to_string(values[i]);
+  return out;
+}
+
 // The peer's architecture flags for a NetworkOptions.
 std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
-  std::string widths;
-  for (size_t i = 0; i < net.encoder_widths.size(); ++i)
-    widths += (i ? "," : "") + std::to_string(net.encoder_widths[i]);
+  const std::string widths = JoinInts(net.encoder_widths);
   return {"--crop",
           std::to_string(net.crop),
           "--widths",
@@ -65,7 +70,7 @@ std::vector<std::string> ArchitectureArgs(const cyclevo::NetworkOptions& net) {
           "--flow-input",
           net.flow_input ? "1" : "0",
           "--flow-levels",
-          std::to_string(net.flow_levels)};
+          JoinInts(net.flow_levels)};
 }
 
 void RequirePeerMirrors(const cyclevo::NetworkOptions& net) {

@@ -63,20 +63,24 @@ TEST(DenseFlow, MeasuresAShiftOfSeveralPixelsThroughThePyramid) {
 
 // model.flow_levels: a level more follows a motion that the default pyramid loses. A shift of
 // (10, -5) px on this texture (periods down to 9 px): median error 0.20 px with 3 levels, 0.03 with
-// 4; at 12 px both lose it.
-TEST(DenseFlow, AFourthLevelFollowsALargerShift) {
+// 4; at 12 px both lose it. With both depths, each pixel keeps the one with the lower residual:
+// as good as 4 levels on the large shift, and as good as 3 on a sub-pixel one.
+TEST(DenseFlow, AFourthLevelFollowsALargerShiftAndTheResidualPicksPerPixel) {
   const Grid g = Centred();
-  const double dx = 10.0, dy = -5.0;
-  const torch::Tensor first = Texture(g.x, g.y), second = Texture(g.x - dx, g.y - dy);
-  auto median_error = [&](int levels, int axis, double truth) {
-    const torch::Tensor flow = Interior(DenseFlow(first, second, levels));
-    return (flow[0][axis] - truth).abs().median().item<double>();
+  auto median_error = [&](double dx, double dy, const std::vector<int>& levels) {
+    const torch::Tensor flow =
+        Interior(DenseFlow(Texture(g.x, g.y), Texture(g.x - dx, g.y - dy), levels));
+    return std::max((flow[0][0] - dx).abs().median().item<double>(),
+                    (flow[0][1] - dy).abs().median().item<double>());
   };
-  EXPECT_LT(median_error(4, 0, dx), 0.06);
-  EXPECT_LT(median_error(4, 1, dy), 0.06);
-  EXPECT_GT(median_error(3, 0, dx), 0.1);
-  EXPECT_THROW(DenseFlow(first, second, 0), c10::Error);
-  EXPECT_THROW(DenseFlow(first, second, kMaxFlowLevels + 1), c10::Error);
+  EXPECT_LT(median_error(10.0, -5.0, {4}), 0.06);
+  EXPECT_GT(median_error(10.0, -5.0, {3}), 0.1);
+  EXPECT_LT(median_error(10.0, -5.0, {3, 4}), 0.06);
+  EXPECT_LE(median_error(0.4, 0.25, {3, 4}), median_error(0.4, 0.25, {3}) + 1e-3);
+  const torch::Tensor f = Texture(g.x, g.y);
+  EXPECT_THROW(DenseFlow(f, f, {}), c10::Error);
+  EXPECT_THROW(DenseFlow(f, f, {0}), c10::Error);
+  EXPECT_THROW(DenseFlow(f, f, {3, kMaxFlowLevels + 1}), c10::Error);
 }
 
 TEST(DenseFlow, AGainChangeIsNotMotion) {
@@ -144,10 +148,14 @@ TEST(DenseFlow, TheKernelAndTheTensorFormAgree) {
                 .max()
                 .item<double>(),
             5e-3);
-  // With another pyramid depth (model.flow_levels) too.
-  EXPECT_LT(
-      (DenseFlow(first, second, 4) - DenseFlowOps(first, second, 4)).abs().max().item<double>(),
-      5e-3);
+  // With two pyramid depths (model.flow_levels), each pixel's pick between two flows: where their
+  // residuals tie to rounding, the two forms may pick differently (by the 0.01-0.03 px the two
+  // flows differ there), so the bound is on how many pixels differ, not on the largest.
+  const torch::Tensor both =
+      (DenseFlow(first, second, {3, 4}) - DenseFlowOps(first, second, {3, 4})).abs();
+  EXPECT_LT(both.median().item<double>(), 1e-4);
+  EXPECT_LT((both > 5e-3).to(torch::kDouble).mean().item<double>(), 0.01);
+  EXPECT_LT(both.max().item<double>(), 0.1);
   // Other types take the tensor form.
   EXPECT_EQ(DenseFlow(first.to(torch::kDouble), second.to(torch::kDouble)).scalar_type(),
             torch::kDouble);

@@ -75,17 +75,43 @@ torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& secon
   return flow;
 }
 
-void CheckInputs(const torch::Tensor& first, const torch::Tensor& second, int levels) {
+// The bilinear sample of `image` [B, 1, H, W] at x + flow (coordinates clamped to the frame).
+torch::Tensor SampleAtFlow(const torch::Tensor& image, const torch::Tensor& flow) {
+  const int64_t height = image.size(2), width = image.size(3);
+  const auto opts = image.options();
+  const torch::Tensor u = torch::arange(width, opts).view({1, 1, width});
+  const torch::Tensor v = torch::arange(height, opts).view({1, height, 1});
+  const double sx = width > 1 ? 2.0 / (width - 1) : 0.0, sy = height > 1 ? 2.0 / (height - 1) : 0.0;
+  const torch::Tensor gx = (u + flow.select(1, 0)) * sx - 1.0;
+  const torch::Tensor gy = (v + flow.select(1, 1)) * sy - 1.0;
+  return F::grid_sample(image, torch::stack({gx, gy}, 3),
+                        F::GridSampleFuncOptions()
+                            .mode(torch::kBilinear)
+                            .padding_mode(torch::kBorder)
+                            .align_corners(true));
+}
+
+// Per pixel, the mean over its kFlowWindow box of |second(x + flow) - first| (dense_flow_kernel.h).
+torch::Tensor Residual(const torch::Tensor& first, const torch::Tensor& second,
+                       const torch::Tensor& flow) {
+  return Box((SampleAtFlow(second, flow) - first).abs());
+}
+
+void CheckInputs(const torch::Tensor& first, const torch::Tensor& second,
+                 const std::vector<int>& levels) {
   TORCH_CHECK(first.dim() == 4 && first.sizes() == second.sizes() && first.size(1) == 3,
               "cyclevo: DenseFlow expects two frames [B, 3, H, W] of one size, got ", first.sizes(),
               " and ", second.sizes());
-  TORCH_CHECK(levels >= 1 && levels <= kMaxFlowLevels, "cyclevo: DenseFlow levels must be 1..",
-              kMaxFlowLevels, ", got ", levels);
+  TORCH_CHECK(!levels.empty(), "cyclevo: DenseFlow needs at least one pyramid depth");
+  for (const int l : levels)
+    TORCH_CHECK(l >= 1 && l <= kMaxFlowLevels, "cyclevo: DenseFlow levels must be 1..",
+                kMaxFlowLevels, ", got ", l);
 }
 
 }  // namespace
 
-torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second, int levels) {
+torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second,
+                        const std::vector<int>& levels) {
   CheckInputs(first, second, levels);
   if (!first.is_cpu() || !second.is_cpu() || first.scalar_type() != torch::kFloat32)
     return DenseFlowOps(first, second, levels);
@@ -105,30 +131,48 @@ torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second,
   return flow;
 }
 
-torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second, int levels) {
+torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second,
+                           const std::vector<int>& levels) {
   CheckInputs(first, second, levels);
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> firsts{NormalisedGrey(first.to(torch::kFloat32))};
   std::vector<torch::Tensor> seconds{NormalisedGrey(second.to(torch::kFloat32))};
-  while (static_cast<int>(firsts.size()) < levels &&
+  const int deepest = *std::max_element(levels.begin(), levels.end());
+  while (static_cast<int>(firsts.size()) < deepest &&
          std::min(firsts.back().size(2), firsts.back().size(3)) >= 16) {
     firsts.push_back(F::avg_pool2d(firsts.back(), F::AvgPool2dFuncOptions(2)));
     seconds.push_back(F::avg_pool2d(seconds.back(), F::AvgPool2dFuncOptions(2)));
   }
-  torch::Tensor flow;
-  for (size_t level = firsts.size(); level-- > 0;) {
-    const torch::Tensor& f = firsts[level];
-    if (!flow.defined()) {
-      flow = torch::zeros({f.size(0), 2, f.size(2), f.size(3)}, f.options());
-    } else {
-      flow = 2.0 * F::interpolate(flow, F::InterpolateFuncOptions()
-                                            .size(std::vector<int64_t>{f.size(2), f.size(3)})
-                                            .mode(torch::kBilinear)
-                                            .align_corners(false));
+  // Coarse to fine over the first `depth` levels.
+  auto pyramid_flow = [&](int depth) {
+    torch::Tensor flow;
+    for (size_t level = std::min<size_t>(depth, firsts.size()); level-- > 0;) {
+      const torch::Tensor& f = firsts[level];
+      if (!flow.defined()) {
+        flow = torch::zeros({f.size(0), 2, f.size(2), f.size(3)}, f.options());
+      } else {
+        flow = 2.0 * F::interpolate(flow, F::InterpolateFuncOptions()
+                                              .size(std::vector<int64_t>{f.size(2), f.size(3)})
+                                              .mode(torch::kBilinear)
+                                              .align_corners(false));
+      }
+      flow = RefineLevel(f, seconds[level], flow);
     }
-    flow = RefineLevel(f, seconds[level], flow);
+    return flow;
+  };
+  // With several depths, each pixel keeps the flow with the lowest residual (the first on ties).
+  torch::Tensor best = pyramid_flow(levels.front());
+  if (levels.size() > 1) {
+    torch::Tensor best_residual = Residual(firsts[0], seconds[0], best);
+    for (size_t k = 1; k < levels.size(); ++k) {
+      const torch::Tensor candidate = pyramid_flow(levels[k]);
+      const torch::Tensor residual = Residual(firsts[0], seconds[0], candidate);
+      const torch::Tensor better = residual < best_residual;  // [B, 1, H, W]
+      best = torch::where(better, candidate, best);
+      best_residual = torch::where(better, residual, best_residual);
+    }
   }
-  return flow.to(first.scalar_type());
+  return best.to(first.scalar_type());
 }
 
 }  // namespace bodyslam::cyclevo

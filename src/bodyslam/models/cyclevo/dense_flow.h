@@ -8,7 +8,7 @@
 // more input channels, the curl (roll) and divergence (forward motion) of the motion field are
 // linear in the pose tail's moments pool.
 //
-//   torch::Tensor flow = DenseFlow(prev, cur, levels);  // [B, 2, H, W]; levels: model.flow_levels
+//   torch::Tensor flow = DenseFlow(prev, cur, {3, 4});  // [B, 2, H, W]; model.flow_levels
 //   // pixel x of prev is at x + flow[x] in cur (pixels; channel 0 along x, 1 along y)
 //
 // Frames are [B, 3, H, W] in [-1, 1]. No gradient flows through the flow (it is computed under
@@ -24,8 +24,8 @@ namespace bodyslam::cyclevo {
 // DenseFlow runs the kernel (dense_flow_kernel.h) on CPU float frames, one pair per thread, and
 // the same algorithm as LibTorch ops (DenseFlowOps) on any other device or type.
 torch::Tensor DenseFlow(const torch::Tensor& first, const torch::Tensor& second,
-                        int levels = kFlowLevels);
+                        const std::vector<int>& levels = {kFlowLevels});
 torch::Tensor DenseFlowOps(const torch::Tensor& first, const torch::Tensor& second,
-                           int levels = kFlowLevels);
+                           const std::vector<int>& levels = {kFlowLevels});
 
 }  // namespace bodyslam::cyclevo

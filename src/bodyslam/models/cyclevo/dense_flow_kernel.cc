@@ -109,6 +109,18 @@ Plane UpsampleDoubled(const float* in, Size from, Size to) {
   return out;
 }
 
+// `plane` at (x, y), bilinear, the coordinates clamped to the frame (grid_sample's border).
+float Sample(const Plane& plane, Size s, float x, float y) {
+  const int64_t w = s.width, h = s.height;
+  const float sx = std::clamp(x, 0.0f, static_cast<float>(w - 1));
+  const float sy = std::clamp(y, 0.0f, static_cast<float>(h - 1));
+  const int64_t x0 = static_cast<int64_t>(sx), y0 = static_cast<int64_t>(sy);
+  const int64_t x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+  const float wx = sx - static_cast<float>(x0), wy = sy - static_cast<float>(y0);
+  return (1 - wy) * ((1 - wx) * plane[y0 * w + x0] + wx * plane[y0 * w + x1]) +
+         wy * ((1 - wx) * plane[y1 * w + x0] + wx * plane[y1 * w + x1]);
+}
+
 // One pyramid level: refines the flow (fu, fv) of first -> second, kFlowIterations Gauss-Newton
 // steps of each pixel's own Lucas-Kanade window (dense_flow.h; the tensor form's RefineLevel).
 void RefineLevel(const Plane& first, const Plane& second, Size s, Plane& fu, Plane& fv) {
@@ -136,18 +148,12 @@ void RefineLevel(const Plane& first, const Plane& second, Size s, Plane& fu, Pla
 
   Plane ex(n), ey(n), px(n), py(n), box_ex, box_ey, box_px, box_py;
   for (int k = 0; k < kFlowIterations; ++k) {
-    // The error of `second` sampled at x + flow (bilinear, coordinates clamped to the frame).
+    // The error of `second` sampled at x + flow.
     for (int64_t y = 0; y < h; ++y)
       for (int64_t x = 0; x < w; ++x) {
         const int64_t i = y * w + x;
-        const float sx = std::clamp(static_cast<float>(x) + fu[i], 0.0f, static_cast<float>(w - 1));
-        const float sy = std::clamp(static_cast<float>(y) + fv[i], 0.0f, static_cast<float>(h - 1));
-        const int64_t x0 = static_cast<int64_t>(sx), y0 = static_cast<int64_t>(sy);
-        const int64_t x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-        const float wx = sx - static_cast<float>(x0), wy = sy - static_cast<float>(y0);
         const float warped =
-            (1 - wy) * ((1 - wx) * second[y0 * w + x0] + wx * second[y0 * w + x1]) +
-            wy * ((1 - wx) * second[y1 * w + x0] + wx * second[y1 * w + x1]);
+            Sample(second, s, static_cast<float>(x) + fu[i], static_cast<float>(y) + fv[i]);
         const float error = warped - first[i];
         ex[i] = ix[i] * error;
         ey[i] = iy[i] * error;
@@ -172,35 +178,85 @@ void RefineLevel(const Plane& first, const Plane& second, Size s, Plane& fu, Pla
   }
 }
 
+// The normalised grey of both frames at every level of the deepest pyramid asked for.
+struct Pyramids {
+  std::vector<Size> sizes;
+  std::vector<Plane> firsts, seconds;
+};
+
+Pyramids BuildPyramids(const float* first, const float* second, Size full, int levels) {
+  Pyramids p{{full}, {NormalisedGrey(first, full)}, {NormalisedGrey(second, full)}};
+  while (static_cast<int>(p.sizes.size()) < levels &&
+         std::min(p.sizes.back().height, p.sizes.back().width) >= 16) {
+    const Size s = p.sizes.back(), half{s.height / 2, s.width / 2};
+    p.firsts.push_back(Halve(p.firsts.back(), s, half));
+    p.seconds.push_back(Halve(p.seconds.back(), s, half));
+    p.sizes.push_back(half);
+  }
+  return p;
+}
+
+struct FlowPlanes {
+  Plane u, v;
+};
+
+// Coarse to fine over the first `levels` levels of `p`.
+FlowPlanes PyramidFlow(const Pyramids& p, int levels) {
+  FlowPlanes f;
+  const size_t depth = std::min<size_t>(static_cast<size_t>(levels), p.sizes.size());
+  for (size_t level = depth; level-- > 0;) {
+    const Size s = p.sizes[level];
+    if (f.u.empty()) {
+      f.u.assign(s.area(), 0.0f);
+      f.v.assign(s.area(), 0.0f);
+    } else {
+      const Size coarse = p.sizes[level + 1];
+      f.u = UpsampleDoubled(f.u.data(), coarse, s);
+      f.v = UpsampleDoubled(f.v.data(), coarse, s);
+    }
+    RefineLevel(p.firsts[level], p.seconds[level], s, f.u, f.v);
+  }
+  return f;
+}
+
+// Per pixel, the mean over its kFlowWindow box of |second(x + flow) - first| (dense_flow.h).
+Plane Residual(const Pyramids& p, const FlowPlanes& f) {
+  const Size s = p.sizes[0];
+  Plane error(s.area()), rows, box;
+  for (int64_t y = 0; y < s.height; ++y)
+    for (int64_t x = 0; x < s.width; ++x) {
+      const int64_t i = y * s.width + x;
+      error[i] = std::abs(
+          Sample(p.seconds[0], s, static_cast<float>(x) + f.u[i], static_cast<float>(y) + f.v[i]) -
+          p.firsts[0][i]);
+    }
+  BoxMean(error, s, kFlowWindow, rows, box);
+  return box;
+}
+
 }  // namespace
 
 void DenseFlowKernel(const float* first, const float* second, int64_t height, int64_t width,
-                     float* flow, int levels) {
-  std::vector<Size> sizes{{height, width}};
-  std::vector<Plane> firsts{NormalisedGrey(first, sizes[0])};
-  std::vector<Plane> seconds{NormalisedGrey(second, sizes[0])};
-  while (static_cast<int>(sizes.size()) < levels &&
-         std::min(sizes.back().height, sizes.back().width) >= 16) {
-    const Size s = sizes.back(), half{s.height / 2, s.width / 2};
-    firsts.push_back(Halve(firsts.back(), s, half));
-    seconds.push_back(Halve(seconds.back(), s, half));
-    sizes.push_back(half);
-  }
-  Plane fu, fv;
-  for (size_t level = sizes.size(); level-- > 0;) {
-    const Size s = sizes[level];
-    if (fu.empty()) {
-      fu.assign(s.area(), 0.0f);
-      fv.assign(s.area(), 0.0f);
-    } else {
-      const Size coarse = sizes[level + 1];
-      fu = UpsampleDoubled(fu.data(), coarse, s);
-      fv = UpsampleDoubled(fv.data(), coarse, s);
+                     float* flow, const std::vector<int>& levels) {
+  const Size full{height, width};
+  const Pyramids p =
+      BuildPyramids(first, second, full, *std::max_element(levels.begin(), levels.end()));
+  FlowPlanes best = PyramidFlow(p, levels.front());
+  if (levels.size() > 1) {
+    Plane best_residual = Residual(p, best);
+    for (size_t k = 1; k < levels.size(); ++k) {
+      const FlowPlanes candidate = PyramidFlow(p, levels[k]);
+      const Plane residual = Residual(p, candidate);
+      for (int64_t i = 0; i < full.area(); ++i)
+        if (residual[i] < best_residual[i]) {
+          best.u[i] = candidate.u[i];
+          best.v[i] = candidate.v[i];
+          best_residual[i] = residual[i];
+        }
     }
-    RefineLevel(firsts[level], seconds[level], s, fu, fv);
   }
-  std::copy(fu.begin(), fu.end(), flow);
-  std::copy(fv.begin(), fv.end(), flow + height * width);
+  std::copy(best.u.begin(), best.u.end(), flow);
+  std::copy(best.v.begin(), best.v.end(), flow + height * width);
 }
 
 }  // namespace bodyslam::cyclevo

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 namespace bodyslam::cyclevo {
 
@@ -18,16 +19,19 @@ namespace bodyslam::cyclevo {
 //   kFlowNormEpsilon. The light rides with the camera, so shading changes from frame to frame;
 //   brightness constancy holds for what is left (on data/synth_vs val_1 this took the median
 //   flow error from 2.2 px to 0.5 px);
-// - a pyramid of `levels` levels (model.flow_levels; 2x2 average pooling; fewer where the frame
-//   is smaller than 8 px at the coarsest level), coarse to fine, the flow doubled and bilinearly
+// - a pyramid of `levels` levels (2x2 average pooling; fewer where the frame is smaller than
+//   8 px at the coarsest level), coarse to fine, the flow doubled and bilinearly
 //   upsampled from level to level;
 // - per level kFlowIterations Gauss-Newton steps of each pixel's own Lucas-Kanade window
 //   (kFlowWindow x kFlowWindow box): the gradient of `first` (central differences), the error of
 //   `second` sampled at x + flow (bilinear, border), linearised to the pixel's own flow, the 2x2
-//   system with kFlowDamping added to its diagonal, each step clamped to +-1 px per axis.
-// model.flow_levels' default: the depth of the pyramid the networks before 2026-12-25 (session
-// 14) were trained with. A fourth level halves the flow error on fast sequences (15 px rms at
-// the 96 px crop; docs/cyclevo_training.md, "The flow's pyramid").
+//   system with kFlowDamping added to its diagonal, each step clamped to +-1 px per axis;
+// - with several pyramid depths (model.flow_levels), each pixel takes the flow of the depth whose
+//   residual is lowest: the mean over the pixel's kFlowWindow box of |second(x + flow) - first|
+//   in the normalised grey (the first depth listed wins a tie). A deeper pyramid follows larger
+//   motions and is worse on small ones; the residual tells which a pixel has.
+// model.flow_levels' default, {kFlowLevels}: the one pyramid depth the networks before
+// 2026-12-25 (session 14) were trained with (docs/cyclevo_training.md, "The flow's pyramid").
 inline constexpr int kFlowLevels = 3;
 inline constexpr int kMaxFlowLevels = 6;
 inline constexpr int kFlowIterations = 5;
@@ -40,7 +44,8 @@ inline constexpr double kFlowInputScale = 0.5;
 
 // `first` and `second`: planar RGB [3, height, width], in [-1, 1]. `flow`: planar [2, height,
 // width], pixels (channel 0 along x, 1 along y): pixel x of first is at x + flow[x] in second.
+// `levels`: the pyramid depths (each 1..kMaxFlowLevels, at least one).
 void DenseFlowKernel(const float* first, const float* second, int64_t height, int64_t width,
-                     float* flow, int levels = kFlowLevels);
+                     float* flow, const std::vector<int>& levels = {kFlowLevels});
 
 }  // namespace bodyslam::cyclevo

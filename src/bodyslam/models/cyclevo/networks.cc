@@ -189,7 +189,7 @@ torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
 }
 
 torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates,
-                           int flow_levels) {
+                           const std::vector<int>& flow_levels) {
   if (!flow && !coordinates) return pair;
   std::vector<torch::Tensor> parts{pair};
   if (flow)

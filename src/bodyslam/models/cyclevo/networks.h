@@ -95,13 +95,13 @@ class EncoderImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& pair);
   bool coordinates() const { return coordinates_; }
   bool flow_input() const { return flow_input_; }
-  int flow_levels() const { return flow_levels_; }
+  const std::vector<int>& flow_levels() const { return flow_levels_; }
 
  private:
   torch::nn::Sequential layers_{nullptr};
   bool coordinates_ = false;
   bool flow_input_ = false;
-  int flow_levels_ = kFlowLevels;
+  std::vector<int> flow_levels_ = {kFlowLevels};
 };
 TORCH_MODULE(Encoder);
 
@@ -113,7 +113,7 @@ torch::Tensor PixelCoordinates(const torch::Tensor& like);
 // the pair, then with `flow` DenseFlow(prev, cur, flow_levels) * kFlowInputScale (2 channels),
 // then with `coordinates` the PixelCoordinates (2 channels).
 torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates,
-                           int flow_levels = kFlowLevels);
+                           const std::vector<int>& flow_levels = {kFlowLevels});
 
 // model.pose_pool: moments. z [B, C, h, w] -> [B, 3C]: per channel mean(z), mean(x z), mean(y z),
 // x and y the PixelCoordinates of z's grid.

@@ -35,8 +35,8 @@ void NetworkOptions::Visit(OptionVisitor& v) {
           "the encoder's input (not the paper's): the network reads sub-pixel motion, a roll "
           "above all, that it does not learn to measure on smooth tissue.");
   v.Field("flow_levels", flow_levels,
-          "Levels of the flow's coarse-to-fine pyramid (model.flow_input); more follow larger "
-          "motions.");
+          "Depths of the flow's coarse-to-fine pyramid (model.flow_input); with several, each "
+          "pixel takes the flow whose photometric residual is lowest.");
   v.Enum("norm", norm, kNormNames, "Normalisation layer after convs.");
   v.Enum("init", init, kInitNames,
          "Weight init: CycleGAN's N(0, init_gain) or LibTorch's default.");
@@ -66,8 +66,11 @@ void NetworkOptions::Check() const {
   CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
   CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
   CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
-  CheckOption(flow_levels >= 1 && flow_levels <= kMaxFlowLevels, "flow_levels",
-              Str("must be 1..", kMaxFlowLevels, ", got ", flow_levels));
+  CheckOption(!flow_levels.empty() && flow_levels.size() <= 4, "flow_levels",
+              "needs 1 to 4 pyramid depths");
+  for (const int l : flow_levels)
+    CheckOption(l >= 1 && l <= kMaxFlowLevels, "flow_levels",
+                Str("every depth must be 1..", kMaxFlowLevels, ", got ", l));
   CheckOption(init_gain > 0, "init_gain", "must be > 0");
   CheckOption(translation_unit_m > 0, "translation_unit_m",
               Str("must be > 0, got ", translation_unit_m));

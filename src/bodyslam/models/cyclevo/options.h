@@ -88,11 +88,12 @@ struct NetworkOptions {
   // (docs/cyclevo_training.md, "Where roll is lost"). Pose mode only sees a real pair; translate
   // mode's [f, f] has zero flow.
   bool flow_input = false;
-  // Levels of the flow's pyramid (DenseFlow; 2x2 pooling each). The default is the depth the
-  // networks before session 14 were trained with, so a checkpoint without the key reads as it
-  // was trained. A level more follows larger motions: on fast sequences (15 px rms at the 96 px
-  // crop) four levels give half the error of three (docs/cyclevo_training.md).
-  int flow_levels = kFlowLevels;
+  // Depths of the flow's pyramid (DenseFlow; 2x2 pooling per level). With several, each pixel
+  // takes the flow of the depth whose photometric residual is lowest: a deeper pyramid follows
+  // larger motions and is worse on small ones (docs/cyclevo_training.md, "The flow's pyramid").
+  // The default is the one depth the networks before session 14 were trained with, so a
+  // checkpoint without the key reads as it was trained.
+  std::vector<int> flow_levels = {kFlowLevels};
   // How the pose tail reduces its conv map [B, C, s, s] to the Linear's input (not the paper's
   // unless `mean`):
   // `mean` (the paper): the average over positions, [B, C]. It cannot tell a roll from its

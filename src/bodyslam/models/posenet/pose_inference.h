@@ -67,7 +67,7 @@ class FastPoseNet {
   torch::ScalarType conv_dtype_ = torch::kFloat32;
   bool moments_ = false;     // model.pose_pool: moments (else mean)
   bool flow_input_ = false;  // model.flow_input: the pair's DenseFlow joins the input
-  int flow_levels_ = cyclevo::kFlowLevels;  // model.flow_levels
+  std::vector<int> flow_levels_ = {cyclevo::kFlowLevels};  // model.flow_levels
 };
 
 // The pose network's input: pairs of RGB uint8 crops -> [N, 6, crop + 2 pad, crop + 2 pad]
