@@ -54,7 +54,7 @@ struct TrainBenchOptions {
   void Check() const;
 };
 
-// Section `ddp`: data-parallel training throughput (issue #7) through the real path, `bodyslam
+// Section `ddp`: data-parallel training throughput through the real path, `bodyslam
 // launch --nproc R -- train --distributed` (TCPStore + Gloo on loopback), on a rendered
 // sequence. Three runs: 1 rank x 1 thread, `ranks` ranks x 1 thread (batch_size pairs per rank)
 // and 1 rank x `ranks` threads at the same global batch (ranks x batch_size). pairs/s comes from
@@ -188,7 +188,7 @@ struct BenchOptions {
   void Check() const;
 };
 
-// `--long`: the scaling curve of issue #9 (500..5000 frames, three resolutions) and more repeats.
+// `--long`: the scaling curve (500..5000 frames, three resolutions) and more repeats.
 std::vector<std::string> LongRunOverrides();
 
 }  // namespace bodyslam::bench

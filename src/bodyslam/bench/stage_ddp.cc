@@ -1,4 +1,4 @@
-// The `ddp` stage of `bodyslam bench` (issue #7): training pairs/s of 1 rank and of R ranks on this
+// The `ddp` stage of `bodyslam bench`: training pairs/s of 1 rank and of R ranks on this
 // machine, through the real path: `bodyslam launch --nproc R -- train --distributed` (TCPStore
 // rendezvous + Gloo process group on loopback, the trainer of `bodyslam train`). Torch-free: the
 // training runs are child processes; this file writes their config and reads their metrics.csv.

@@ -185,8 +185,8 @@ Json RunSlamStage(StageContext& context) {
       {"vs_length", length_curve},
       {"vs_resolution", resolution_curve}};
   out["peer"] = {{"absent",
-                  "no peer: the authors' SLAM loop is not runnable here (issue #9 asks "
-                  "for peers of the training step, pose inference and TSDF only)"}};
+                  "no peer: the authors' SLAM loop is not runnable here (the peers cover the "
+                  "training step, pose inference and TSDF)"}};
   return out;
 }
 

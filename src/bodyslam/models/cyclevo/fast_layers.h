@@ -1,4 +1,4 @@
-// CPU fast paths for the memory-bound layers of the CycleVO networks (issue #9, training speed):
+// CPU fast paths for the memory-bound layers of the CycleVO networks (for training speed):
 // instance norm fused with its activation, reflection padding, in one pass each way instead of
 // LibTorch's generic kernels (instance norm runs as a batch norm over a [1, B*C, H, W] view in
 // LibTorch 1.13; ReLU / LeakyReLU then read and write the tensor again).

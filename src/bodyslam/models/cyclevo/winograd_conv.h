@@ -1,5 +1,5 @@
 // 3x3 stride-1 convolutions by Winograd's minimal filtering, F(4x4, 3x3), forward and backward
-// (issue #9, training speed). They carry about 94 % of a generator's multiply-adds (the residual
+// (for training speed). They carry about 94 % of a generator's multiply-adds (the residual
 // blocks and the decoder's upsampling convolutions). LibTorch 1.13 runs every CPU convolution with
 // oneDNN's direct algorithm, reordering each plain NCHW activation, weight and gradient to a
 // blocked layout and back. This runs oneDNN's Winograd primitives instead, with the same reorders:
