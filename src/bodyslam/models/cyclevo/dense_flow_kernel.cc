@@ -219,7 +219,7 @@ FlowPlanes PyramidFlow(const Pyramids& p, int levels) {
   return f;
 }
 
-// Per pixel, the mean over its kFlowWindow box of |second(x + flow) - first| (dense_flow.h).
+// Per pixel, the mean over its kFlowWindow box of |second(x + flow) - first| (dense_flow_kernel.h).
 Plane Residual(const Pyramids& p, const FlowPlanes& f) {
   const Size s = p.sizes[0];
   Plane error(s.area()), rows, box;
