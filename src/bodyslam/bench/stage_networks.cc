@@ -444,9 +444,7 @@ Json RunPoseStage(StageContext& context) {
     flops_per_pair = static_cast<double>(counter.total());
   }
 
-  std::string batches_arg;
-  for (size_t i = 0; i < o.batches.size(); ++i)
-    batches_arg += (i ? "," : "") + std::to_string(o.batches[i]);
+  const std::string batches_arg = JoinInts(o.batches);
   std::vector<std::string> args = {"pose",
                                    "--batches",
                                    batches_arg,

@@ -30,52 +30,8 @@ torch::Tensor NormalisedGrey(const torch::Tensor& frame) {
 
 torch::Tensor Box(const torch::Tensor& x) { return BoxMean(x, kFlowWindow); }
 
-// One pyramid level: refines `flow` [B, 2, H, W] of first -> second.
-torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& second,
-                          torch::Tensor flow) {
-  const int64_t height = first.size(2), width = first.size(3);
-  const torch::Tensor padded =
-      F::pad(first, F::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
-  const torch::Tensor ix =
-      (padded.slice(2, 1, -1).slice(3, 2) - padded.slice(2, 1, -1).slice(3, 0, -2)) / 2;
-  const torch::Tensor iy =
-      (padded.slice(2, 2).slice(3, 1, -1) - padded.slice(2, 0, -2).slice(3, 1, -1)) / 2;
-  // The gradient's products, once per level: the 2x2 system and every step's linearisation.
-  const torch::Tensor ixx = ix * ix, ixy = ix * iy, iyy = iy * iy;
-  const torch::Tensor axx = Box(ixx) + kFlowDamping;
-  const torch::Tensor axy = Box(ixy);
-  const torch::Tensor ayy = Box(iyy) + kFlowDamping;
-  const torch::Tensor det = axx * ayy - axy * axy;
-  const auto opts = first.options();
-  const torch::Tensor u = torch::arange(width, opts).view({1, 1, width});
-  const torch::Tensor v = torch::arange(height, opts).view({1, height, 1});
-  // align_corners: pixel centres at integers, -1 and 1 at the first and last pixel.
-  const double sx = width > 1 ? 2.0 / (width - 1) : 0.0, sy = height > 1 ? 2.0 / (height - 1) : 0.0;
-  for (int k = 0; k < kFlowIterations; ++k) {
-    const torch::Tensor gx = (u + flow.select(1, 0)) * sx - 1.0;
-    const torch::Tensor gy = (v + flow.select(1, 1)) * sy - 1.0;
-    const torch::Tensor warped = F::grid_sample(second, torch::stack({gx, gy}, 3),
-                                                F::GridSampleFuncOptions()
-                                                    .mode(torch::kBilinear)
-                                                    .padding_mode(torch::kBorder)
-                                                    .align_corners(true));
-    const torch::Tensor error = warped - first;
-    // Each pixel's own Lucas-Kanade step: the window's errors, each at its own pixel's flow, moved
-    // to this pixel's flow f (to first order: e(y) + g(y)^T (f - f(y)), g the gradient). Summing
-    // the neighbours' errors as they are would couple the pixels, and that iteration diverges.
-    const torch::Tensor fu = flow.slice(1, 0, 1), fv = flow.slice(1, 1, 2);
-    const torch::Tensor bx =
-        Box(ix * error) - Box(ixx * fu + ixy * fv) + (axx - kFlowDamping) * fu + axy * fv;
-    const torch::Tensor by =
-        Box(iy * error) - Box(ixy * fu + iyy * fv) + axy * fu + (ayy - kFlowDamping) * fv;
-    const torch::Tensor du = -(ayy * bx - axy * by) / det;
-    const torch::Tensor dv = -(axx * by - axy * bx) / det;
-    flow = flow + torch::cat({du, dv}, 1).clamp(-1.0, 1.0);
-  }
-  return flow;
-}
-
-// The bilinear sample of `image` [B, 1, H, W] at x + flow (coordinates clamped to the frame).
+// The bilinear sample of `image` [B, 1, H, W] at x + flow (coordinates clamped to the frame;
+// align_corners: pixel centres at integers, -1 and 1 at the first and last pixel).
 torch::Tensor SampleAtFlow(const torch::Tensor& image, const torch::Tensor& flow) {
   const int64_t height = image.size(2), width = image.size(3);
   const auto opts = image.options();
@@ -89,6 +45,38 @@ torch::Tensor SampleAtFlow(const torch::Tensor& image, const torch::Tensor& flow
                             .mode(torch::kBilinear)
                             .padding_mode(torch::kBorder)
                             .align_corners(true));
+}
+
+// One pyramid level: refines `flow` [B, 2, H, W] of first -> second.
+torch::Tensor RefineLevel(const torch::Tensor& first, const torch::Tensor& second,
+                          torch::Tensor flow) {
+  const torch::Tensor padded =
+      F::pad(first, F::PadFuncOptions({1, 1, 1, 1}).mode(torch::kReplicate));
+  const torch::Tensor ix =
+      (padded.slice(2, 1, -1).slice(3, 2) - padded.slice(2, 1, -1).slice(3, 0, -2)) / 2;
+  const torch::Tensor iy =
+      (padded.slice(2, 2).slice(3, 1, -1) - padded.slice(2, 0, -2).slice(3, 1, -1)) / 2;
+  // The gradient's products, once per level: the 2x2 system and every step's linearisation.
+  const torch::Tensor ixx = ix * ix, ixy = ix * iy, iyy = iy * iy;
+  const torch::Tensor axx = Box(ixx) + kFlowDamping;
+  const torch::Tensor axy = Box(ixy);
+  const torch::Tensor ayy = Box(iyy) + kFlowDamping;
+  const torch::Tensor det = axx * ayy - axy * axy;
+  for (int k = 0; k < kFlowIterations; ++k) {
+    const torch::Tensor error = SampleAtFlow(second, flow) - first;
+    // Each pixel's own Lucas-Kanade step: the window's errors, each at its own pixel's flow, moved
+    // to this pixel's flow f (to first order: e(y) + g(y)^T (f - f(y)), g the gradient). Summing
+    // the neighbours' errors as they are would couple the pixels, and that iteration diverges.
+    const torch::Tensor fu = flow.slice(1, 0, 1), fv = flow.slice(1, 1, 2);
+    const torch::Tensor bx =
+        Box(ix * error) - Box(ixx * fu + ixy * fv) + (axx - kFlowDamping) * fu + axy * fv;
+    const torch::Tensor by =
+        Box(iy * error) - Box(ixy * fu + iyy * fv) + axy * fu + (ayy - kFlowDamping) * fv;
+    const torch::Tensor du = -(ayy * bx - axy * by) / det;
+    const torch::Tensor dv = -(axx * by - axy * bx) / det;
+    flow = flow + torch::cat({du, dv}, 1).clamp(-1.0, 1.0);
+  }
+  return flow;
 }
 
 // Per pixel, the mean over its kFlowWindow box of |second(x + flow) - first| (dense_flow_kernel.h).
