@@ -8,6 +8,10 @@ pose:
   checkpoint: ../checkpoints/cyclevo_synth.pt
   batch: 8               # frame pairs per network call
   precision: fp32        # fp32 | bf16 (AVX512-BF16 CPUs: ~2.6x less CPU, poses within bf16 rounding)
+  # Network passes per pair: 2 reads the pair again with the current frame turned back by the
+  # rotation found (pitch / yaw gain 0.85 -> 1.0, lower RRE, ATE both ways; twice the network
+  # time). docs/cyclevo_training.md, "Passes".
+  passes: 1
 depth:
   # zoe | torchscript | sequence | none (none = pose-only mode: needs map.enabled: false).
   # `sequence` reads the sequence's own depth/ maps (oracle depth: the synthetic benchmark);

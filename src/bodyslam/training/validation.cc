@@ -33,8 +33,8 @@ ValidationScore Averaged(ValidationScore score) {
 }  // namespace
 
 ValidationSet::ValidationSet(const std::vector<fs::path>& sequences,
-                             const models::PoseInputSpec& spec)
-    : spec_(spec) {
+                             const models::PoseInputSpec& spec, int passes)
+    : spec_(spec), passes_(passes) {
   const size_t bytes = static_cast<size_t>(spec.crop) * spec.crop * 3;
   for (const auto& path : sequences) {
     io::Sequence sequence = io::Sequence::Open(path);
@@ -46,6 +46,8 @@ ValidationSet::ValidationSet(const std::vector<fs::path>& sequences,
     item.path = path;
     item.frames = sequence.size();
     item.groundtruth = sequence.groundtruth();
+    const io::Intrinsics& k = sequence.intrinsics();
+    item.camera = models::CropFrameIntrinsics(k.width, k.height, k.fx, k.fy, k.cx, k.cy, spec);
     item.crops.resize(bytes * item.frames);
     for (size_t i = 0; i < item.frames; ++i) {
       const cv::Mat bgr = sequence.Rgb(i);
@@ -77,8 +79,9 @@ std::vector<eval::TrajectoryEvalResult> ValidationSet::Evaluate(const CroppedPos
     std::vector<geometry::Pose3> steps;
     for (size_t start = 0; start + 1 < item.frames; start += batch) {
       const int n = static_cast<int>(std::min<size_t>(batch, item.frames - 1 - start));
-      const auto poses =
-          estimate(item.crops.data() + start * bytes, item.crops.data() + (start + 1) * bytes, n);
+      const auto poses = models::EstimateInPasses(estimate, item.crops.data() + start * bytes,
+                                                  item.crops.data() + (start + 1) * bytes, n,
+                                                  spec_.crop, item.camera, passes_);
       steps.insert(steps.end(), poses.begin(), poses.end());
     }
     eval::TrajectoryEvalOptions options;

@@ -10,19 +10,21 @@
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/io/trajectory.h"
 #include "bodyslam/models/posenet/frame_input.h"
+#include "bodyslam/models/posenet/pose_passes.h"
 #include "bodyslam/training/trainer.h"
 
 namespace bodyslam::training {
 
 // prev_from_cur for `count` pairs of pre-cropped RGB crops (count x crop x crop x 3 each).
-using CroppedPoseFn =
-    std::function<std::vector<geometry::Pose3>(const uint8_t* prev, const uint8_t* cur, int count)>;
+using CroppedPoseFn = models::CropPoseFn;
 
-// Validation sequences cropped once (their crops are reused at every validation).
+// Validation sequences cropped once (their crops are reused at every validation). The network
+// runs in `passes` (models/posenet/pose_passes.h) with each sequence's crop intrinsics, as infer
+// runs it by default.
 class ValidationSet {
  public:
   ValidationSet(const std::vector<std::filesystem::path>& sequences,
-                const models::PoseInputSpec& spec);
+                const models::PoseInputSpec& spec, int passes = models::kDefaultPosePasses);
   bool empty() const { return sequences_.empty(); }
   // Chains the poses of consecutive frames from the identity, Sim(3)-aligns to the ground truth
   // (evo's definitions) and returns the mean over sequences of ATE, RTE and RRE rmse.
@@ -47,8 +49,10 @@ class ValidationSet {
     std::vector<uint8_t> crops;  // frames x crop x crop x 3
     size_t frames = 0;
     io::Trajectory groundtruth;
+    models::CropIntrinsics camera;  // of the crops
   };
   models::PoseInputSpec spec_;
+  int passes_ = 1;
   std::vector<Item> sequences_;
 };
 

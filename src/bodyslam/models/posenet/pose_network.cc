@@ -8,6 +8,7 @@
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_inference.h"
+#include "bodyslam/models/posenet/pose_passes.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/models/posenet/torchscript_builder.h"
 #include "bodyslam/models/posenet/torchscript_export.h"
@@ -170,6 +171,13 @@ std::vector<geometry::Pose3> PoseEstimator::EstimateCropped(const uint8_t* prev_
 
 std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>& prev_bgr,
                                                      const std::vector<cv::Mat>& cur_bgr) {
+  return Estimate(prev_bgr, cur_bgr, CropIntrinsics{}, 1);
+}
+
+std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>& prev_bgr,
+                                                     const std::vector<cv::Mat>& cur_bgr,
+                                                     const CropIntrinsics& crop_camera,
+                                                     int passes) {
   if (prev_bgr.size() != cur_bgr.size())
     throw Error("PoseEstimator::Estimate: prev and cur frame counts differ");
   if (prev_bgr.empty()) return {};
@@ -182,7 +190,11 @@ std::vector<geometry::Pose3> PoseEstimator::Estimate(const std::vector<cv::Mat>&
       throw Error(Str("frame ", prev_bgr[i].cols, "x", prev_bgr[i].rows,
                       " is smaller than the pose network's crop ", crop));
   }
-  return EstimateCropped(prev.data(), cur.data(), static_cast<int>(prev_bgr.size()));
+  const CropPoseFn network = [this](const uint8_t* p, const uint8_t* c, int n) {
+    return EstimateCropped(p, c, n);
+  };
+  return EstimateInPasses(network, prev.data(), cur.data(), static_cast<int>(prev_bgr.size()), crop,
+                          crop_camera, passes);
 }
 
 geometry::Pose3 PoseEstimator::Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr) {

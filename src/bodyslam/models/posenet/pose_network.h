@@ -63,6 +63,12 @@ class PoseEstimator {
   // unscaled for the others (unit 1).
   std::vector<geometry::Pose3> Estimate(const std::vector<cv::Mat>& prev_bgr,
                                         const std::vector<cv::Mat>& cur_bgr);
+  // The same in `passes` (pose_passes.h: later passes read cur turned back by the rotation found
+  // so far). `crop_camera`: the crop's pinhole intrinsics (CropFrameIntrinsics of the frames'
+  // camera and input()); unused with one pass.
+  std::vector<geometry::Pose3> Estimate(const std::vector<cv::Mat>& prev_bgr,
+                                        const std::vector<cv::Mat>& cur_bgr,
+                                        const CropIntrinsics& crop_camera, int passes);
   geometry::Pose3 Estimate(const cv::Mat& prev_bgr, const cv::Mat& cur_bgr);
   // The same on pre-cropped RGB uint8 crops (N x crop x crop x 3 each).
   std::vector<geometry::Pose3> EstimateCropped(const uint8_t* prev_rgb, const uint8_t* cur_rgb,

@@ -26,6 +26,10 @@ void PoseSourceOptions::Visit(OptionVisitor& v) {
   v.Enum("precision", precision, kPrecisionNames,
          "Pose network convolutions on the CPU: fp32, or bf16 (CPUs with AVX512-BF16; faster, "
          "poses change by bfloat16 rounding).");
+  v.Field("passes", passes,
+          "Pose network passes per pair (source: cyclevo): each after the first turns the current "
+          "frame back by the rotation found so far and adds what the network still reads. 1 = "
+          "the network once.");
   v.Field("groundtruth_scale", groundtruth_scale,
           "Oracle: network units per metre of its translations (a deliberately wrong scale).");
   v.Field("groundtruth_direction_only", groundtruth_direction_only,
@@ -47,6 +51,7 @@ void PoseSourceOptions::Check() const {
                 "is required for pose.source: cyclevo (an exported pose file)");
   }
   CheckOption(batch >= 1, "batch", "must be >= 1");
+  CheckOption(passes >= 1 && passes <= 8, "passes", "must be 1 to 8");
   CheckOption(groundtruth_scale > 0, "groundtruth_scale", "must be > 0");
   CheckOption(groundtruth_length_noise >= 0, "groundtruth_length_noise", "must be >= 0");
   CheckOption(groundtruth_scale_drift >= 0, "groundtruth_scale_drift", "must be >= 0");

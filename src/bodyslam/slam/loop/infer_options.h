@@ -11,6 +11,7 @@
 #include "bodyslam/core/precision.h"
 #include "bodyslam/core/runtime_options.h"
 #include "bodyslam/depth/depth_backend.h"
+#include "bodyslam/models/posenet/pose_passes.h"
 #include "bodyslam/slam/filter/options.h"
 #include "bodyslam/slam/graph/keyframes.h"
 #include "bodyslam/slam/graph/loop_detector.h"
@@ -72,6 +73,11 @@ struct PoseSourceOptions {
   // Convolution precision of the pose network on the CPU: fp32, or bf16 (opt-in, CPUs with
   // AVX512-BF16: about 2.6x less CPU time, poses change by bf16 rounding; docs/performance.md).
   Precision precision = Precision::kFp32;
+  // Network passes per pair (models/posenet/pose_passes.h): each pass after the first turns the
+  // current frame back by the rotation found so far (a homography of the crop's intrinsics) and
+  // adds the rotation the network still reads; the translation is the last pass's. 1 = the
+  // network once. Each pass costs one more network forward.
+  int passes = models::kDefaultPosePasses;
 
   // --- source: groundtruth. The translation given to the loop is
   // u_k = groundtruth_scale * exp(w_k) * (1 + e_k) * L_k * dir_k, with dir_k the true direction

@@ -32,17 +32,21 @@ class CycleVoPoseSource : public PoseSource {
   }
 
  public:
-  CycleVoPoseSource(const PoseSourceOptions& options, const std::string& device)
+  CycleVoPoseSource(const PoseSourceOptions& options, const io::Intrinsics& camera,
+                    const std::string& device)
       : file_(options.checkpoint.string()),
-        estimator_(models::PoseEstimator::Load(options.checkpoint, device, Inference(options))) {}
+        passes_(options.passes),
+        estimator_(models::PoseEstimator::Load(options.checkpoint, device, Inference(options))),
+        crop_camera_(models::CropFrameIntrinsics(camera.width, camera.height, camera.fx, camera.fy,
+                                                 camera.cx, camera.cy, estimator_.input())) {}
   std::vector<geometry::Pose3> Estimate(const std::vector<size_t>&, const std::vector<size_t>&,
                                         const std::vector<cv::Mat>& prev,
                                         const std::vector<cv::Mat>& cur) override {
-    return estimator_.Estimate(prev, cur);
+    return estimator_.Estimate(prev, cur, crop_camera_, passes_);
   }
   std::string Describe() const override {
-    return Str("CycleVO pose network ", file_, " (", estimator_.path(), ", crop ",
-               estimator_.input().crop,
+    return Str("CycleVO pose network ", file_, " (", estimator_.path(), ", ", passes_,
+               passes_ == 1 ? " pass" : " passes", ", crop ", estimator_.input().crop,
                estimator_.input().resize_shorter > 0
                    ? Str(", shorter side resized to ", estimator_.input().resize_shorter)
                    : std::string(),
@@ -54,7 +58,9 @@ class CycleVoPoseSource : public PoseSource {
 
  private:
   std::string file_;
+  int passes_ = 1;
   models::PoseEstimator estimator_;
+  models::CropIntrinsics crop_camera_;
 };
 
 class GroundTruthPoseSource : public PoseSource {
@@ -143,7 +149,7 @@ std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
     return std::make_unique<GroundTruthPoseSource>(options, sequence);
   }
   if (options.source == PoseSourceKind::kFeature) return std::make_unique<NoNetworkPoseSource>();
-  return std::make_unique<CycleVoPoseSource>(options, device);
+  return std::make_unique<CycleVoPoseSource>(options, sequence.intrinsics(), device);
 }
 
 }  // namespace bodyslam::slam
