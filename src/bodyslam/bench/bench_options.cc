@@ -32,10 +32,10 @@ void TrainBenchOptions::Visit(OptionVisitor& v) {
 }
 void TrainBenchOptions::Check() const {
   CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
-  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
-  CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
-  CheckOption(warmup >= 0, "warmup", "must be >= 0");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(batch_size, 1);
+  CHECK_OPTION_GE(pool_size, 0);
+  CHECK_OPTION_GE(warmup, 0);
+  CHECK_OPTION_GE(repeats, 1);
 }
 
 void PoseBenchOptions::Visit(OptionVisitor& v) {
@@ -51,9 +51,9 @@ void PoseBenchOptions::Check() const {
   CheckOption(!batches.empty(), "batches", "needs at least one batch size");
   CheckOption(std::all_of(batches.begin(), batches.end(), [](int b) { return b >= 1; }), "batches",
               "every batch size must be >= 1");
-  CheckOption(iters >= 1, "iters", "must be >= 1");
-  CheckOption(warmup >= 0, "warmup", "must be >= 0");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(iters, 1);
+  CHECK_OPTION_GE(warmup, 0);
+  CHECK_OPTION_GE(repeats, 1);
 }
 
 void DepthBenchOptions::Visit(OptionVisitor& v) {
@@ -72,8 +72,8 @@ void DepthBenchOptions::Check() const {
                             [&](const auto& n) { return p == n.name; }),
                 "precisions", Str("unknown precision '", p, "' (fp32 or bf16)"));
   CheckOption(height >= 32 && width >= 32, "height", "height and width must be >= 32");
-  CheckOption(warmup >= 0, "warmup", "must be >= 0");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(warmup, 0);
+  CHECK_OPTION_GE(repeats, 1);
 }
 
 void TsdfBenchOptions::Visit(OptionVisitor& v) {
@@ -93,14 +93,14 @@ void TsdfBenchOptions::Visit(OptionVisitor& v) {
   v.Field("repeats", repeats, "Timed integrations of the sequence.");
 }
 void TsdfBenchOptions::Check() const {
-  CheckOption(frames >= 1, "frames", "must be >= 1");
+  CHECK_OPTION_GE(frames, 1);
   CheckOption(width >= 16 && height >= 16, "width", "width and height must be >= 16");
-  CheckOption(voxel_size > 0, "voxel_size", "must be > 0");
-  CheckOption(truncation_voxels >= 1, "truncation_voxels", "must be >= 1");
-  CheckOption(max_depth > 0, "max_depth", "must be > 0");
-  CheckOption(o3d_block_resolution >= 2, "o3d_block_resolution", "must be >= 2");
-  CheckOption(warmup >= 0, "warmup", "must be >= 0");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GT(voxel_size, 0);
+  CHECK_OPTION_GE(truncation_voxels, 1);
+  CHECK_OPTION_GT(max_depth, 0);
+  CHECK_OPTION_GE(o3d_block_resolution, 2);
+  CHECK_OPTION_GE(warmup, 0);
+  CHECK_OPTION_GE(repeats, 1);
 }
 
 void SlamBenchOptions::Visit(OptionVisitor& v) {
@@ -119,16 +119,16 @@ void SlamBenchOptions::Visit(OptionVisitor& v) {
   v.Field("resolution_frames", resolution_frames, "Frames per resolution point.");
 }
 void SlamBenchOptions::Check() const {
-  CheckOption(frames >= 2, "frames", "must be >= 2");
+  CHECK_OPTION_GE(frames, 2);
   CheckOption(width >= 64 && height >= 64, "width", "width and height must be >= 64");
-  CheckOption(warmup >= 0, "warmup", "must be >= 0");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(warmup, 0);
+  CHECK_OPTION_GE(repeats, 1);
   CheckOption(std::all_of(curve_lengths.begin(), curve_lengths.end(), [](int n) { return n >= 2; }),
               "curve_lengths", "every length must be >= 2");
   CheckOption(resolutions.size() % 2 == 0, "resolutions", "must list width, height pairs");
   CheckOption(std::all_of(resolutions.begin(), resolutions.end(), [](int n) { return n >= 64; }),
               "resolutions", "every width and height must be >= 64");
-  CheckOption(resolution_frames >= 2, "resolution_frames", "must be >= 2");
+  CHECK_OPTION_GE(resolution_frames, 2);
 }
 
 void PeakBenchOptions::Visit(OptionVisitor& v) {
@@ -140,7 +140,7 @@ void PeakBenchOptions::Check() const {
   CheckOption(!sizes.empty(), "sizes", "needs at least one size");
   CheckOption(std::all_of(sizes.begin(), sizes.end(), [](int n) { return n >= 16; }), "sizes",
               "every size must be >= 16");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(repeats, 1);
 }
 
 void DdpBenchOptions::Visit(OptionVisitor& v) {
@@ -159,17 +159,17 @@ void DdpBenchOptions::Visit(OptionVisitor& v) {
   v.Field("timeout_s", timeout_s, "train.distributed.timeout_s of the runs.");
 }
 void DdpBenchOptions::Check() const {
-  CheckOption(ranks >= 2, "ranks", "must be >= 2");
+  CHECK_OPTION_GE(ranks, 2);
   CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");
-  CheckOption(batch_size >= 1, "batch_size", "must be >= 1");
-  CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
+  CHECK_OPTION_GE(batch_size, 1);
+  CHECK_OPTION_GE(pool_size, 0);
   CheckOption(warmup >= 1, "warmup", "must be >= 1 (the first step's time includes start-up)");
-  CheckOption(steps >= 1, "steps", "must be >= 1");
-  CheckOption(repeats >= 1, "repeats", "must be >= 1");
+  CHECK_OPTION_GE(steps, 1);
+  CHECK_OPTION_GE(repeats, 1);
   CheckOption(width >= crop && height >= crop, "width", "width and height must be >= crop");
   CheckOption(frames >= 2 * ranks * batch_size + 1, "frames",
               "needs at least 2 x ranks x batch_size + 1 frames (one global batch of pairs)");
-  CheckOption(timeout_s > 0, "timeout_s", "must be > 0");
+  CHECK_OPTION_GT(timeout_s, 0);
 }
 
 void BenchOptions::Visit(OptionVisitor& v) {

@@ -53,3 +53,21 @@ inline void CheckOption(bool condition, const char* key, const std::string& mess
 }
 
 }  // namespace bodyslam
+
+// COLMAP-style checks for Options::Check(), for a field whose key is its own name: the key and
+// the message come from the expression, so neither is written twice.
+//   CHECK_OPTION_GE(levels, 1);     // ConfigError "levels": "must be >= 1, got 0"
+//   CHECK_OPTION_IN(gain, 0, 1);    // ConfigError "gain": "must be in [0, 1], got 2"
+// A check with a reason to give ("(0 = no limit)") or across fields stays a CheckOption call.
+#define BODYSLAM_CHECK_OPTION(condition, field, expected)                                      \
+  do {                                                                                         \
+    if (!(condition))                                                                          \
+      throw ::bodyslam::ConfigError(#field,                                                    \
+                                    ::bodyslam::Str("must be ", expected, ", got ", (field))); \
+  } while (false)
+#define CHECK_OPTION_GE(field, bound) BODYSLAM_CHECK_OPTION((field) >= (bound), field, ">= " #bound)
+#define CHECK_OPTION_GT(field, bound) BODYSLAM_CHECK_OPTION((field) > (bound), field, "> " #bound)
+#define CHECK_OPTION_LE(field, bound) BODYSLAM_CHECK_OPTION((field) <= (bound), field, "<= " #bound)
+#define CHECK_OPTION_LT(field, bound) BODYSLAM_CHECK_OPTION((field) < (bound), field, "< " #bound)
+#define CHECK_OPTION_IN(field, lo, hi) \
+  BODYSLAM_CHECK_OPTION((field) >= (lo) && (field) <= (hi), field, "in [" #lo ", " #hi "]")

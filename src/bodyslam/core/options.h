@@ -11,7 +11,7 @@
 //     void Visit(bodyslam::OptionVisitor& v) {
 //       v.Field("lambda1", lambda1, "Weight of the image-cycle L1 loss (paper eq. 1).");
 //     }
-//     void Check() const { bodyslam::CheckOption(lambda1 >= 0, "lambda1", "must be >= 0"); }
+//     void Check() const { CHECK_OPTION_GE(lambda1, 0); }
 //   };
 //
 // Nested structs are visited with `v.Section("loss", loss)`; the parent's Check() should call

@@ -321,10 +321,10 @@ void C3vdOptions::Visit(OptionVisitor& v) {
 void C3vdOptions::Check() const {
   CheckOption(pinhole.empty() || (pinhole.size() == 4 && pinhole[0] > 0 && pinhole[1] > 0),
               "pinhole", "must be empty or [fx, fy, cx, cy] with fx, fy > 0");
-  CheckOption(undistort_focal_scale > 0, "undistort_focal_scale", "must be > 0");
+  CHECK_OPTION_GT(undistort_focal_scale, 0);
   CheckOption(values_origin == 0 || values_origin == 1, "values_origin", "must be 0 or 1");
-  CheckOption(fps > 0, "fps", "must be > 0");
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+  CHECK_OPTION_GT(fps, 0);
+  CHECK_OPTION_GT(depth_unit_m, 0);
 }
 
 bool LooksLikeC3vd(const fs::path& dir) {

@@ -51,7 +51,7 @@ void ConvertOptions::Visit(OptionVisitor& v) {
 
 void ConvertOptions::Check() const {
   CheckOption(max_frames == -1 || max_frames > 0, "max_frames", "must be -1 (all) or > 0");
-  CheckOption(stride >= 1, "stride", "must be >= 1");
+  CHECK_OPTION_GE(stride, 1);
   CheckSection("scared", scared);
   CheckSection("hamlyn", hamlyn);
   CheckSection("endoslam", endoslam);

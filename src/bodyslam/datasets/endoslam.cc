@@ -374,13 +374,13 @@ void EndoslamOptions::Visit(OptionVisitor& v) {
 }
 
 void EndoslamOptions::Check() const {
-  CheckOption(position_unit_m > 0, "position_unit_m", "must be > 0");
-  CheckOption(fps > 0, "fps", "must be > 0");
+  CHECK_OPTION_GT(position_unit_m, 0);
+  CHECK_OPTION_GT(fps, 0);
   CheckOption(pinhole.empty() || (pinhole.size() == 4 && pinhole[0] > 0 && pinhole[1] > 0),
               "pinhole", "must be empty or [fx, fy, cx, cy] with fx, fy > 0");
-  CheckOption(unity_fps > 0, "unity_fps", "must be > 0");
-  CheckOption(unity_depth_scale > 0, "unity_depth_scale", "must be > 0");
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+  CHECK_OPTION_GT(unity_fps, 0);
+  CHECK_OPTION_GT(unity_depth_scale, 0);
+  CHECK_OPTION_GT(depth_unit_m, 0);
 }
 
 bool LooksLikeEndoslam(const fs::path& dir) {

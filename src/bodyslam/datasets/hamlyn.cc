@@ -108,11 +108,11 @@ void HamlynOptions::Visit(OptionVisitor& v) {
 }
 
 void HamlynOptions::Check() const {
-  CheckOption(min_depth_mm >= 0, "min_depth_mm", "must be >= 0");
-  CheckOption(max_depth_mm > min_depth_mm, "max_depth_mm", "must be > min_depth_mm");
-  CheckOption(fps > 0, "fps", "must be > 0");
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
-  CheckOption(intrinsics_scale > 0, "intrinsics_scale", "must be > 0");
+  CHECK_OPTION_GE(min_depth_mm, 0);
+  CHECK_OPTION_GT(max_depth_mm, min_depth_mm);
+  CHECK_OPTION_GT(fps, 0);
+  CHECK_OPTION_GT(depth_unit_m, 0);
+  CHECK_OPTION_GT(intrinsics_scale, 0);
 }
 
 bool LooksLikeHamlyn(const fs::path& dir) {

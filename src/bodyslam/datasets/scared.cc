@@ -321,10 +321,10 @@ void ScaredOptions::Visit(OptionVisitor& v) {
 }
 
 void ScaredOptions::Check() const {
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
+  CHECK_OPTION_GT(depth_unit_m, 0);
   CheckOption(rectify_alpha == -1 || (rectify_alpha >= 0 && rectify_alpha <= 1), "rectify_alpha",
               "must be -1 or in [0, 1]");
-  CheckOption(fps >= 0, "fps", "must be >= 0");
+  CHECK_OPTION_GE(fps, 0);
 }
 
 bool LooksLikeScared(const fs::path& dir) {

@@ -71,7 +71,7 @@ void TorchScriptOptions::Check() const {
   CheckOption(mean.size() == 3, "mean", "must hold 3 values (R, G, B)");
   CheckOption(std.size() == 3, "std", "must hold 3 values (R, G, B)");
   for (double s : std) CheckOption(s > 0, "std", "values must be > 0");
-  CheckOption(output_scale > 0, "output_scale", "must be > 0");
+  CHECK_OPTION_GT(output_scale, 0);
 }
 
 void ZoeOptions::Visit(OptionVisitor& v) {
@@ -92,7 +92,7 @@ void ZoeOptions::Visit(OptionVisitor& v) {
          "bfloat16 on AVX512-BF16 CPUs, ~3x faster; falls back to fp32 elsewhere).");
 }
 
-void ZoeOptions::Check() const { CheckOption(batch_size >= 1, "batch_size", "must be >= 1"); }
+void ZoeOptions::Check() const { CHECK_OPTION_GE(batch_size, 1); }
 
 std::vector<cv::Mat> DepthBackend::DepthBatch(const std::vector<size_t>& frame_indices,
                                               const std::vector<cv::Mat>& bgrs) {
@@ -161,7 +161,7 @@ void DepthOptions::Check() const {
     CheckOption(!weights.empty(), "weights",
                 "is required for depth.backend: torchscript (a file saved with torch.jit.save)");
   }
-  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
+  CHECK_OPTION_GE(min_depth, 0);
   CheckOption(max_depth >= 0, "max_depth", "must be >= 0 (0 = no limit)");
   CheckOption(max_depth == 0 || max_depth > min_depth, "max_depth", "must be > min_depth");
   CheckSection("torchscript", torchscript);

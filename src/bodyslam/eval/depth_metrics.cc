@@ -98,7 +98,7 @@ void DepthEvalOptions::Check() const {
   const DepthEvalOptions r = Resolved();
   CheckOption(r.max_depth > r.min_depth, "max_depth",
               Str("must be > min_depth (", r.min_depth, " m)"));
-  CheckOption(pred_scale > 0, "pred_scale", "must be > 0");
+  CHECK_OPTION_GT(pred_scale, 0);
 }
 
 bool DepthEvalOptions::MedianScale() const {

@@ -156,11 +156,11 @@ void TrajectoryEvalOptions::Visit(OptionVisitor& v) {
 }
 
 void TrajectoryEvalOptions::Check() const {
-  CheckOption(delta > 0, "delta", "must be > 0");
+  CHECK_OPTION_GT(delta, 0);
   CheckOption(delta_unit != DeltaUnit::kFrames || delta == std::floor(delta), "delta",
               "must be an integer for delta_unit frames");
-  CheckOption(max_diff >= 0, "max_diff", "must be >= 0");
-  CheckOption(snippet_length >= 2, "snippet_length", "must be >= 2");
+  CHECK_OPTION_GE(max_diff, 0);
+  CHECK_OPTION_GE(snippet_length, 2);
 }
 
 SnippetResult SnippetAte(const io::Trajectory& ref, const io::Trajectory& est, int length) {

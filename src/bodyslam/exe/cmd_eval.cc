@@ -57,8 +57,8 @@ struct EvalDepthOptions {
   }
   void Check() const {
     CheckSection("depth", depth);
-    CheckOption(gt_unit_m >= 0, "gt_unit_m", "must be >= 0");
-    CheckOption(pred_unit_m >= 0, "pred_unit_m", "must be >= 0");
+    CHECK_OPTION_GE(gt_unit_m, 0);
+    CHECK_OPTION_GE(pred_unit_m, 0);
   }
 };
 

@@ -97,35 +97,33 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
 }
 
 void SynthOptions::Check() const {
-  CheckOption(frames > 0, "frames", "must be > 0");
-  CheckOption(width > 0, "width", "must be > 0");
-  CheckOption(height > 0, "height", "must be > 0");
-  CheckOption(fx > 0, "fx", "must be > 0");
-  CheckOption(fy > 0, "fy", "must be > 0");
+  CHECK_OPTION_GT(frames, 0);
+  CHECK_OPTION_GT(width, 0);
+  CHECK_OPTION_GT(height, 0);
+  CHECK_OPTION_GT(fx, 0);
+  CHECK_OPTION_GT(fy, 0);
   CheckOption(cx < 0 || cx <= width - 1, "cx", "must lie in the image (or be negative = centre)");
   CheckOption(cy < 0 || cy <= height - 1, "cy", "must lie in the image (or be negative = centre)");
-  CheckOption(fps > 0, "fps", "must be > 0");
+  CHECK_OPTION_GT(fps, 0);
   CheckOption(speed > 0 && speed <= 0.05, "speed", "must be in (0, 0.05] m per frame");
   CheckOption(wobble_deg >= 0 && wobble_deg <= 30, "wobble_deg", "must be in [0, 30] degrees");
   CheckOption(wobble_period > 0, "wobble_period", "must be > 0 frames");
-  CheckOption(wobble_roll >= 0 && wobble_roll <= 2, "wobble_roll", "must be in [0, 2]");
+  CHECK_OPTION_IN(wobble_roll, 0, 2);
   CheckOption(camera_offset >= 0 && camera_offset < 0.5, "camera_offset", "must be in [0, 0.5)");
-  CheckOption(curvature >= 0, "curvature", "must be >= 0");
-  CheckOption(bend_wavelength > 0, "bend_wavelength", "must be > 0");
-  CheckOption(radius_min > 0, "radius_min", "must be > 0");
-  CheckOption(radius_max >= radius_min, "radius_max", "must be >= radius_min");
+  CHECK_OPTION_GE(curvature, 0);
+  CHECK_OPTION_GT(bend_wavelength, 0);
+  CHECK_OPTION_GT(radius_min, 0);
+  CHECK_OPTION_GE(radius_max, radius_min);
   CheckOption(
       curvature * radius_max <= 0.7, "curvature",
       Str("curvature * radius_max must be <= 0.7 (bends tighter than the tube is wide), got ",
           curvature * radius_max));
-  CheckOption(radius_wavelength > 0, "radius_wavelength", "must be > 0");
-  CheckOption(fold_amplitude >= 0 && fold_amplitude <= 0.6, "fold_amplitude",
-              "must be in [0, 0.6]");
-  CheckOption(fold_spacing > 0, "fold_spacing", "must be > 0");
-  CheckOption(fold_sharpness >= 1 && fold_sharpness <= 32, "fold_sharpness", "must be in [1, 32]");
-  CheckOption(triangularity >= 0 && triangularity <= 0.3, "triangularity", "must be in [0, 0.3]");
-  CheckOption(deformation_amplitude >= 0 && deformation_amplitude <= 0.2, "deformation_amplitude",
-              "must be in [0, 0.2]");
+  CHECK_OPTION_GT(radius_wavelength, 0);
+  CHECK_OPTION_IN(fold_amplitude, 0, 0.6);
+  CHECK_OPTION_GT(fold_spacing, 0);
+  CHECK_OPTION_IN(fold_sharpness, 1, 32);
+  CHECK_OPTION_IN(triangularity, 0, 0.3);
+  CHECK_OPTION_IN(deformation_amplitude, 0, 0.2);
   CheckOption(deformation_period > 0, "deformation_period", "must be > 0 seconds");
   // The camera must stay inside the narrowest lumen with a margin.
   const double narrowest = (1 - fold_amplitude) * (1 - triangularity) * (1 - deformation_amplitude);
@@ -133,24 +131,23 @@ void SynthOptions::Check() const {
       narrowest - camera_offset >= 0.25, "camera_offset",
       Str("camera_offset ", camera_offset, " leaves too little room in the narrowest lumen (",
           narrowest, " of the radius after folds, triangularity and deformation)"));
-  CheckOption(texture_contrast >= 0 && texture_contrast <= 1, "texture_contrast",
-              "must be in [0, 1]");
-  CheckOption(vessel_density >= 0 && vessel_density <= 1, "vessel_density", "must be in [0, 1]");
-  CheckOption(vessel_contrast >= 0 && vessel_contrast <= 1, "vessel_contrast", "must be in [0, 1]");
-  CheckOption(light_intensity > 0, "light_intensity", "must be > 0");
-  CheckOption(light_falloff >= 0 && light_falloff <= 4, "light_falloff", "must be in [0, 4]");
-  CheckOption(specular_strength >= 0, "specular_strength", "must be >= 0");
-  CheckOption(specular_shininess >= 1, "specular_shininess", "must be >= 1");
-  CheckOption(bump_strength >= 0 && bump_strength <= 1, "bump_strength", "must be in [0, 1]");
-  CheckOption(vignetting >= 0 && vignetting <= 1, "vignetting", "must be in [0, 1]");
-  CheckOption(noise_sigma >= 0 && noise_sigma <= 0.5, "noise_sigma", "must be in [0, 0.5]");
-  CheckOption(gamma > 0, "gamma", "must be > 0");
-  CheckOption(gain_drift >= 0 && gain_drift <= 1.5, "gain_drift", "must be in [0, 1.5]");
+  CHECK_OPTION_IN(texture_contrast, 0, 1);
+  CHECK_OPTION_IN(vessel_density, 0, 1);
+  CHECK_OPTION_IN(vessel_contrast, 0, 1);
+  CHECK_OPTION_GT(light_intensity, 0);
+  CHECK_OPTION_IN(light_falloff, 0, 4);
+  CHECK_OPTION_GE(specular_strength, 0);
+  CHECK_OPTION_GE(specular_shininess, 1);
+  CHECK_OPTION_IN(bump_strength, 0, 1);
+  CHECK_OPTION_IN(vignetting, 0, 1);
+  CHECK_OPTION_IN(noise_sigma, 0, 0.5);
+  CHECK_OPTION_GT(gamma, 0);
+  CHECK_OPTION_IN(gain_drift, 0, 1.5);
   CheckOption(gain_period > 0, "gain_period", "must be > 0 frames");
-  CheckOption(gain_jumps >= 0 && gain_jumps <= 100, "gain_jumps", "must be in [0, 100]");
-  CheckOption(gain_jump >= 0 && gain_jump <= 1.5, "gain_jump", "must be in [0, 1.5]");
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
-  CheckOption(max_depth > 0, "max_depth", "must be > 0");
+  CHECK_OPTION_IN(gain_jumps, 0, 100);
+  CHECK_OPTION_IN(gain_jump, 0, 1.5);
+  CHECK_OPTION_GT(depth_unit_m, 0);
+  CHECK_OPTION_GT(max_depth, 0);
   CheckOption(max_depth <= 65535 * depth_unit_m, "max_depth",
               Str("must fit the 16-bit depth PNGs: <= 65535 * depth_unit_m = ",
                   65535 * depth_unit_m, " m"));

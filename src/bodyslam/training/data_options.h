@@ -92,9 +92,9 @@ struct DataOptions {
                 Str("must be in [0, 0.5], got ", color_jitter));
     CheckOption(color_jitter == 0 || augment, "color_jitter",
                 "needs data.augment: true (it is part of the augmentation)");
-    CheckOption(workers >= 0, "workers", "must be >= 0");
-    CheckOption(prefetch >= 1, "prefetch", "must be >= 1");
-    CheckOption(cache_mb >= 0, "cache_mb", "must be >= 0");
+    CHECK_OPTION_GE(workers, 0);
+    CHECK_OPTION_GE(prefetch, 1);
+    CHECK_OPTION_GE(cache_mb, 0);
   }
 };
 

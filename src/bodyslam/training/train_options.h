@@ -42,8 +42,8 @@ struct DistributedOptions {
     v.Field("bucket_mb", bucket_mb, "Gradient all-reduce bucket size in MiB.");
   }
   void Check() const {
-    CheckOption(timeout_s > 0, "timeout_s", "must be > 0");
-    CheckOption(bucket_mb >= 1, "bucket_mb", "must be >= 1");
+    CHECK_OPTION_GT(timeout_s, 0);
+    CHECK_OPTION_GE(bucket_mb, 1);
   }
 };
 
@@ -112,18 +112,18 @@ struct TrainOptions {
   void Check() const {
     CheckOption(batch_size >= 1, "batch_size", Str("must be >= 1, got ", batch_size));
     CheckOption(steps >= 1, "steps", Str("must be >= 1, got ", steps));
-    CheckOption(lr > 0, "lr", "must be > 0");
+    CHECK_OPTION_GT(lr, 0);
     CheckOption(beta1 >= 0 && beta1 < 1, "beta1", "must be in [0, 1)");
     CheckOption(beta2 >= 0 && beta2 < 1, "beta2", "must be in [0, 1)");
     CheckOption(decay_start == -1 || (decay_start >= 0 && decay_start < steps), "decay_start",
                 "must be -1 or in [0, steps)");
-    CheckOption(pool_size >= 0, "pool_size", "must be >= 0");
-    CheckOption(log_every >= 1, "log_every", "must be >= 1");
-    CheckOption(sample_every >= 0, "sample_every", "must be >= 0");
-    CheckOption(checkpoint_every >= 1, "checkpoint_every", "must be >= 1");
-    CheckOption(keep_checkpoints >= 0, "keep_checkpoints", "must be >= 0");
-    CheckOption(val_every >= 0, "val_every", "must be >= 0");
-    CheckOption(max_nonfinite_steps >= 1, "max_nonfinite_steps", "must be >= 1");
+    CHECK_OPTION_GE(pool_size, 0);
+    CHECK_OPTION_GE(log_every, 1);
+    CHECK_OPTION_GE(sample_every, 0);
+    CHECK_OPTION_GE(checkpoint_every, 1);
+    CHECK_OPTION_GE(keep_checkpoints, 0);
+    CHECK_OPTION_GE(val_every, 0);
+    CHECK_OPTION_GE(max_nonfinite_steps, 1);
     CheckSection("distributed", distributed);
   }
 };

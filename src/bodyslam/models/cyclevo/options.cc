@@ -13,8 +13,8 @@ void DiscriminatorOptions::Visit(OptionVisitor& v) {
 }
 
 void DiscriminatorOptions::Check() const {
-  CheckOption(base_width >= 1, "base_width", "must be >= 1");
-  CheckOption(n_layers >= 1 && n_layers <= 6, "n_layers", "must be in [1, 6]");
+  CHECK_OPTION_GE(base_width, 1);
+  CHECK_OPTION_IN(n_layers, 1, 6);
 }
 
 void NetworkOptions::Visit(OptionVisitor& v) {
@@ -63,15 +63,15 @@ void NetworkOptions::Check() const {
   CheckOption(crop >= divisor && crop % divisor == 0, "crop",
               Str("must be a positive multiple of ", divisor, " (2^", Downsamplings(), " for ",
                   encoder_widths.size(), " encoder widths), got ", crop));
-  CheckOption(residual_blocks >= 0, "residual_blocks", "must be >= 0");
-  CheckOption(pose_conv_width >= 1, "pose_conv_width", "must be >= 1");
-  CheckOption(pose_hidden >= 1, "pose_hidden", "must be >= 1");
+  CHECK_OPTION_GE(residual_blocks, 0);
+  CHECK_OPTION_GE(pose_conv_width, 1);
+  CHECK_OPTION_GE(pose_hidden, 1);
   CheckOption(!flow_levels.empty() && flow_levels.size() <= 4, "flow_levels",
               "needs 1 to 4 pyramid depths");
   for (const int l : flow_levels)
     CheckOption(l >= 1 && l <= kMaxFlowLevels, "flow_levels",
                 Str("every depth must be 1..", kMaxFlowLevels, ", got ", l));
-  CheckOption(init_gain > 0, "init_gain", "must be > 0");
+  CHECK_OPTION_GT(init_gain, 0);
   CheckOption(translation_unit_m > 0, "translation_unit_m",
               Str("must be > 0, got ", translation_unit_m));
   CheckOption(warp_focal >= 0, "warp_focal", Str("must be >= 0, got ", warp_focal));

@@ -54,25 +54,24 @@ void UkfOptions::Visit(OptionVisitor& v) {
 
 void UkfOptions::Check() const {
   CheckOption(alpha > 0 && alpha <= 1, "alpha", "must be in (0, 1]");
-  CheckOption(beta >= 0, "beta", "must be >= 0");
-  CheckOption(kappa >= 0, "kappa", "must be >= 0");
-  CheckOption(initial_scale > 0, "initial_scale", "must be > 0");
-  CheckOption(initial_log_scale_sigma > 0, "initial_log_scale_sigma", "must be > 0");
-  CheckOption(translation_sigma_rel >= 0, "translation_sigma_rel", "must be >= 0");
-  CheckOption(translation_sigma_abs > 0, "translation_sigma_abs", "must be > 0");
-  CheckOption(log_scale_sigma >= 0, "log_scale_sigma", "must be >= 0");
-  CheckOption(measurement_sigma > 0, "measurement_sigma", "must be > 0");
-  CheckOption(reference_inliers > 0, "reference_inliers", "must be > 0");
-  CheckOption(reference_rmse_px > 0, "reference_rmse_px", "must be > 0");
-  CheckOption(min_noise_factor > 0, "min_noise_factor", "must be > 0");
-  CheckOption(max_noise_factor >= min_noise_factor, "max_noise_factor",
-              "must be >= min_noise_factor");
-  CheckOption(rotation_sigma_deg > 0, "rotation_sigma_deg", "must be > 0");
-  CheckOption(measurement_rotation_sigma_deg > 0, "measurement_rotation_sigma_deg", "must be > 0");
+  CHECK_OPTION_GE(beta, 0);
+  CHECK_OPTION_GE(kappa, 0);
+  CHECK_OPTION_GT(initial_scale, 0);
+  CHECK_OPTION_GT(initial_log_scale_sigma, 0);
+  CHECK_OPTION_GE(translation_sigma_rel, 0);
+  CHECK_OPTION_GT(translation_sigma_abs, 0);
+  CHECK_OPTION_GE(log_scale_sigma, 0);
+  CHECK_OPTION_GT(measurement_sigma, 0);
+  CHECK_OPTION_GT(reference_inliers, 0);
+  CHECK_OPTION_GT(reference_rmse_px, 0);
+  CHECK_OPTION_GT(min_noise_factor, 0);
+  CHECK_OPTION_GE(max_noise_factor, min_noise_factor);
+  CHECK_OPTION_GT(rotation_sigma_deg, 0);
+  CHECK_OPTION_GT(measurement_rotation_sigma_deg, 0);
   CheckOption(gate_chi2 >= 0, "gate_chi2", "must be >= 0 (0 = no gate)");
   CheckOption(forgetting > 0 && forgetting < 1, "forgetting", "must be in (0, 1)");
   CheckOption(max_rejections >= 0, "max_rejections", "must be >= 0 (0 = never restart)");
-  CheckOption(min_translation_norm > 0, "min_translation_norm", "must be > 0");
+  CHECK_OPTION_GT(min_translation_norm, 0);
 }
 
 }  // namespace bodyslam::slam

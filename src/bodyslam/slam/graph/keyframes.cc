@@ -11,8 +11,8 @@ void KeyframeOptions::Visit(OptionVisitor& v) {
 }
 
 void KeyframeOptions::Check() const {
-  CheckOption(min_translation > 0, "min_translation", "must be > 0");
-  CheckOption(min_rotation_deg > 0, "min_rotation_deg", "must be > 0");
+  CHECK_OPTION_GT(min_translation, 0);
+  CHECK_OPTION_GT(min_rotation_deg, 0);
   CheckOption(max_interval >= 0, "max_interval", "must be >= 0 (0 = no limit)");
 }
 

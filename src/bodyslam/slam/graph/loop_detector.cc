@@ -29,14 +29,14 @@ void LoopDetectorOptions::Visit(OptionVisitor& v) {
 }
 
 void LoopDetectorOptions::Check() const {
-  CheckOption(min_keyframe_gap >= 1, "min_keyframe_gap", "must be >= 1");
-  CheckOption(max_candidates >= 1, "max_candidates", "must be >= 1");
-  CheckOption(min_matches >= 4, "min_matches", "must be >= 4");
+  CHECK_OPTION_GE(min_keyframe_gap, 1);
+  CHECK_OPTION_GE(max_candidates, 1);
+  CHECK_OPTION_GE(min_matches, 4);
   CheckOption(max_search_distance >= 0, "max_search_distance", "must be >= 0 (0 = all)");
-  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
-  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
-  CheckOption(translation_sigma > 0, "translation_sigma", "must be > 0");
-  CheckOption(rotation_sigma_deg > 0, "rotation_sigma_deg", "must be > 0");
+  CHECK_OPTION_GE(min_depth, 0);
+  CHECK_OPTION_GT(max_depth, min_depth);
+  CHECK_OPTION_GT(translation_sigma, 0);
+  CHECK_OPTION_GT(rotation_sigma_deg, 0);
   CheckSection("features", features);
   CheckSection("pnp", pnp);
 }

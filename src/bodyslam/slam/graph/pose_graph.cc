@@ -38,15 +38,15 @@ void PoseGraphOptions::Visit(OptionVisitor& v) {
 }
 
 void PoseGraphOptions::Check() const {
-  CheckOption(max_iterations >= 1, "max_iterations", "must be >= 1");
-  CheckOption(loop_loss_scale > 0, "loop_loss_scale", "must be > 0");
+  CHECK_OPTION_GE(max_iterations, 1);
+  CHECK_OPTION_GT(loop_loss_scale, 0);
   CheckOption(loop_gate_chi2 >= 0, "loop_gate_chi2", "must be >= 0 (0 = no gate)");
-  CheckOption(optimize_every >= 1, "optimize_every", "must be >= 1");
+  CHECK_OPTION_GE(optimize_every, 1);
   CheckOption(window >= 0, "window", Str("must be >= 0 (0 = the whole graph), got ", window));
-  CheckOption(odometry_rotation_sigma_deg > 0, "odometry_rotation_sigma_deg", "must be > 0");
-  CheckOption(min_translation_sigma >= 0, "min_translation_sigma", "must be >= 0");
-  CheckOption(min_rotation_sigma_deg >= 0, "min_rotation_sigma_deg", "must be >= 0");
-  CheckOption(num_threads >= 1, "num_threads", "must be >= 1");
+  CHECK_OPTION_GT(odometry_rotation_sigma_deg, 0);
+  CHECK_OPTION_GE(min_translation_sigma, 0);
+  CHECK_OPTION_GE(min_rotation_sigma_deg, 0);
+  CHECK_OPTION_GE(num_threads, 1);
 }
 
 std::string PoseGraphSummary::Report() const {

@@ -50,15 +50,13 @@ void PoseSourceOptions::Check() const {
     CheckOption(!checkpoint.empty(), "checkpoint",
                 "is required for pose.source: cyclevo (an exported pose file)");
   }
-  CheckOption(batch >= 1, "batch", "must be >= 1");
+  CHECK_OPTION_GE(batch, 1);
   CheckOption(passes >= 1 && passes <= 8, "passes", "must be 1 to 8");
-  CheckOption(groundtruth_scale > 0, "groundtruth_scale", "must be > 0");
-  CheckOption(groundtruth_length_noise >= 0, "groundtruth_length_noise", "must be >= 0");
-  CheckOption(groundtruth_scale_drift >= 0, "groundtruth_scale_drift", "must be >= 0");
-  CheckOption(groundtruth_direction_noise_deg >= 0, "groundtruth_direction_noise_deg",
-              "must be >= 0");
-  CheckOption(groundtruth_rotation_noise_deg >= 0, "groundtruth_rotation_noise_deg",
-              "must be >= 0");
+  CHECK_OPTION_GT(groundtruth_scale, 0);
+  CHECK_OPTION_GE(groundtruth_length_noise, 0);
+  CHECK_OPTION_GE(groundtruth_scale_drift, 0);
+  CHECK_OPTION_GE(groundtruth_direction_noise_deg, 0);
+  CHECK_OPTION_GE(groundtruth_rotation_noise_deg, 0);
 }
 
 void GraphSectionOptions::Visit(OptionVisitor& v) {
@@ -95,11 +93,11 @@ void MapSectionOptions::Visit(OptionVisitor& v) {
 }
 
 void MapSectionOptions::Check() const {
-  CheckOption(reintegrate_translation >= 0, "reintegrate_translation", "must be >= 0");
-  CheckOption(reintegrate_rotation_deg >= 0, "reintegrate_rotation_deg", "must be >= 0");
+  CHECK_OPTION_GE(reintegrate_translation, 0);
+  CHECK_OPTION_GE(reintegrate_rotation_deg, 0);
   CheckOption(reintegrate_keep >= -1, "reintegrate_keep", "must be >= -1 (-1 = all, 0 = none)");
   CheckOption(max_memory_mb >= 0, "max_memory_mb", "must be >= 0 (0 = no cap)");
-  CheckOption(preview_width >= 0, "preview_width", "must be >= 0");
+  CHECK_OPTION_GE(preview_width, 0);
   tsdf.Check();
 }
 
@@ -116,9 +114,7 @@ void InferOutputOptions::Visit(OptionVisitor& v) {
           "preview, timing, 3D view).");
 }
 
-void InferOutputOptions::Check() const {
-  CheckOption(depth_unit_m > 0, "depth_unit_m", "must be > 0");
-}
+void InferOutputOptions::Check() const { CHECK_OPTION_GT(depth_unit_m, 0); }
 
 void InferOptions::Visit(OptionVisitor& v) {
   v.Section("input", input, "Frames of the sequence that cannot be used.");

@@ -33,8 +33,8 @@ void TsdfOptions::Check() const {
   CheckOption(truncation >= 0 && std::isfinite(truncation), "truncation", "must be >= 0");
   CheckOption(truncation == 0 || truncation >= voxel_size, "truncation",
               Str("must be 0 (auto) or at least voxel_size (", voxel_size, ")"));
-  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
-  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
+  CHECK_OPTION_GE(min_depth, 0);
+  CHECK_OPTION_GT(max_depth, min_depth);
   CheckOption(block_size >= 2 && block_size <= 32 && (block_size & (block_size - 1)) == 0,
               "block_size", "must be a power of two in 2..32");
   CheckOption(max_weight >= 0, "max_weight", "must be >= 0 (0 = no cap)");

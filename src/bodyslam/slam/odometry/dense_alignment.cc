@@ -33,14 +33,12 @@ void DenseAlignmentOptions::Visit(OptionVisitor& v) {
 }
 
 void DenseAlignmentOptions::Check() const {
-  CheckOption(levels >= 1 && levels <= 8, "levels", "must be in [1, 8]");
-  CheckOption(iterations >= 1, "iterations", "must be >= 1");
-  CheckOption(max_width >= 32, "max_width", "must be >= 32");
+  CHECK_OPTION_IN(levels, 1, 8);
+  CHECK_OPTION_GE(iterations, 1);
+  CHECK_OPTION_GE(max_width, 32);
   CheckOption(min_overlap > 0 && min_overlap < 1, "min_overlap", "must be in (0, 1)");
-  CheckOption(keyframe_overlap >= min_overlap && keyframe_overlap <= 1, "keyframe_overlap",
-              "must be in [min_overlap, 1]");
-  CheckOption(specular_threshold >= 1 && specular_threshold <= 256, "specular_threshold",
-              "must be in [1, 256]");
+  CHECK_OPTION_IN(keyframe_overlap, min_overlap, 1);
+  CHECK_OPTION_IN(specular_threshold, 1, 256);
 }
 
 namespace {

@@ -31,16 +31,15 @@ void FeatureOptions::Visit(OptionVisitor& v) {
 }
 
 void FeatureOptions::Check() const {
-  CheckOption(max_features >= 8, "max_features", "must be >= 8");
-  CheckOption(orb_fast_threshold >= 1 && orb_fast_threshold <= 255, "orb_fast_threshold",
-              "must be in [1, 255]");
-  CheckOption(orb_levels >= 1 && orb_levels <= 16, "orb_levels", "must be in [1, 16]");
-  CheckOption(sift_contrast_threshold > 0, "sift_contrast_threshold", "must be > 0");
+  CHECK_OPTION_GE(max_features, 8);
+  CHECK_OPTION_IN(orb_fast_threshold, 1, 255);
+  CHECK_OPTION_IN(orb_levels, 1, 16);
+  CHECK_OPTION_GT(sift_contrast_threshold, 0);
   CheckOption(ratio_test > 0 && ratio_test <= 1, "ratio_test", "must be in (0, 1]");
   CheckOption(clahe_clip_limit >= 0, "clahe_clip_limit", "must be >= 0 (0 = off)");
   CheckOption(specular_threshold >= 1 && specular_threshold <= 256, "specular_threshold",
               "must be in [1, 256] (256 = off)");
-  CheckOption(max_depth_discontinuity > 0, "max_depth_discontinuity", "must be > 0");
+  CHECK_OPTION_GT(max_depth_discontinuity, 0);
 }
 
 double LocalContrast(const cv::Mat& gray, const cv::Mat& mask) {

@@ -20,12 +20,11 @@ void PnpOptions::Visit(OptionVisitor& v) {
 }
 
 void PnpOptions::Check() const {
-  CheckOption(reprojection_px > 0, "reprojection_px", "must be > 0");
-  CheckOption(iterations >= 1, "iterations", "must be >= 1");
+  CHECK_OPTION_GT(reprojection_px, 0);
+  CHECK_OPTION_GE(iterations, 1);
   CheckOption(confidence > 0 && confidence < 1, "confidence", "must be in (0, 1)");
   CheckOption(min_inliers >= 4, "min_inliers", "must be >= 4 (PnP needs 4 points)");
-  CheckOption(min_inlier_ratio >= 0 && min_inlier_ratio <= 1, "min_inlier_ratio",
-              "must be in [0, 1]");
+  CHECK_OPTION_IN(min_inlier_ratio, 0, 1);
 }
 
 namespace {

@@ -23,7 +23,7 @@ void RgbdOdometryOptions::Visit(OptionVisitor& v) {
 }
 
 void RgbdOdometryOptions::Check() const {
-  CheckOption(max_depth_diff > 0, "max_depth_diff", "must be > 0");
+  CHECK_OPTION_GT(max_depth_diff, 0);
   CheckOption(!iterations.empty() &&
                   std::all_of(iterations.begin(), iterations.end(), [](int i) { return i >= 1; }),
               "iterations", "needs at least one level, every count >= 1");
@@ -56,12 +56,11 @@ void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
 }
 
 void ScaleEstimatorOptions::Check() const {
-  CheckOption(min_depth >= 0, "min_depth", "must be >= 0");
-  CheckOption(max_depth > min_depth, "max_depth", "must be > min_depth");
-  CheckOption(min_texture >= 0, "min_texture", "must be >= 0");
-  CheckOption(min_valid_depth_fraction >= 0 && min_valid_depth_fraction <= 1,
-              "min_valid_depth_fraction", "must be in [0, 1]");
-  CheckOption(max_translation > 0, "max_translation", "must be > 0");
+  CHECK_OPTION_GE(min_depth, 0);
+  CHECK_OPTION_GT(max_depth, min_depth);
+  CHECK_OPTION_GE(min_texture, 0);
+  CHECK_OPTION_IN(min_valid_depth_fraction, 0, 1);
+  CHECK_OPTION_GT(max_translation, 0);
   CheckOption(every >= 1, "every", "must be >= 1 (1 = every frame pair)");
   CheckSection("features", features);
   CheckSection("pnp", pnp);
