@@ -57,4 +57,32 @@ render val_1 122 $((frames / 2)) --set sim.light_falloff=1.7 --set sim.specular_
 # A withdrawal for selection too (2026-12-25): the pose network sees the camera move back.
 render val_2 123 $((frames / 2)) --set sim.path=back_and_forth --set sim.speed=0.0025 \
   --set sim.wobble_deg=12 --set sim.wobble_period=25 --set sim.gain_jumps=1
+# A second dozen (seeds 151-162), rendered only with MORE=1: the larger training set of
+# docs/cyclevo_training.md, "More training sequences" (configs/cyclevo_vs.yaml does not list them).
+if [ "${MORE:-0}" = 1 ]; then
+  render train_12 151 "$frames" --set sim.curvature=18 --set sim.speed=0.004 --set sim.wobble_deg=14 \
+    --set sim.wobble_period=25
+  render train_13 152 "$frames" --set sim.speed=0.0025 --set sim.wobble_deg=20 --set sim.wobble_period=20 \
+    --set sim.wobble_roll=1.5 --set sim.gain_jumps=3
+  render train_14 153 "$frames" --set sim.path=back_and_forth --set sim.speed=0.0035 --set sim.wobble_deg=14 \
+    --set sim.wobble_period=25 --set sim.light_falloff=2.0
+  render train_15 154 "$frames" --set sim.camera_offset=0.3 --set sim.curvature=16 --set sim.speed=0.003 \
+    --set sim.wobble_deg=12 --set sim.wobble_period=20 --set sim.gamma=2.2 --set sim.vignetting=0.5
+  render train_16 155 "$frames" --set sim.speed=0.0045 --set sim.curvature=14 --set sim.gain_drift=0.3 \
+    --set sim.wobble_deg=10 --set sim.wobble_period=30 --set sim.texture_contrast=0.35
+  render train_17 156 "$frames" --set sim.speed=0.002 --set sim.wobble_deg=25 --set sim.wobble_period=25 \
+    --set sim.wobble_roll=1.0 --set sim.specular_strength=1.5 --set sim.vessel_density=0.5
+  render train_18 157 "$frames" --set sim.path=back_and_forth --set sim.speed=0.0025 --set sim.curvature=20 \
+    --set sim.wobble_deg=16 --set sim.wobble_period=30 --set sim.gain_jumps=2
+  render train_19 158 "$frames" --set sim.radius_min=0.012 --set sim.radius_max=0.028 --set sim.speed=0.003 \
+    --set sim.wobble_deg=15 --set sim.wobble_period=20 --set sim.light_intensity=5
+  render train_20 159 "$frames" --set sim.camera_offset=0.25 --set sim.speed=0.004 --set sim.wobble_deg=18 \
+    --set sim.wobble_period=20 --set sim.wobble_roll=1.8 --set sim.noise_sigma=0.01
+  render train_21 160 "$frames" --set sim.curvature=22 --set sim.bend_wavelength=0.2 --set sim.speed=0.0035 \
+    --set sim.wobble_deg=12 --set sim.wobble_period=25 --set sim.light_falloff=1.6 --set sim.gamma=1.9
+  render train_22 161 "$frames" --set sim.fold_amplitude=0.3 --set sim.fold_spacing=0.02 --set sim.speed=0.003 \
+    --set sim.wobble_deg=20 --set sim.wobble_period=30 --set sim.gain_drift=0.25 --set sim.gain_jumps=2
+  render train_23 162 "$frames" --set sim.speed=0.0015 --set sim.curvature=12 --set sim.wobble_deg=14 \
+    --set sim.wobble_period=15 --set sim.wobble_roll=1.2 --set sim.vessel_contrast=0.7
+fi
 echo "synthetic data in $out"

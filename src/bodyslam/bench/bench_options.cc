@@ -29,6 +29,8 @@ void TrainBenchOptions::Visit(OptionVisitor& v) {
   v.Field("repeats", repeats, "Timed steps.");
   v.Enum("conv3x3", conv3x3, cyclevo::kConv3x3KernelNames,
          "Our 3x3 stride-1 convolutions (train.conv3x3): winograd or direct (as the peer).");
+  v.Field("fast_layers", fast_layers,
+          "Our CPU fast paths (train.fast_layers); false = LibTorch's layers, as the peer's.");
 }
 void TrainBenchOptions::Check() const {
   CheckOption(crop >= 16 && crop % 16 == 0, "crop", "must be a positive multiple of 16");

@@ -49,6 +49,7 @@ struct TrainBenchOptions {
   int warmup = 1;      // untimed steps first
   int repeats = 3;     // timed steps
   cyclevo::Conv3x3Kernel conv3x3 = cyclevo::Conv3x3Kernel::kWinograd;  // train.conv3x3 of ours
+  bool fast_layers = true;                                             // train.fast_layers of ours
 
   void Visit(OptionVisitor& v);
   void Check() const;

@@ -309,6 +309,7 @@ Json RunTrainStage(StageContext& context) {
   {
     torch::manual_seed(0);
     cyclevo::SetWinogradConvolutions(o.conv3x3 == cyclevo::Conv3x3Kernel::kWinograd);
+    cyclevo::SetFastLayers(o.fast_layers);
     training::CycleVoModels models(net, step.train);
     const BenchBatch batch = RandomBatch(step);
     // The trainer's step itself (training/train_step.h): generators with the discriminators

@@ -83,6 +83,9 @@ struct TrainOptions {
   // layer; rounds differently from direct by ~1e-6 relative) or `direct` (LibTorch's own, as
   // PyTorch). Other layers, CUDA and CPUs without AVX-512 always run direct.
   cyclevo::Conv3x3Kernel conv3x3 = cyclevo::Conv3x3Kernel::kWinograd;
+  // The CPU fast paths of models/cyclevo/fast_layers.h and the fused Adam step (the same function
+  // to float rounding); false = LibTorch's layers and torch::optim::Adam::step, for measuring them.
+  bool fast_layers = true;
   // Data-parallel settings (used by `train --distributed` only).
   DistributedOptions distributed;
 
@@ -107,6 +110,9 @@ struct TrainOptions {
     v.Enum("conv3x3", conv3x3, cyclevo::kConv3x3KernelNames,
            "3x3 stride-1 convolutions on the CPU: winograd (oneDNN Winograd F(4x4,3x3), faster) "
            "or direct (LibTorch's, as PyTorch).");
+    v.Field("fast_layers", fast_layers,
+            "CPU fast paths (fused instance norm + activation, reflection padding, Adam step); "
+            "false = LibTorch's layers, to measure them.");
     v.Section("distributed", distributed, "Data-parallel training (train --distributed).");
   }
   void Check() const {

@@ -21,6 +21,7 @@
 #include "bodyslam/core/source_commit.h"
 #include "bodyslam/core/timer.h"
 #include "bodyslam/io/image_io.h"
+#include "bodyslam/models/cyclevo/fast_layers.h"
 #include "bodyslam/models/cyclevo/losses.h"
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/cyclevo/winograd_conv.h"
@@ -390,6 +391,7 @@ Trainer::Trainer(const CycleVoTrainConfig& config, const TrainRequest& request)
       device_(CheckAndApplyRuntime(config)),
       spec_{config.data.crop, config.data.resize_shorter} {
   cyclevo::SetWinogradConvolutions(t_.conv3x3 == cyclevo::Conv3x3Kernel::kWinograd);
+  cyclevo::SetFastLayers(t_.fast_layers);
   if (request.distributed)
     group_ = std::make_unique<ProcessGroup>(ReadDistributedEnv(), t_.distributed);
   rank_ = group_ ? group_->rank() : 0;

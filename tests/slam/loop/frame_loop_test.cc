@@ -251,7 +251,7 @@ TEST_F(FrameLoopTest, WritesEveryOutputWellFormed) {
   InferOptions o = OracleOptions();
   o.map.enabled = true;
   o.output.write_depth = true;
-  o.graph.pose_graph.optimize_every = 2;
+  o.graph.optimize_every = 2;
   const fs::path out = bodyslam::testing::TempDir("outputs");
   const InferSummary s = RunInfer(o, *sequence_, out);
   const io::Sequence seq = io::Sequence::Open(*sequence_);

@@ -52,7 +52,7 @@ InferOptions DriftingOptions(bool loops) {
   o.depth.backend = depth::Backend::kSequence;
   o.map.enabled = false;
   o.output.write_depth = false;
-  o.graph.pose_graph.odometry_rotation_sigma_deg = 0.5;
+  o.graph.odometry_rotation_sigma_deg = 0.5;
   o.graph.loops.enabled = loops;
   o.runtime.threads = 2;
   return o;

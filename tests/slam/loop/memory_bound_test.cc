@@ -67,7 +67,7 @@ InferOptions MappedOracle() {
   o.pose.groundtruth_rotation_noise_deg = 0.5;
   o.pose.groundtruth_seed = 4;
   o.depth.backend = depth::Backend::kSequence;
-  o.graph.pose_graph.odometry_rotation_sigma_deg = 0.5;
+  o.graph.odometry_rotation_sigma_deg = 0.5;
   o.map.preview_width = 0;
   o.map.tsdf.voxel_size = 0.002;
   o.output.write_depth = false;

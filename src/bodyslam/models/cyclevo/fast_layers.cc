@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <iterator>
 #include <string>
@@ -22,7 +21,7 @@ using torch::autograd::tensor_list;
 
 namespace {
 
-std::atomic<int> g_fast{-1};  // -1: not read from the environment yet
+std::atomic<bool> g_fast{true};
 
 bool Applies(const torch::Tensor& x) {
   return FastLayersEnabled() && x.device().is_cpu() && x.scalar_type() == torch::kFloat &&
@@ -236,17 +235,9 @@ bool NeedsGraph(const torch::Tensor& x) {
 
 }  // namespace
 
-bool FastLayersEnabled() {
-  int v = g_fast.load(std::memory_order_relaxed);
-  if (v < 0) {
-    const char* env = std::getenv("BODYSLAM_FAST_LAYERS");
-    v = env != nullptr && std::string(env) == "0" ? 0 : 1;
-    g_fast.store(v, std::memory_order_relaxed);
-  }
-  return v == 1;
-}
+bool FastLayersEnabled() { return g_fast.load(std::memory_order_relaxed); }
 
-void SetFastLayers(bool enabled) { g_fast.store(enabled ? 1 : 0, std::memory_order_relaxed); }
+void SetFastLayers(bool enabled) { g_fast.store(enabled, std::memory_order_relaxed); }
 
 torch::Tensor InstanceNormActivation(const torch::Tensor& x, double eps, Activation activation,
                                      double slope) {

@@ -6,8 +6,7 @@
 // The same function as the layers they replace, forward and backward, to float rounding: tests
 // compare them with the LibTorch modules (models/cyclevo fast_layers_test). They apply to
 // contiguous float32 CPU tensors; anything else (CUDA, float64) takes the LibTorch ops.
-// `BODYSLAM_FAST_LAYERS=0` in the environment (or SetFastLayers(false)) turns them off, for
-// measuring their effect.
+// `train.fast_layers: false` (SetFastLayers(false)) turns them off, for measuring their effect.
 #pragma once
 
 #include <torch/torch.h>
@@ -16,7 +15,7 @@ namespace bodyslam::cyclevo {
 
 enum class Activation { kNone, kRelu, kLeakyRelu };
 
-// Whether the fast paths are used (default on; BODYSLAM_FAST_LAYERS=0 turns them off).
+// Whether the fast paths are used (default on; train.fast_layers: false turns them off).
 bool FastLayersEnabled();
 void SetFastLayers(bool enabled);
 

@@ -14,7 +14,7 @@
 // and equal zero padding on all sides. Anything else, or a CPU without oneDNN's Winograd kernels
 // (they need AVX-512), takes at::conv2d.
 // `SetWinogradConvolutions(false)` (config: train.conv3x3: direct) or
-// `BODYSLAM_FAST_LAYERS=0` turns it off.
+// `SetFastLayers(false)` (train.fast_layers: false) turns it off.
 #pragma once
 
 #include <torch/torch.h>

@@ -24,12 +24,9 @@ void PoseGraphOptions::Visit(OptionVisitor& v) {
           "Scale of the loop loss, in standard deviations of the loop-vs-odometry discrepancy.");
   v.Field("loop_gate_chi2", loop_gate_chi2,
           "Chi-square (6 dof) gate of a loop against the odometry chain (0 = no gate).");
-  v.Field("optimize_every", optimize_every, "Optimise the graph every this many keyframes.");
   v.Field("window", window,
           "Periodic optimisations free only the newest this many keyframes (0 = all); loop "
           "closures always optimise the whole graph.");
-  v.Field("odometry_rotation_sigma_deg", odometry_rotation_sigma_deg,
-          "Per-frame rotation std (degrees) of the odometry, for the odometry edges' information.");
   v.Field("min_translation_sigma", min_translation_sigma,
           "Translation std floor (metres) added before inverting an edge covariance.");
   v.Field("min_rotation_sigma_deg", min_rotation_sigma_deg,
@@ -41,9 +38,7 @@ void PoseGraphOptions::Check() const {
   CHECK_OPTION_GE(max_iterations, 1);
   CHECK_OPTION_GT(loop_loss_scale, 0);
   CheckOption(loop_gate_chi2 >= 0, "loop_gate_chi2", "must be >= 0 (0 = no gate)");
-  CHECK_OPTION_GE(optimize_every, 1);
   CheckOption(window >= 0, "window", Str("must be >= 0 (0 = the whole graph), got ", window));
-  CHECK_OPTION_GT(odometry_rotation_sigma_deg, 0);
   CHECK_OPTION_GE(min_translation_sigma, 0);
   CHECK_OPTION_GE(min_rotation_sigma_deg, 0);
   CHECK_OPTION_GE(num_threads, 1);

@@ -51,16 +51,11 @@ struct PoseGraphOptions {
   // calibrated covariances). Lenient for the same reason: in the tests a genuine loop closing a
   // 3%-per-step drift has chi2 133, a loop to a place 10 cm away 30000. 0 = no gate.
   double loop_gate_chi2 = 200;
-  int optimize_every = 10;  // the frame loop optimises every this many keyframes
   // Sliding window (OptimizeScope::kWindow): only the `window` newest poses (by id) are free;
   // older poses with an edge into the window are held constant, edges among older poses are left
   // out. So a periodic optimisation costs the same at frame 500 and at frame 50,000. 0 = the whole
   // graph every time. Loop closures optimise the whole graph whatever this is.
   int window = 0;
-  // Per-frame rotation standard deviation (degrees) of the odometry (CycleVO's rotation), for the
-  // odometry edges' information: StepCovariance(ukf covariance, this) chained over the frames
-  // between two keyframes (EdgeCovarianceAccumulator). Used by the frame loop.
-  double odometry_rotation_sigma_deg = 0.3;
   // Variance floors added before inverting an edge covariance (InformationFromCovariance).
   double min_translation_sigma = 1e-5;  // metres
   double min_rotation_sigma_deg = 0.01;

@@ -373,7 +373,7 @@ void FrameLoop::Start() {
   depth_ = depth::MakeDepthBackend(o_.depth, seq_, device);  // config errors before loading nets
   pose_source_ = MakePoseSource(o_.pose, seq_, device);
   pose_only_ = o_.PoseOnly();  // the backend `none` gives no depth
-  fusion_mode_ = ChooseFusionMode(o_, pose_only_);
+  fusion_mode_ = ChooseFusionMode(o_);
   rotation_.emplace(o_.ukf);
   log::Info("infer: ", seq_.path().string(), " (", n, " frames, ", seq_.intrinsics().width, "x",
             seq_.intrinsics().height, ") -> ", out_.string());
@@ -911,7 +911,7 @@ void FrameLoop::Keyframe(size_t k, const cv::Mat& bgr, const cv::Mat& depth) {
   ++keyframes_since_opt_;
   if (loop_since_opt_) {
     Optimize("loop closure", OptimizeScope::kWholeGraph);
-  } else if (keyframes_since_opt_ >= o_.graph.pose_graph.optimize_every) {
+  } else if (keyframes_since_opt_ >= o_.graph.optimize_every) {
     Optimize("periodic", OptimizeScope::kWindow);
   }
 }

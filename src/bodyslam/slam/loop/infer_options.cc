@@ -63,11 +63,16 @@ void GraphSectionOptions::Visit(OptionVisitor& v) {
   v.Field("enabled", enabled,
           "Keyframe pose graph (odometry + loop edges), optimised every optimize_every "
           "keyframes and at the end.");
+  v.Field("optimize_every", optimize_every, "Optimise the graph every this many keyframes.");
+  v.Field("odometry_rotation_sigma_deg", odometry_rotation_sigma_deg,
+          "Per-frame rotation std (degrees) of the odometry, for the odometry edges' information.");
   pose_graph.Visit(v);
   v.Section("loops", loops, "Loop detection by feature-verified revisits.");
 }
 
 void GraphSectionOptions::Check() const {
+  CHECK_OPTION_GE(optimize_every, 1);
+  CHECK_OPTION_GT(odometry_rotation_sigma_deg, 0);
   pose_graph.Check();
   CheckSection("loops", loops);
 }

@@ -98,8 +98,14 @@ struct PoseSourceOptions {
 // Section `graph`: keyframe pose graph (PoseGraphOptions' keys inline) and loop detection.
 struct GraphSectionOptions {
   bool enabled = true;
-  PoseGraphOptions pose_graph;  // keys directly under `graph` (optimize_every, loop_loss, ...)
-  LoopDetectorOptions loops;    // `graph.loops`
+  int optimize_every = 10;  // the frame loop optimises the graph every this many keyframes
+  // Per-frame rotation standard deviation (degrees) of the odometry (CycleVO's rotation), for the
+  // odometry edges' information: StepCovariance(ukf covariance, this) chained over the frames
+  // between two keyframes (EdgeCovarianceAccumulator).
+  double odometry_rotation_sigma_deg = 0.3;
+  PoseGraphOptions
+      pose_graph;             // the solver's keys, directly under `graph` (loop_loss, window, ...)
+  LoopDetectorOptions loops;  // `graph.loops`
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

@@ -25,7 +25,7 @@ Eigen::Matrix3d ProcessCovariance(const UkfOptions& o, const Eigen::Vector3d& t)
 
 // The graph edge's rotation std for the network's rotation as it is.
 double NetworkRotationSigma(const InferOptions& o) {
-  return o.graph.pose_graph.odometry_rotation_sigma_deg * kDegToRad;
+  return o.graph.odometry_rotation_sigma_deg * kDegToRad;
 }
 
 class UkfFusion : public TranslationFusion {
@@ -154,8 +154,8 @@ class FeatureOdometry : public TranslationFusion {
 
 }  // namespace
 
-FusionMode ChooseFusionMode(const InferOptions& o, bool pose_only) {
-  if (pose_only) return FusionMode::kNetwork;
+FusionMode ChooseFusionMode(const InferOptions& o) {
+  if (o.PoseOnly()) return FusionMode::kNetwork;
   if (o.pose.source == PoseSourceKind::kFeature) return FusionMode::kFeature;
   if (o.fusion == Fusion::kUkf) return FusionMode::kUkf;
   if (o.fusion == Fusion::kMeasurement) return FusionMode::kMeasurement;

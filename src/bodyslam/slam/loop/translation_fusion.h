@@ -26,7 +26,7 @@ namespace bodyslam::slam {
 enum class FusionMode { kUkf, kMeasurement, kNetwork, kFeature };
 
 // The mode of a run: network in pose-only mode, feature for pose.source: feature, else `fusion`.
-FusionMode ChooseFusionMode(const InferOptions& options, bool pose_only);
+FusionMode ChooseFusionMode(const InferOptions& options);
 // "ukf" | "measurement" | "network" | "feature" (timing.json, the log).
 const char* FusionModeName(FusionMode mode);
 
