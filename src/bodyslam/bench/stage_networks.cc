@@ -285,12 +285,12 @@ void RequirePeerObjective(const BenchedStep& step) {
   const cyclevo::LossOptions& l = step.loss;
   const cyclevo::LossOptions paper;
   if (step.net.translate == cyclevo::Translate::kWarp || l.identity_weight != 0 ||
-      l.pair_weight != 0 || l.rotation_loss != paper.rotation_loss ||
+      l.pair_weight != 0 || l.static_weight != 0 || l.rotation_loss != paper.rotation_loss ||
       l.translation_loss != paper.translation_loss || l.detach_targets != paper.detach_targets)
     throw UsageError(
         Str("bench: bench/cyclevo_peer.py mirrors model.translate decoder or depth "
-            "and the loss's default pose-cycle terms without the identity and pair "
-            "terms; ",
+            "and the loss's default pose-cycle terms without the identity, pair and "
+            "static-pair terms; ",
             step.name, " sets others"));
 }
 

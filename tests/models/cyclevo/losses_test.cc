@@ -145,6 +145,7 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   options.adversarial_weight = 1.3;
   options.identity_weight = 0.4;
   options.pair_weight = 2.5;
+  options.static_weight = 0.6;
   const GeneratorLosses l = ComputeGeneratorLosses(m.g_ab, m.g_ba, m.d_a, m.d_b, f1, f2, options);
 
   // Recompute DESIGN's step by hand with the same modules (everything is deterministic).
@@ -168,6 +169,12 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   const double idt = 0.5 * Value((m.g_ba->Translate(f1, id) - f1).abs().mean() +
                                  (m.g_ab->Translate(f2, id) - f2).abs().mean());
   const double pair = Value((fake2 - f2).abs().mean() + (fake1 - f1).abs().mean());
+  // The static pairs: a quarter of the batch of 2, so its first pair, each with itself.
+  const torch::Tensor a = f1.slice(0, 0, 1), b = f2.slice(0, 0, 1);
+  const RelativePose still_ab = m.g_ab->Pose(a, a), still_ba = m.g_ba->Pose(b, b);
+  const RelativePose id1 = IdentityPose(1, f1.options());
+  const double still = chordal(id1.R, still_ab.R) + l1(id1.t, still_ab.t) +
+                       chordal(id1.R, still_ba.R) + l1(id1.t, still_ba.t);
 
   const double tol = 1e-5;
   EXPECT_NEAR(Value(l.adversarial_ab), adv_ab, tol);
@@ -178,8 +185,11 @@ TEST(CycleVOStep, TotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   EXPECT_NEAR(Value(l.pose_cycle), rot + trans, tol);
   EXPECT_NEAR(Value(l.identity), idt, tol);
   EXPECT_NEAR(Value(l.pair), pair, tol);
+  EXPECT_NEAR(Value(l.static_pose), still, tol);
+  EXPECT_GT(still, 1e-3);  // untrained networks do not read the identity on a still pair
   EXPECT_NEAR(Value(l.total),
-              1.3 * (adv_ab + adv_ba) + 3.0 * img + 0.7 * (rot + trans) + 0.4 * idt + 2.5 * pair,
+              1.3 * (adv_ab + adv_ba) + 3.0 * img + 0.7 * (rot + trans) + 0.4 * idt + 2.5 * pair +
+                  0.6 * still,
               tol * 10);
   EXPECT_TRUE(torch::allclose(l.fake2, fake2, 1e-5, 1e-6));
   EXPECT_TRUE(torch::allclose(l.rec1, rec1, 1e-5, 1e-6));
@@ -265,6 +275,39 @@ TEST(CycleVOStep, AdamLowersTheGeneratorLossOnAFixedBatch) {
       Value(ComputeGeneratorLosses(m.g_ab, m.g_ba, m.d_a, m.d_b, f1, f2, options).total);
   EXPECT_LT(after, totals.front()) << "losses: " << totals.front() << " ... " << totals.back();
   EXPECT_LT(totals[1], totals[0]);  // the very first step already helps
+}
+
+TEST(CycleVOStep, TheStaticPairTermTeachesTheIdentityOnAFrameWithItself) {
+  torch::manual_seed(25);
+  TinyModels m(TinyNetworkOptions());
+  const torch::Tensor f1 = PatternFrames(4, 32, 0.0), f2 = PatternFrames(4, 32, 1.5);
+  {
+    // Both pose tails start from a clear motion (t, q) instead of the identity.
+    torch::NoGradGuard no_grad;
+    const torch::Tensor motion = torch::tensor({0.3, -0.2, 0.4, 0.0, 0.2, -0.1, 0.15});
+    for (Generator* g : {&m.g_ab, &m.g_ba})
+      (*g)->named_parameters()["pose_tail.out.bias"].add_(motion);
+  }
+  std::vector<torch::Tensor> params = m.g_ab->parameters();
+  for (const auto& p : m.g_ba->parameters()) params.push_back(p);
+  torch::optim::Adam adam(params, torch::optim::AdamOptions(1e-3));
+  LossOptions options;  // the static-pair term alone
+  options.lambda1 = options.lambda2 = options.adversarial_weight = 0;
+  options.static_weight = 1;
+  const auto still = [&] {
+    torch::NoGradGuard no_grad;
+    const RelativePose p = m.g_ab->Pose(f2, f2);  // frames the term never saw still
+    return Value(p.t.abs().sum(1).mean() +
+                 (p.R - torch::eye(3, p.R.options())).abs().sum({1, 2}).mean());
+  };
+  const double before = still();
+  ASSERT_GT(before, 0.5);
+  for (int step = 0; step < 30; ++step) {
+    adam.zero_grad();
+    ComputeGeneratorLosses(m.g_ab, m.g_ba, m.d_a, m.d_b, f1, f2, options).total.backward();
+    adam.step();
+  }
+  EXPECT_LT(still(), 0.25 * before) << "before " << before;
 }
 
 }  // namespace

@@ -256,11 +256,25 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
     out.identity = torch::zeros({}, f1.options());
   }
 
+  if (options.static_weight > 0) {
+    // A frame paired with itself: the identity, whatever the scene.
+    const int64_t n = std::max<int64_t>(1, f1.size(0) / 4);
+    const auto static_loss = [](const RelativePose& pose) {
+      const RelativePose identity = IdentityPose(pose.R.size(0), pose.R.options());
+      return ChordalLoss(identity.R, pose.R, /*squared=*/false) + TranslationL1(identity.t, pose.t);
+    };
+    const torch::Tensor a = f1.slice(0, 0, n), b = f2.slice(0, 0, n);
+    out.static_pose = static_loss(g_ab->Pose(a, a)) + static_loss(g_ba->Pose(b, b));
+  } else {
+    out.static_pose = torch::zeros({}, f1.options());
+  }
+
   out.total = options.adversarial_weight * (out.adversarial_ab + out.adversarial_ba) +
               options.lambda1 * out.image_cycle;
   if (options.lambda2 > 0) out.total = out.total + options.lambda2 * out.pose_cycle;
   if (options.identity_weight > 0) out.total = out.total + options.identity_weight * out.identity;
   if (options.pair_weight > 0) out.total = out.total + options.pair_weight * out.pair;
+  if (options.static_weight > 0) out.total = out.total + options.static_weight * out.static_pose;
   if (options.photometric_weight > 0)
     out.total = out.total + options.photometric_weight * out.photometric;
   return out;

@@ -100,6 +100,7 @@ struct GeneratorLosses {
   torch::Tensor identity;     // 0 when identity_weight == 0
   torch::Tensor pair;         // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
   torch::Tensor photometric;  // VS(f1 -> f2) + VS(f2 -> f1); 0 without geometry
+  torch::Tensor static_pose;  // L_static of P_AB(f1, f1) and P_BA(f2, f2); 0 when its weight is
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;
   RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev

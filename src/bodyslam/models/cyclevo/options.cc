@@ -98,6 +98,9 @@ void LossOptions::Visit(OptionVisitor& v) {
           "Detach the real pair's poses in the pose cycle (paper: no).");
   v.Field("pair_weight", pair_weight,
           "Weight of the paired translation loss L1(fake2, f2) + L1(fake1, f1) (0 = paper).");
+  v.Field("static_weight", static_weight,
+          "Weight of the static-pair loss ||R - I||_F + |t|_1 of each pose network on a frame "
+          "paired with itself (a quarter of the batch; 0 = paper).");
   v.Field("photometric_weight", photometric_weight,
           "Weight of the view-synthesis loss (SSIM + L1, auto-masked, multi-scale; 0 = paper). "
           "Needs model.translate: depth.");
@@ -116,6 +119,7 @@ void LossOptions::Check() const {
               Str("must be >= 0, got ", adversarial_weight));
   CheckOption(identity_weight >= 0, "identity_weight", Str("must be >= 0, got ", identity_weight));
   CheckOption(pair_weight >= 0, "pair_weight", Str("must be >= 0, got ", pair_weight));
+  CHECK_OPTION_GE(static_weight, 0);
   CheckOption(photometric_weight >= 0, "photometric_weight",
               Str("must be >= 0, got ", photometric_weight));
   CheckOption(ssim_weight >= 0 && ssim_weight <= 1, "ssim_weight",

@@ -175,6 +175,12 @@ struct LossOptions {
   // adversarial terms are met by G(f, M) = f, the image cycle then holds for every M, and the
   // pose cycle for every pose tail. This term is what makes M carry the motion.
   double pair_weight = 0.0;
+  // Weight of the static-pair loss (0 = off, the paper): a frame paired with itself has not
+  // moved, so L_static = ||R - I||_F + |t|_1 of P_AB(f1, f1) and P_BA(f2, f2), on the first
+  // quarter of the batch (at least one pair). The auto-masked photometric loss gives such pairs
+  // no gradient at all (every pixel is masked), and a network trained without them reads a
+  // rotation of up to 0.2 deg on identical frames (docs/cyclevo_training.md, "Passes").
+  double static_weight = 0.0;
 
   // Weight of the photometric view-synthesis loss (0 = off, the paper), for model.translate:
   // depth. As monodepth2 (Godard et al. 2019): per pixel, pe(a, b) = ssim_weight * (1 -
