@@ -25,20 +25,9 @@ sys.path.insert(0, os.path.join(here, "..", "..", "bench"))
 from pose_axes import rotation_vector  # noqa: E402
 from pose_eval import quat_to_R, read_tum  # noqa: E402
 import cyclevo_peer as peer  # noqa: E402
+from pose_probe import read_intrinsics  # noqa: E402
 
 CROP = 96
-
-
-def read_intrinsics(path):
-    k = {}
-    for line in open(path):
-        if ":" in line:
-            key, value = line.split(":", 1)
-            try:
-                k[key.strip()] = float(value.split("#")[0])
-            except ValueError:
-                pass
-    return k
 
 
 def to_crop(t, mode):

@@ -82,14 +82,13 @@ struct DataOptions {
            "depth/ maps.");
   }
   void Check() const {
-    CheckOption(crop >= 8, "crop", Str("must be >= 8, got ", crop));
+    CHECK_OPTION_GE(crop, 8);
     CheckOption(resize_shorter == 0 || resize_shorter >= crop, "resize_shorter",
                 Str("must be 0 or >= crop (", crop, "), got ", resize_shorter));
-    CheckOption(step >= 1, "step", Str("must be >= 1, got ", step));
+    CHECK_OPTION_GE(step, 1);
     CheckOption(step_max == 0 || step_max >= step, "step_max",
                 Str("must be 0 or >= step (", step, "), got ", step_max));
-    CheckOption(color_jitter >= 0 && color_jitter <= 0.5, "color_jitter",
-                Str("must be in [0, 0.5], got ", color_jitter));
+    CHECK_OPTION_IN(color_jitter, 0, 0.5);
     CheckOption(color_jitter == 0 || augment, "color_jitter",
                 "needs data.augment: true (it is part of the augmentation)");
     CHECK_OPTION_GE(workers, 0);

@@ -116,8 +116,8 @@ struct TrainOptions {
     v.Section("distributed", distributed, "Data-parallel training (train --distributed).");
   }
   void Check() const {
-    CheckOption(batch_size >= 1, "batch_size", Str("must be >= 1, got ", batch_size));
-    CheckOption(steps >= 1, "steps", Str("must be >= 1, got ", steps));
+    CHECK_OPTION_GE(batch_size, 1);
+    CHECK_OPTION_GE(steps, 1);
     CHECK_OPTION_GT(lr, 0);
     CheckOption(beta1 >= 0 && beta1 < 1, "beta1", "must be in [0, 1)");
     CheckOption(beta2 >= 0 && beta2 < 1, "beta2", "must be in [0, 1)");

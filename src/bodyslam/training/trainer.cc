@@ -101,8 +101,7 @@ struct TrainState {
     out << YAML::Key << "adversarial_weight" << YAML::Value << config.loss.adversarial_weight;
     out << YAML::Key << "pair_weight" << YAML::Value << config.loss.pair_weight;
     out << YAML::Key << "identity_weight" << YAML::Value << config.loss.identity_weight;
-    if (config.loss.static_weight > 0)
-      out << YAML::Key << "static_weight" << YAML::Value << config.loss.static_weight;
+    out << YAML::Key << "static_weight" << YAML::Value << config.loss.static_weight;
     out << YAML::EndMap;
     out << YAML::Key << "crop" << YAML::Value << config.data.crop;
     out << YAML::Key << "resize_shorter" << YAML::Value << config.data.resize_shorter;

@@ -72,9 +72,8 @@ void NetworkOptions::Check() const {
     CheckOption(l >= 1 && l <= kMaxFlowLevels, "flow_levels",
                 Str("every depth must be 1..", kMaxFlowLevels, ", got ", l));
   CHECK_OPTION_GT(init_gain, 0);
-  CheckOption(translation_unit_m > 0, "translation_unit_m",
-              Str("must be > 0, got ", translation_unit_m));
-  CheckOption(warp_focal >= 0, "warp_focal", Str("must be >= 0, got ", warp_focal));
+  CHECK_OPTION_GT(translation_unit_m, 0);
+  CHECK_OPTION_GE(warp_focal, 0);
   CheckSection("discriminator", discriminator);
   // The discriminator's stride-2 convs must leave at least a 2x2 grid for its 4x4 convs.
   const int d_strides =
@@ -113,19 +112,15 @@ void LossOptions::Visit(OptionVisitor& v) {
 }
 
 void LossOptions::Check() const {
-  CheckOption(lambda1 >= 0, "lambda1", Str("must be >= 0, got ", lambda1));
-  CheckOption(lambda2 >= 0, "lambda2", Str("must be >= 0, got ", lambda2));
-  CheckOption(adversarial_weight >= 0, "adversarial_weight",
-              Str("must be >= 0, got ", adversarial_weight));
-  CheckOption(identity_weight >= 0, "identity_weight", Str("must be >= 0, got ", identity_weight));
-  CheckOption(pair_weight >= 0, "pair_weight", Str("must be >= 0, got ", pair_weight));
+  CHECK_OPTION_GE(lambda1, 0);
+  CHECK_OPTION_GE(lambda2, 0);
+  CHECK_OPTION_GE(adversarial_weight, 0);
+  CHECK_OPTION_GE(identity_weight, 0);
+  CHECK_OPTION_GE(pair_weight, 0);
   CHECK_OPTION_GE(static_weight, 0);
-  CheckOption(photometric_weight >= 0, "photometric_weight",
-              Str("must be >= 0, got ", photometric_weight));
-  CheckOption(ssim_weight >= 0 && ssim_weight <= 1, "ssim_weight",
-              Str("must be in [0, 1], got ", ssim_weight));
-  CheckOption(photometric_scales >= 1 && photometric_scales <= 5, "photometric_scales",
-              Str("must be in [1, 5], got ", photometric_scales));
+  CHECK_OPTION_GE(photometric_weight, 0);
+  CHECK_OPTION_IN(ssim_weight, 0, 1);
+  CHECK_OPTION_IN(photometric_scales, 1, 5);
 }
 
 }  // namespace bodyslam::cyclevo
