@@ -33,6 +33,15 @@ struct ModeOptions {
   void Check() const {}
 };
 
+struct RenamedOptions {
+  Mode mode = Mode::kExact;
+  void Visit(OptionVisitor& v) {
+    v.Enum("mode", mode, kModeNames, "Speed or exactness.");
+    v.Retired("fast", "mode: fast replaces fast: true");
+  }
+  void Check() const {}
+};
+
 struct DataOptions {
   std::vector<fs::path> train;
   fs::path checkpoint;
@@ -220,6 +229,21 @@ TEST(Config, EnumsAreReadAndWrittenByTheirNames) {
   EXPECT_EQ(std::string(NameOf(Mode::kExact, kModeNames)), "exact");
   EXPECT_EQ(ValueOf("fast", kModeNames, "mode"), Mode::kFast);
   EXPECT_THROW(ValueOf("quick", kModeNames, "mode"), ConfigError);
+}
+
+TEST(Config, ARetiredKeySaysWhatReplacedIt) {
+  const fs::path dir = testing::TempDir();
+  WriteFileAtomic(dir / "old.yaml", "mode: exact\nfast: true\n");
+  const ConfigError e = ExpectConfigError(
+      [&] { LoadOptions<RenamedOptions>(ConfigSource::FromFile(dir / "old.yaml")); });
+  EXPECT_EQ(e.key(), "fast");
+  EXPECT_NE(std::string(e.what()).find("mode: fast replaces fast: true"), std::string::npos)
+      << e.what();
+  EXPECT_NE(e.where().find("old.yaml:2"), std::string::npos) << e.where();
+  // Without the key the options read as usual, and the written config does not list it.
+  EXPECT_EQ(LoadOptions<RenamedOptions>(ConfigSource::FromString("mode: fast\n")).mode,
+            Mode::kFast);
+  EXPECT_EQ(ToYaml(RenamedOptions{}).find("fast:"), std::string::npos) << ToYaml(RenamedOptions{});
 }
 
 TEST(Config, MalformedOverrides) {

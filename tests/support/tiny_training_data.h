@@ -53,7 +53,7 @@ inline training::CycleVoTrainConfig TinyTrainConfig(const std::filesystem::path&
   c.model.discriminator.base_width = 4;
   c.model.discriminator.n_layers = 2;
   c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
+  c.runtime.log_level = log::Level::kWarning;
   return c;
 }
 

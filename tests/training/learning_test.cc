@@ -63,7 +63,7 @@ CycleVoTrainConfig TinyWarpConfig(const fs::path& train, const fs::path& val) {
   c.train.checkpoint_every = 300;
   c.train.val_every = 0;
   c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
+  c.runtime.log_level = log::Level::kWarning;
   return c;
 }
 
@@ -83,7 +83,7 @@ TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
   // The network after its last step (no selection on the sequence it is scored on).
   std::vector<std::string> lines;
   const ValidationScore net =
-      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
+      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, Device::kCpu, &lines);
   const ValidationSet set({val},
                           models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
   const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
@@ -124,7 +124,7 @@ CycleVoTrainConfig TinyViewSynthesisConfig(const fs::path& train, const fs::path
   c.train.checkpoint_every = 1000;
   c.train.val_every = 0;
   c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
+  c.runtime.log_level = log::Level::kWarning;
   return c;
 }
 
@@ -148,7 +148,7 @@ TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
 
   std::vector<std::string> lines;
   const ValidationScore net =
-      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, "cpu", &lines);
+      ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, Device::kCpu, &lines);
   const ValidationSet set({val},
                           models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
   const ValidationScore no_rotation = set.ScoreBaseline("straight_line", &lines);
@@ -165,7 +165,7 @@ struct DirectionScore {
 };
 
 DirectionScore ScoreDirection(const fs::path& pose_file, const fs::path& sequence) {
-  models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, "cpu");
+  models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, Device::kCpu);
   const ValidationSet set({sequence}, estimator.input());
   std::vector<geometry::Pose3> prev_from_cur;
   set.Evaluate([&](const uint8_t* prev, const uint8_t* cur, int n) {

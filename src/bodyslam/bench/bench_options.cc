@@ -8,23 +8,32 @@
 namespace bodyslam::bench {
 
 void BenchCommonOptions::Visit(OptionVisitor& v) {
-  v.Field("peers", peers, "Run the peer scripts (bench/*.py) in the same run.");
+  v.Field("peers", peers, "Run the peer scripts (bench/*.py: Python, Open3D) in the same run.");
   v.Field("python", python, "Interpreter of the peers (Debian's has python3-torch/open3d).");
-  v.Field("peer_dir", peer_dir, "Folder of the peer scripts (empty = ./bench or <repo>/bench).");
-  v.Field("work_dir", work_dir, "Scratch folder (empty = a temporary folder).");
+  v.Field("peer_dir", peer_dir,
+          "Folder of the peer scripts (cyclevo_peer.py, tsdf_peer.py, zoe_peer.py).\n"
+          "Empty = bench/ of the current directory, else bench/ beside the executable's parent\n"
+          "folder (the repository).");
+  v.Field("work_dir", work_dir,
+          "Scratch folder for rendered frames, meshes and peer outputs.\n"
+          "Empty = a fresh temporary folder, removed at the end unless keep_work.");
   v.Field("keep_work", keep_work, "Keep the scratch folder (frames, meshes, peer outputs).");
   v.Field("isolate_stages", isolate_stages,
-          "bench all: each stage in its own child process (per-stage peak RSS).");
+          "bench all: each stage in its own child process (per-stage peak RSS).\n"
+          "Its peak RSS (ru_maxrss) is then its own; no stage inherits another's allocations.");
 }
 void BenchCommonOptions::Check() const {}
 
 void TrainBenchOptions::Visit(OptionVisitor& v) {
-  v.Field("config", config,
-          "A training config whose step to time (its model, loss, data.crop, train.batch_size, "
-          "Adam); empty = the paper's step at crop and batch_size.");
+  v.Field(
+      "config", config,
+      "A training config whose step to time instead (e.g. configs/cyclevo_vs.yaml).\n"
+      "Its model, loss, data.crop, train.batch_size and Adam settings replace crop, batch_size\n"
+      "and the paper's defaults; its data is not read (frames and depth are random).\n"
+      "Empty = the paper's step at crop and batch_size.");
   v.Field("crop", crop, "Crop side (paper: 128).");
   v.Field("batch_size", batch_size, "Pairs per step (paper: 4).");
-  v.Field("pool_size", pool_size, "Image pool of the discriminators.");
+  v.Field("pool_size", pool_size, "Image pool of the discriminators (CycleGAN).");
   v.Field("warmup", warmup, "Untimed steps first.");
   v.Field("repeats", repeats, "Timed steps.");
   v.Enum("conv3x3", conv3x3, cyclevo::kConv3x3KernelNames,
@@ -41,9 +50,11 @@ void TrainBenchOptions::Check() const {
 }
 
 void PoseBenchOptions::Visit(OptionVisitor& v) {
-  v.Field("checkpoint", checkpoint, "Pose file (empty = random network of `model`, paper size).");
-  v.Field("crop", crop, "Crop of the random network.");
-  v.Field("batches", batches, "Pairs per call, one measurement each.");
+  v.Field("checkpoint", checkpoint,
+          "Pose file to time (empty = random network of `model`, paper size).\n"
+          "The random network is exported to the work folder; the peer mirrors it exactly.");
+  v.Field("crop", crop, "Crop of the random network (a checkpoint has its own).");
+  v.Field("batches", batches, "Pairs per call, one measurement each (infer's pose.batch is 8).");
   v.Field("iters", iters, "Calls per timed sample.");
   v.Field("warmup", warmup, "Untimed calls first.");
   v.Field("repeats", repeats, "Timed samples.");
@@ -65,7 +76,9 @@ void DepthBenchOptions::Visit(OptionVisitor& v) {
   v.Field("warmup", warmup, "Untimed forwards first.");
   v.Field("repeats", repeats, "Timed forwards.");
   v.Field("precisions", precisions,
-          "Our rows by kernel precision: fp32 (the `ours` row) and/or bf16 (AVX512-BF16 CPUs).");
+          "Our rows by kernel precision: fp32 (the `ours` row) and/or bf16.\n"
+          "One row per precision (ZoeDepthImpl::SetPrecision). bf16 runs only on AVX512-BF16\n"
+          "CPUs and is reported as skipped elsewhere.");
 }
 void DepthBenchOptions::Check() const {
   CheckOption(!precisions.empty(), "precisions", "must name at least one of fp32, bf16");
@@ -83,16 +96,20 @@ void TsdfBenchOptions::Visit(OptionVisitor& v) {
   v.Field("width", width, "Frame width.");
   v.Field("height", height, "Frame height.");
   v.Field("seed", seed, "Scene seed of the rendered sequence.");
-  v.Field("voxel_size", voxel_size, "Voxel size in metres (both).");
-  v.Field("truncation_voxels", truncation_voxels, "Truncation distance in voxels (both).");
-  v.Field("max_depth", max_depth, "Depths beyond this are ignored (both).");
+  v.Field("voxel_size", voxel_size, "Voxel size in metres (both; infer's map.voxel_size).");
+  v.Field("truncation_voxels", truncation_voxels,
+          "Truncation distance in voxels (both; Open3D's sdf_trunc).");
+  v.Field("max_depth", max_depth,
+          "Depths beyond this are ignored (both: Open3D's depth_trunc, our max_depth).");
   v.Field("incidence_weighting", incidence_weighting,
-          "Ours with cos(incidence) weights (false = Open3D's uniform weights).");
+          "Ours with cos(incidence) weights (infer's default).\n"
+          "false = Open3D's uniform weights, so the two meshes are comparable (the default here).");
   v.Field("block_size", block_size, "Ours: voxels per block edge.");
-  v.Field("o3d_block_resolution", o3d_block_resolution, "Open3D: volume_unit_resolution.");
+  v.Field("o3d_block_resolution", o3d_block_resolution,
+          "Open3D: volume_unit_resolution (the default is Open3D's).");
   v.Field("color", color, "Fuse colour (both).");
   v.Field("warmup", warmup, "Untimed integrations of the sequence first.");
-  v.Field("repeats", repeats, "Timed integrations of the sequence.");
+  v.Field("repeats", repeats, "Timed integrations of the sequence (a fresh volume each).");
 }
 void TsdfBenchOptions::Check() const {
   CHECK_OPTION_GE(frames, 1);
@@ -106,18 +123,26 @@ void TsdfBenchOptions::Check() const {
 }
 
 void SlamBenchOptions::Visit(OptionVisitor& v) {
-  v.Field("infer_config", infer_config, "Infer config (empty = configs/infer.yaml).");
-  v.Field("overrides", overrides, "Extra key=value overrides of the infer config.");
+  v.Field("infer_config", infer_config,
+          "Infer config (empty = configs/infer.yaml).\n"
+          "Empty looks in the current directory, else beside the executable's parent folder.\n"
+          "Its pose.checkpoint is used (the shipped cyclevo_synth.pt).");
+  v.Field("overrides", overrides,
+          "Extra key=value overrides of the infer config (e.g. [scale.method=rgbd]).");
   v.Field("frames", frames, "Frames of the end-to-end runs.");
   v.Field("width", width, "Frame width of the end-to-end runs.");
   v.Field("height", height, "Frame height of the end-to-end runs.");
   v.Field("seed", seed, "Scene seed of the rendered sequences.");
   v.Field("warmup", warmup, "Untimed runs first (per mode).");
   v.Field("repeats", repeats, "Timed runs (per mode).");
-  v.Field("curve_lengths", curve_lengths, "Sequence lengths of the cost-per-frame curve.");
+  v.Field("curve_lengths", curve_lengths,
+          "Sequence lengths of the cost-per-frame curve (full mode).\n"
+          "One sequence is rendered at the longest length; the shorter ones are its prefixes.");
   v.Field("curve_width", curve_width, "Frame width of the length curve.");
   v.Field("curve_height", curve_height, "Frame height of the length curve.");
-  v.Field("resolutions", resolutions, "Resolution curve: [w0, h0, w1, h1, ...].");
+  v.Field("resolutions", resolutions,
+          "Cost-per-frame curve by resolution (full mode): width, height pairs, flattened:\n"
+          "[w0, h0, w1, h1, ...]. fx scales with the width.");
   v.Field("resolution_frames", resolution_frames, "Frames per resolution point.");
 }
 void SlamBenchOptions::Check() const {
@@ -134,8 +159,10 @@ void SlamBenchOptions::Check() const {
 }
 
 void PeakBenchOptions::Visit(OptionVisitor& v) {
-  v.Field("sizes", sizes, "Square sgemm sizes (torch::mm).");
-  v.Field("conv_kernels", conv_kernels, "Also time oneDNN convolutions (1x1 as GEMM, 3x3).");
+  v.Field("sizes", sizes, "Square sgemm sizes (torch::mm, OpenBLAS).");
+  v.Field("conv_kernels", conv_kernels,
+          "Also time oneDNN convolutions: a 1x1 as the same GEMM and the 3x3 256-channel 32x32\n"
+          "one.");
   v.Field("repeats", repeats, "Timed products per size.");
 }
 void PeakBenchOptions::Check() const {
@@ -146,15 +173,17 @@ void PeakBenchOptions::Check() const {
 }
 
 void DdpBenchOptions::Visit(OptionVisitor& v) {
-  v.Field("executable", executable, "bodyslam executable to launch (empty = this one).");
-  v.Field("ranks", ranks, "Ranks of the data-parallel run (compared with 1 rank).");
+  v.Field("executable", executable,
+          "bodyslam executable to launch (empty = this one; tests name the built one).");
+  v.Field("ranks", ranks,
+          "Ranks of the data-parallel run (compared with 1 rank); the default suits 2 cores.");
   v.Field("crop", crop, "data.crop of the runs (paper: 128).");
   v.Field("batch_size", batch_size, "Pairs per step per rank (train.batch_size).");
   v.Field("pool_size", pool_size, "Image pool of the discriminators (per rank).");
-  v.Field("warmup", warmup, "Steps excluded from the rate.");
+  v.Field("warmup", warmup, "Steps excluded from the rate (start-up, first allocations).");
   v.Field("steps", steps, "Timed steps after the warm-up.");
-  v.Field("repeats", repeats, "Rounds of the three runs.");
-  v.Field("frames", frames, "Rendered training frames.");
+  v.Field("repeats", repeats, "Rounds; each round runs the three configurations in turn.");
+  v.Field("frames", frames, "Rendered training frames (pairs = frames - 1).");
   v.Field("width", width, "Rendered frame width (>= crop).");
   v.Field("height", height, "Rendered frame height (>= crop).");
   v.Field("seed", seed, "Scene seed of the rendered sequence.");

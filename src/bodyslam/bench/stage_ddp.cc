@@ -108,7 +108,7 @@ training::CycleVoTrainConfig TrainConfig(const StageContext& context, const fs::
   c.train.distributed.backend = training::CollectiveBackend::kGloo;
   c.train.distributed.timeout_s = o.timeout_s;
   c.runtime.threads = 1;
-  c.runtime.log_level = "warning";
+  c.runtime.log_level = log::Level::kWarning;
   return c;
 }
 

@@ -284,13 +284,14 @@ std::vector<std::string> ObjectiveArgs(const BenchedStep& step) {
 void RequirePeerObjective(const BenchedStep& step) {
   const cyclevo::LossOptions& l = step.loss;
   const cyclevo::LossOptions paper;
-  if (step.net.translate == cyclevo::Translate::kWarp || l.identity_weight != 0 ||
-      l.pair_weight != 0 || l.static_weight != 0 || l.rotation_loss != paper.rotation_loss ||
-      l.translation_loss != paper.translation_loss || l.detach_targets != paper.detach_targets)
+  if (step.net.translate == cyclevo::Translate::kWarp || !step.net.image_input ||
+      l.identity_weight != 0 || l.pair_weight != 0 || l.static_weight != 0 ||
+      l.rotation_loss != paper.rotation_loss || l.translation_loss != paper.translation_loss ||
+      l.detach_targets != paper.detach_targets)
     throw UsageError(
         Str("bench: bench/cyclevo_peer.py mirrors model.translate decoder or depth "
-            "and the loss's default pose-cycle terms without the identity, pair and "
-            "static-pair terms; ",
+            "with the colour input and the loss's default pose-cycle terms without the "
+            "identity, pair and static-pair terms; ",
             step.name, " sets others"));
 }
 
@@ -415,7 +416,7 @@ Json RunPoseStage(StageContext& context) {
     net = ReadPoseFileNetwork(file);
   }
   RequirePeerMirrors(net);
-  models::PoseEstimator estimator = models::PoseEstimator::Load(file, "cpu");
+  models::PoseEstimator estimator = models::PoseEstimator::Load(file, Device::kCpu);
   const int crop = estimator.input().crop;
   int64_t params = 0;
   {
@@ -438,7 +439,7 @@ Json RunPoseStage(StageContext& context) {
     // are not aten::convolution calls, which is what the counter observes. Same arithmetic.
     models::PoseInferenceOptions reference;
     reference.module_forward = true;
-    models::PoseEstimator counted = models::PoseEstimator::Load(file, "cpu", reference);
+    models::PoseEstimator counted = models::PoseEstimator::Load(file, Device::kCpu, reference);
     const auto prev = random_crops(1), cur = random_crops(1);
     FlopCounter counter;
     counted.EstimateCropped(prev.data(), cur.data(), 1);

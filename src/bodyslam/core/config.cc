@@ -188,6 +188,13 @@ class Reader : public OptionVisitor {
                       source_.Where(full, &*node));
   }
 
+  void Retired(const char* key, const char* what_now) override {
+    auto node = Child(key);
+    if (!node) return;
+    const std::string full = Join(Prefix(), key);
+    throw ConfigError(full, Str("is no longer an option: ", what_now), source_.Where(full, &*node));
+  }
+
   // After the visit: every key in the document must have been claimed by some Options field.
   void CheckUnknownKeys() const { CheckUnknown(source_.root, ""); }
 

@@ -98,6 +98,10 @@ class OptionVisitor {
       if (name == n.name) value = n.value;
   }
 
+  // A key that is no longer read: a config that still sets it gets a ConfigError saying what
+  // replaced it (`what_now`), instead of "unknown key". Nothing else sees it.
+  virtual void Retired(const char* key, const char* what_now) {}
+
   // A nested struct with its own Visit(OptionVisitor&).
   template <typename T>
   void Section(const char* key, T& section, const char* doc = "") {

@@ -14,11 +14,7 @@ int RuntimeOptions::ResolvedThreads() const {
 }
 
 void ApplyRuntimeBasics(const RuntimeOptions& options) {
-  const std::string& l = options.log_level;
-  log::SetLevel(l == "debug"     ? log::Level::kDebug
-                : l == "warning" ? log::Level::kWarning
-                : l == "error"   ? log::Level::kError
-                                 : log::Level::kInfo);
+  log::SetLevel(options.log_level);
   cv::setNumThreads(options.ResolvedThreads());
 }
 

@@ -295,8 +295,8 @@ std::optional<Eigen::Vector2d> OmniProject(const OmniIntrinsics& o, const Eigen:
 
 void C3vdOptions::Visit(OptionVisitor& v) {
   v.Field("intrinsics_file", intrinsics_file,
-          "camera_intrinsics.txt (Scaramuzza model); empty = searched in the sequence folder and "
-          "up to two levels above.");
+          "The calibration file: C3VDv2's camera_intrinsics.txt (Scaramuzza model).\n"
+          "Empty = searched in the sequence folder and up to two levels above.");
   v.Field("pinhole", pinhole, "[fx, fy, cx, cy]: use these instead of the calibration file.");
   v.Field("undistort", undistort,
           "Resample colour and depth through the fisheye model to an exact pinhole camera (fx = "
@@ -305,17 +305,19 @@ void C3vdOptions::Visit(OptionVisitor& v) {
   v.Field("undistort_focal_scale", undistort_focal_scale,
           "Focal length of the undistorted pinhole camera in units of a0 (> 1 zooms in).");
   v.Field("values_origin", values_origin,
-          "First-release positional calibration (cfhq190l_omnidirectional_values.txt): the pixel "
-          "index of the first pixel in its cx, cy (1 = MATLAB's, as the official loader's values "
-          "show; 0 = use them as stored).");
+          "First-release positional calibration (cfhq190l_omnidirectional_values.txt): the pixel\n"
+          "index of the first pixel in its cx, cy, which are shifted to 0-based pixel centres.\n"
+          "1 = Scaramuzza's MATLAB toolbox (C3VD's own loader uses them 1 less); 0 = as stored.");
   v.Enum("stretch", stretch, kStretchNames,
-         "Order of the stretch matrix, which the release leaves ambiguous: renderer = [[c, e], "
-         "[d, 1]] as C3VD's renderer applies it (glm::mat2(c, d, e, 1)); loader = [[c, d], [e, "
-         "1]] as C3VD's Python loader applies it (up to 4 px apart at the edges of a 1350x1080 "
-         "frame).");
+         "Order of the stretch matrix, which the release leaves ambiguous.\n"
+         "renderer = [[c, e], [d, 1]] as C3VD's renderer applies it (glm::mat2(c, d, e, 1),\n"
+         "column-major); loader = [[c, d], [e, 1]] as C3VD's Python loader and the peers that\n"
+         "read the values file apply it (up to 4 px apart at the edges of a 1350x1080 frame).");
   v.Field("fps", fps, "Frame rate for timestamps (pose.txt carries none).");
   v.Field("depth_unit_m", depth_unit_m,
-          "Metres per unit of the written depth PNGs (0.1/65535 keeps the stored values).");
+          "Metres per unit of the written depth PNGs.\n"
+          "0.1/65535 makes each written value the stored uint16 one, so the depth is kept exactly\n"
+          "(C3VD stores 0-100 mm as 0-65535).");
 }
 
 void C3vdOptions::Check() const {

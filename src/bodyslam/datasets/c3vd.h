@@ -20,26 +20,13 @@ inline constexpr EnumName<Stretch> kStretchNames[] = {{"renderer", Stretch::kRen
                                                       {"loader", Stretch::kLoader}};
 
 struct C3vdOptions {
-  // The calibration file (C3VDv2 ships camera_intrinsics.txt); empty = searched in the sequence
-  // folder and up to two levels above it.
   std::filesystem::path intrinsics_file;
-  std::vector<double> pinhole;  // [fx, fy, cx, cy]: use these instead of the calibration file
-  // Resample colour and depth to an exact pinhole camera (fx = fy = a0 * undistort_focal_scale,
-  // principal point at the image centre, same size) through the fisheye model. Off: the
-  // original images with PinholeApproximation (exact only near the centre).
+  std::vector<double> pinhole;
   bool undistort = true;
   double undistort_focal_scale = 1.0;
-  // The first release's positional cfhq190l_omnidirectional_values.txt stores cx, cy with the
-  // first pixel at this index (1: Scaramuzza's MATLAB toolbox; C3VD's own loader uses them 1
-  // less); they are shifted to 0-based pixel centres. 0 = use them as stored.
   double values_origin = 1;
-  // The order of the stretch matrix (the release is ambiguous): `renderer`, [[c, e], [d, 1]] as
-  // C3VD's renderer applies it (glm::mat2(c, d, e, 1), column-major); `loader`, [[c, d], [e, 1]]
-  // as C3VD's Python loader and the peers that read the values file apply it.
   Stretch stretch = Stretch::kRenderer;
-  double fps = 30;  // timestamps (pose.txt carries none)
-  // Written PNG unit: 0.1 / 65535 m makes each written value equal the stored uint16 value, so
-  // the depth is kept exactly (C3VD stores 0-100 mm as 0-65535).
+  double fps = 30;
   double depth_unit_m = 0.1 / 65535.0;
   void Visit(OptionVisitor& v);
   void Check() const;

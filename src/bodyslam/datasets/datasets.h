@@ -27,8 +27,8 @@ std::optional<DatasetKind> ParseDatasetKind(const std::string& name);
 // The config of a conversion (`bodyslam convert --config/--set`): frame selection and one
 // section per dataset.
 struct ConvertOptions {
-  int max_frames = -1;  // at most this many frames (-1 = all)
-  int stride = 1;       // every stride-th source frame
+  int max_frames = -1;
+  int stride = 1;
   ScaredOptions scared;
   HamlynOptions hamlyn;
   EndoslamOptions endoslam;

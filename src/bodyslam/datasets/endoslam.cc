@@ -353,11 +353,14 @@ geometry::Pose3 UnityToOpenCv(const Eigen::Vector3d& t, const Eigen::Quaterniond
 
 void EndoslamOptions::Visit(OptionVisitor& v) {
   v.Field("position_unit_m", position_unit_m,
-          "Metres per unit of the pose translations (not stated upstream; 1 = metres).");
+          "Metres per unit of the pose translations (trans_x.. / tX..).\n"
+          "Not stated upstream; 1 = metres, the likeliest reading.");
   v.Enum("pose_direction", pose_direction, kPoseDirectionNames,
          "What a pose row is (not stated upstream): the camera's pose in the world "
          "(cam_to_world) or its inverse.");
-  v.Field("fps", fps, "Frame rate of the real cameras for timestamps (HighCam/LowCam: 20).");
+  v.Field("fps", fps,
+          "Frame rate of the real cameras for timestamps (HighCam/LowCam: 20).\n"
+          "UnityCam uses its CSV time.");
   v.Field("pinhole", pinhole, "[fx, fy, cx, cy] in pixels; overrides the calibration file.");
   v.Field("calibration", calibration,
           "Calibration text file (fx/fy/cx/cy lines or a 3x3 K); empty = Calibration/cam.txt "

@@ -25,20 +25,15 @@ inline constexpr EnumName<UnityPairing> kUnityPairingNames[] = {{"number", Unity
                                                                 {"time", UnityPairing::kTime}};
 
 struct EndoslamOptions {
-  // Metres per unit of the pose translations (trans_x.. / tX..). Upstream does not state the
-  // unit; metres is the likeliest reading.
   double position_unit_m = 1.0;
-  // What a pose row is: cam_to_world (the camera's pose in the world) or world_to_cam.
   PoseDirection pose_direction = PoseDirection::kCamToWorld;
-  double fps = 20;  // real cameras (HighCam/LowCam record at 20 fps); UnityCam uses its CSV time
-  std::vector<double> pinhole;        // [fx, fy, cx, cy] (pixels); overrides the calibration file
-  std::filesystem::path calibration;  // fx/fy/cx/cy or 3x3 K text file; empty = searched
-  // UnityCam: which CSV row is frame image_NNNN's pose: "number" = data row NNNN (the recorder
-  // writes one row per rendered frame), "time" = the row nearest time(row 0) + NNNN / unity_fps.
+  double fps = 20;
+  std::vector<double> pinhole;
+  std::filesystem::path calibration;
   UnityPairing unity_pairing = UnityPairing::kNumber;
-  double unity_fps = 30;           // UnityCam frame rate [E1]
-  double unity_depth_scale = 1.0;  // UnityCam depth = grey / grey_max * this (relative units)
-  double depth_unit_m = 1e-4;      // written depth PNG unit
+  double unity_fps = 30;
+  double unity_depth_scale = 1.0;
+  double depth_unit_m = 1e-4;
   void Visit(OptionVisitor& v);
   void Check() const;
 };

@@ -92,9 +92,9 @@ fs::path Clean(const fs::path& p) { return p.lexically_normal(); }
 void HamlynOptions::Visit(OptionVisitor& v) {
   v.Enum("camera", camera, kHamlynCameraNames,
          "Which view: left = image01 + depth01 (or color + depth), right = image02 + depth02.");
-  v.Field("min_depth_mm", min_depth_mm, "Stored depth below this (mm) becomes invalid.");
+  v.Field("min_depth_mm", min_depth_mm, "Stored depth below this (mm) becomes invalid (0).");
   v.Field("max_depth_mm", max_depth_mm,
-          "Stored depth above this (mm) becomes invalid (Endo-Depth saturates at 300 mm).");
+          "Stored depth above this (mm) becomes invalid (0); Endo-Depth saturates at 300 mm.");
   v.Field("fps", fps, "Frame rate for timestamps (the folders carry none).");
   v.Field("depth_unit_m", depth_unit_m,
           "Metres per unit of the written depth PNGs (1e-3 keeps the millimetres exactly).");

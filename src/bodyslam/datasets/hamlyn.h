@@ -17,13 +17,11 @@ inline constexpr EnumName<HamlynCamera> kHamlynCameraNames[] = {{"left", HamlynC
 
 struct HamlynOptions {
   HamlynCamera camera = HamlynCamera::kLeft;
-  double min_depth_mm = 1;           // stored depth outside [min, max] mm becomes invalid (0)
-  double max_depth_mm = 300;         // Endo-Depth's saturation depth
-  double fps = 30;                   // timestamps (the folders carry none)
-  double depth_unit_m = 1e-3;        // written PNG unit; 1e-3 keeps the millimetre values exactly
-  std::filesystem::path intrinsics;  // intrinsics.txt to use; empty = searched (see hamlyn.cc)
-  // The calibration is for an image this many times smaller (2 for rectified01's, which is for
-  // half resolution); 1 = as stored. A warning says when intrinsics do not fit the images.
+  double min_depth_mm = 1;
+  double max_depth_mm = 300;
+  double fps = 30;
+  double depth_unit_m = 1e-3;
+  std::filesystem::path intrinsics;
   double intrinsics_scale = 1;
   void Visit(OptionVisitor& v);
   void Check() const;

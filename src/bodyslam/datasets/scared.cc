@@ -314,9 +314,12 @@ void ScaredOptions::Visit(OptionVisitor& v) {
   v.Field("depth_unit_m", depth_unit_m,
           "Metres per unit of the written 16-bit depth PNGs (1e-5 = 0.01 mm, up to 655 mm).");
   v.Field("rectify", rectify,
-          "Stereo-rectify the left view (cv::stereoRectify on M1 D1 M2 D2 R T); off = the "
-          "original (distorted) left view with its distortion in intrinsics.yaml.");
-  v.Field("rectify_alpha", rectify_alpha, "cv::stereoRectify alpha (-1 = OpenCV's default).");
+          "Stereo-rectify the left view (cv::stereoRectify on M1 D1 M2 D2 R T).\n"
+          "Images remapped, depth re-projected into the rectified camera, poses rotated into it,\n"
+          "intrinsics from P1. Off = the original (distorted) left view with its distortion in\n"
+          "intrinsics.yaml.");
+  v.Field("rectify_alpha", rectify_alpha,
+          "cv::stereoRectify alpha (-1 = OpenCV's default scaling).");
   v.Field("fps", fps, "Frame rate for timestamps; 0 = the video's.");
 }
 

@@ -11,13 +11,10 @@
 namespace bodyslam::datasets {
 
 struct ScaredOptions {
-  // Metres per unit of the written 16-bit depth PNGs: 1e-5 = 0.01 mm, so up to 655 mm.
   double depth_unit_m = 1e-5;
-  // Stereo-rectify the left view (cv::stereoRectify on M1 D1 M2 D2 R T): images remapped, depth
-  // re-projected into the rectified camera, poses rotated into it, intrinsics from P1.
   bool rectify = false;
-  double rectify_alpha = -1;  // cv::stereoRectify's alpha (-1 = OpenCV's default scaling)
-  double fps = 0;             // 0 = the video's frame rate
+  double rectify_alpha = -1;
+  double fps = 0;
   void Visit(OptionVisitor& v);
   void Check() const;
 };

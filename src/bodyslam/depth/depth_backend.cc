@@ -76,20 +76,26 @@ void TorchScriptOptions::Check() const {
 
 void ZoeOptions::Visit(OptionVisitor& v) {
   v.Enum("variant", variant, kZoeVariantNames,
-         "ZoeDepth variant of depth.weights; auto = from the checkpoint's keys.");
+         "ZoeDepth variant of depth.weights; auto = from the checkpoint's keys.\n"
+         "auto: a router -> NK, two values per attractor -> K, else N.");
   v.Field("config", config,
-          "Optional config.json (reference-fixture schema) for a ZoeDepth of non-official "
-          "sizes; empty = the official model of the variant.");
+          "Optional ZoeDepth config.json for a model of non-official sizes.\n"
+          "Reference-fixture schema (fixtures/zoe/*/config.json); empty = the official hub model\n"
+          "of the variant.");
   v.Enum("mode", mode, kZoeResizeNames,
-         "infer: keep the aspect ratio, sides multiples of 32 (hub `infer`); eval: the fixed "
-         "network size (384x512 N/NK, 384x768 K).");
+         "How frames are resized for the network: infer (the hub's `infer` config) or eval.\n"
+         "infer: keep the aspect ratio, sides multiples of 32; eval: the fixed network size\n"
+         "(384x512 for N/NK, 384x768 for K), as config_mode='eval'.");
   v.Field("flip_aug", flip_aug, "Average with the horizontally flipped frame (2 network passes).");
-  v.Field("pad_input", pad_input, "Reflect-pad the frame before the network (official infer).");
+  v.Field("pad_input", pad_input,
+          "Reflect-pad the frame before the network, cropped after (official infer).");
   v.Field("batch_size", batch_size,
           "Frames per network call in `bodyslam depth` (ZoeD_NK routes a batch as one).");
   v.Enum("precision", precision, kPrecisionNames,
-         "CPU kernel precision: fp32 (exact) or bf16 (BEiT GEMMs + decoder convolutions in "
-         "bfloat16 on AVX512-BF16 CPUs, ~3x faster; falls back to fp32 elsewhere).");
+         "CPU kernel precision: fp32 (exact: what the reference fixtures check) or bf16.\n"
+         "bf16: BEiT's GEMMs and the DPT decoder's convolutions in bfloat16 with float\n"
+         "accumulation on AVX512-BF16 CPUs, ~3x faster, depth within ~1-2 % of fp32's; elsewhere\n"
+         "it falls back to fp32 with a warning.");
 }
 
 void ZoeOptions::Check() const { CHECK_OPTION_GE(batch_size, 1); }
@@ -147,7 +153,7 @@ void DepthOptions::Visit(OptionVisitor& v) {
   v.Field("weights", weights,
           "zoe: the official checkpoint (ZoeD_M12_N.pt, ...); torchscript: the scripted module.");
   v.Field("min_depth", min_depth, "Depths below this (metres) are invalid (0).");
-  v.Field("max_depth", max_depth, "Depths above this (metres) are invalid; 0 = no limit.");
+  v.Field("max_depth", max_depth, "Depths above this (metres) are invalid (0); 0 = no limit.");
   v.Section("torchscript", torchscript,
             "Input/output contract of the torchscript backend (see depth_backend.h).");
   v.Section("zoe", zoe, "Native ZoeDepth backend (official infer()).");
@@ -193,8 +199,7 @@ void CheckDepthWeightsExist(const DepthOptions& options) {
 }
 
 std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
-                                               const io::Sequence& sequence,
-                                               const std::string& device) {
+                                               const io::Sequence& sequence, Device device) {
   try {
     options.Check();
   } catch (const ConfigError& e) {

@@ -6,7 +6,7 @@
 //   none         no depth (pose-only mode: needs map.enabled: false in `infer`).
 // Torch-free header: the torch backends live in .cc files.
 //
-//   auto backend = depth::MakeDepthBackend(options, sequence, "cpu");
+//   auto backend = depth::MakeDepthBackend(options, sequence, Device::kCpu);
 //   cv::Mat d = backend->Depth(i, sequence.Rgb(i));   // CV_32FC1 metres, frame size, 0 = invalid
 #pragma once
 
@@ -20,6 +20,7 @@
 
 #include "bodyslam/core/options.h"
 #include "bodyslam/core/precision.h"
+#include "bodyslam/core/runtime_options.h"
 
 namespace bodyslam::io {
 class Sequence;
@@ -37,11 +38,11 @@ namespace bodyslam::depth {
 //           false) when h x w differs from it. Non-finite and non-positive values become 0
 //           (invalid). A module whose forward returns a tuple/list uses its first element.
 struct TorchScriptOptions {
-  int input_width = 0;                         // 0 = the frame's width
-  int input_height = 0;                        // 0 = the frame's height
-  std::vector<double> mean = {0.0, 0.0, 0.0};  // per RGB channel, after scaling to [0, 1]
+  int input_width = 0;
+  int input_height = 0;
+  std::vector<double> mean = {0.0, 0.0, 0.0};
   std::vector<double> std = {1.0, 1.0, 1.0};
-  double output_scale = 1.0;  // metres per output unit
+  double output_scale = 1.0;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;
@@ -59,20 +60,12 @@ inline constexpr EnumName<ZoeResize> kZoeResizeNames[] = {{"infer", ZoeResize::k
                                                           {"eval", ZoeResize::kEval}};
 
 struct ZoeOptions {
-  // auto: from the checkpoint's keys (router -> NK, two values per attractor -> K, else N).
   ZoeVariant variant = ZoeVariant::kAuto;
-  // Optional: a ZoeDepth config.json in the reference-fixture schema (fixtures/zoe/*/config.json)
-  // for a model of non-official sizes; empty = the official hub model of the variant.
   std::filesystem::path config;
-  // infer: aspect ratio kept, sides multiples of 32 (the hub's `infer` config); eval: the fixed
-  // network size (384x512 for N/NK, 384x768 for K), as config_mode='eval'.
   ZoeResize mode = ZoeResize::kInfer;
-  bool flip_aug = true;   // average with the horizontally flipped frame (two network passes)
-  bool pad_input = true;  // reflect padding before the network, cropped after
-  int batch_size = 1;     // frames per network call in `bodyslam depth` (one route per batch: NK)
-  // Kernel precision on the CPU: fp32 (exact: what the reference fixtures check) or bf16 (BEiT's
-  // GEMMs and the DPT decoder's convolutions in bfloat16 with float accumulation; AVX512-BF16
-  // CPUs; elsewhere it falls back to fp32 with a warning). Depth within ~1-2 % of fp32's.
+  bool flip_aug = true;
+  bool pad_input = true;
+  int batch_size = 1;
   Precision precision = Precision::kFp32;
 
   void Visit(bodyslam::OptionVisitor& v);
@@ -89,9 +82,7 @@ inline constexpr EnumName<Backend> kBackendNames[] = {{"zoe", Backend::kZoe},
 
 struct DepthOptions {
   Backend backend = Backend::kSequence;
-  // zoe: the official checkpoint (e.g. ZoeD_M12_N.pt); torchscript: the scripted module file.
   std::filesystem::path weights;
-  // Depths outside [min_depth, max_depth] metres are set to 0 (invalid); max_depth 0 = no limit.
   double min_depth = 0.0;
   double max_depth = 0.0;
   TorchScriptOptions torchscript;
@@ -121,13 +112,13 @@ class DepthBackend {
 };
 
 // The backend of options.backend for `sequence` (whose depth/ maps the `sequence` backend reads
-// and whose frame names the errors use; the sequence must outlive the backend). `device`: "cpu"
-// or "cuda" for the network backends. Throws ConfigError naming `depth.<key>` for invalid
+// and whose frame names the errors use; the sequence must outlive the backend). `device`: where
+// the network backends run. Throws ConfigError naming `depth.<key>` for invalid
 // options (e.g. `depth.backend: sequence` on a sequence without depth/, `zoe` while it is not
 // built), Error naming the file when weights cannot be loaded.
 std::unique_ptr<DepthBackend> MakeDepthBackend(const DepthOptions& options,
                                                const io::Sequence& sequence,
-                                               const std::string& device = "cpu");
+                                               Device device = Device::kCpu);
 
 // For zoe and torchscript: ConfigError naming `depth.weights` (and, for zoe, where the official
 // weights come from) when the file does not exist. What MakeDepthBackend checks first; `infer`

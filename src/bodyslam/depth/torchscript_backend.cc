@@ -15,7 +15,7 @@ namespace {
 
 class TorchScriptDepthBackend : public DepthBackend {
  public:
-  TorchScriptDepthBackend(const DepthOptions& options, const std::string& device)
+  TorchScriptDepthBackend(const DepthOptions& options, Device device)
       : options_(options), device_(models::ResolveDevice(device)) {
     const std::string file = options.weights.string();
     try {
@@ -25,7 +25,7 @@ class TorchScriptDepthBackend : public DepthBackend {
           file, ": cannot load it as a TorchScript module (depth.weights): ", FirstLine(e.what())));
     }
     module_.eval();
-    log::Info("depth: torchscript module ", file, " on ", device);
+    log::Info("depth: torchscript module ", file, " on ", NameOf(device, kDeviceNames));
   }
 
   cv::Mat Depth(size_t frame_index, const cv::Mat& bgr) override {
@@ -96,7 +96,7 @@ class TorchScriptDepthBackend : public DepthBackend {
 }  // namespace
 
 std::unique_ptr<DepthBackend> MakeTorchScriptDepthBackend(const DepthOptions& options,
-                                                          const std::string& device) {
+                                                          Device device) {
   return std::make_unique<TorchScriptDepthBackend>(options, device);
 }
 

@@ -8,9 +8,9 @@
 
 namespace bodyslam::depth {
 
-// Loads options.weights with torch::jit::load on `device` ("cpu" | "cuda"); Error naming the file
+// Loads options.weights with torch::jit::load on `device`; Error naming the file
 // when it is not a TorchScript module.
 std::unique_ptr<DepthBackend> MakeTorchScriptDepthBackend(const DepthOptions& options,
-                                                          const std::string& device);
+                                                          Device device);
 
 }  // namespace bodyslam::depth

@@ -57,8 +57,7 @@ zoe::ZoeConfig ChooseConfig(const DepthOptions& options, const checkpoint::Named
 
 class ZoeDepthBackend : public DepthBackend {
  public:
-  ZoeDepthBackend(const DepthOptions& options, const io::Sequence& sequence,
-                  const std::string& device)
+  ZoeDepthBackend(const DepthOptions& options, const io::Sequence& sequence, Device device)
       : options_(options),
         sequence_(sequence),
         device_(models::ResolveDevice(device)),
@@ -94,10 +93,10 @@ class ZoeDepthBackend : public DepthBackend {
       precision = Precision::kFp32;
     }
     model_->SetPrecision(precision);
-    log::Info("depth: zoe ", zoe::VariantName(config.variant), " from ", file, " on ", device, " (",
-              NameOf(options.zoe.mode, kZoeResizeNames), " resize, flip ",
-              options.zoe.flip_aug ? "on" : "off", ", batch ", options.zoe.batch_size, ", ",
-              NameOf(precision, kPrecisionNames), ")");
+    log::Info("depth: zoe ", zoe::VariantName(config.variant), " from ", file, " on ",
+              NameOf(device, kDeviceNames), " (", NameOf(options.zoe.mode, kZoeResizeNames),
+              " resize, flip ", options.zoe.flip_aug ? "on" : "off", ", batch ",
+              options.zoe.batch_size, ", ", NameOf(precision, kPrecisionNames), ")");
   }
 
   cv::Mat Depth(size_t frame_index, const cv::Mat& bgr) override {
@@ -163,8 +162,7 @@ class ZoeDepthBackend : public DepthBackend {
 }  // namespace
 
 std::unique_ptr<DepthBackend> MakeZoeDepthBackend(const DepthOptions& options,
-                                                  const io::Sequence& sequence,
-                                                  const std::string& device) {
+                                                  const io::Sequence& sequence, Device device) {
   return std::make_unique<ZoeDepthBackend>(options, sequence, device);
 }
 

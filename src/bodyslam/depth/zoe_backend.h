@@ -12,11 +12,11 @@ namespace bodyslam::depth {
 
 // Reads options.weights (the variant from its keys unless options.zoe.variant names it; sizes
 // from options.zoe.config when set, else the official model's) and moves the model to `device`
-// ("cpu" | "cuda"). Throws Error naming the weights file when it is missing, not a torch.save
+// (runtime.device). Throws Error naming the weights file when it is missing, not a torch.save
 // checkpoint, not ZoeDepth's, or of another variant/size than configured; ConfigError naming
 // `runtime.device` when cuda is not available.
 std::unique_ptr<DepthBackend> MakeZoeDepthBackend(const DepthOptions& options,
                                                   const io::Sequence& sequence,
-                                                  const std::string& device);
+                                                  Device device);
 
 }  // namespace bodyslam::depth

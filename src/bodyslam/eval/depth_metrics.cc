@@ -82,14 +82,20 @@ cv::Mat ReadDepthAny(const fs::path& path, double unit_m, const std::string& nam
 
 void DepthEvalOptions::Visit(OptionVisitor& v) {
   v.Enum("preset", preset, kDepthPresetNames,
-         "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm), none 1 mm - 80 m.");
+         "Depth range preset: hamlyn 1-300 mm, scared (0, 150 mm), none 1 mm - 80 m.\n"
+         "scared = SCARED as its peers evaluate it: MIN_DEPTH = 1e-3 mm, MAX_DEPTH = 150 mm (so\n"
+         "only gt == 0 is masked at the bottom); none = monodepth2's 1e-3 m - 80 m.");
   v.Field("min_depth", min_depth,
-          "Lower depth bound in metres (mask gt > min, clamp pred); -1 = preset.");
+          "Lower depth bound in metres (mask gt > min, clamp pred to [min, max]); -1 = preset.\n"
+          "A value >= 0 overrides the preset.");
   v.Field("max_depth", max_depth,
-          "Upper depth bound in metres (mask gt < max, clamp pred); -1 = preset.");
+          "Upper depth bound in metres (mask gt < max, clamp pred to [min, max]); -1 = preset.\n"
+          "A value >= 0 overrides the preset.");
   v.Enum("median_scaling", median_scaling, kMedianScalingNames,
-         "Per-image median scaling of the prediction (auto = on for presets, off for none).");
-  v.Field("pred_scale", pred_scale, "Fixed factor applied to predictions before median scaling.");
+         "Per-image median scaling of the prediction (auto = on for presets, off for none).\n"
+         "pred *= median(gt) / median(pred) on the masked pixels.");
+  v.Field("pred_scale", pred_scale,
+          "Fixed factor applied to predictions before median scaling (pred_depth_scale_factor).");
 }
 
 void DepthEvalOptions::Check() const {

@@ -33,17 +33,11 @@ inline constexpr EnumName<MedianScaling> kMedianScalingNames[] = {
     {"auto", MedianScaling::kAuto}, {"on", MedianScaling::kOn}, {"off", MedianScaling::kOff}};
 
 struct DepthEvalOptions {
-  // hamlyn = 1-300 mm; scared = SCARED as its peers evaluate it: MIN_DEPTH = 1e-3 mm, MAX_DEPTH
-  // = 150 mm (so only gt == 0 is masked at the bottom); none = monodepth2's 1e-3 m - 80 m.
   DepthPreset preset = DepthPreset::kNone;
-  // Metres; gt must be > min_depth and < max_depth, predictions are clamped to [min, max].
-  // < 0 = from the preset (none: monodepth2's 1e-3 and 80); a value >= 0 overrides the preset.
   double min_depth = -1;
   double max_depth = -1;
-  // Per image: pred *= median(gt) / median(pred) on the masked pixels. auto = on for the presets
-  // (hamlyn, scared), off for none.
   MedianScaling median_scaling = MedianScaling::kAuto;
-  double pred_scale = 1.0;  // fixed factor applied before median scaling (pred_depth_scale_factor)
+  double pred_scale = 1.0;
 
   void Visit(OptionVisitor& v);
   void Check() const;

@@ -149,9 +149,11 @@ void TrajectoryEvalOptions::Visit(OptionVisitor& v) {
   v.Enum("delta_unit", delta_unit, kDeltaUnitNames,
          "RPE pairs by frame index or by travelled path length (metres).");
   v.Field("max_diff", max_diff, "Max. timestamp difference (s) for association.");
-  v.Field("time_offset", time_offset, "Offset (s) added to the estimate's timestamps.");
+  v.Field("time_offset", time_offset,
+          "Offset (s) added to the estimate's timestamps before association.");
   v.Field("pairs_from_reference", pairs_from_reference,
-          "Take RPE pairs from the ground truth's path instead of the estimate's.");
+          "RPE pairs from the ground truth's path instead of the estimate's (evo "
+          "--pairs_from_reference).");
   v.Field("snippet_length", snippet_length, "Poses per snippet for protocol snippet5.");
 }
 

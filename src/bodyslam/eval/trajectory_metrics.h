@@ -56,13 +56,12 @@ inline constexpr EnumName<DeltaUnit> kDeltaUnitNames[] = {{"frames", DeltaUnit::
 struct TrajectoryEvalOptions {
   Alignment align = Alignment::kSim3;
   Protocol protocol = Protocol::kEvo;
-  double delta = 1;  // RPE pair distance
+  double delta = 1;
   DeltaUnit delta_unit = DeltaUnit::kFrames;
-  double max_diff = 0.01;    // association window (s)
-  double time_offset = 0.0;  // added to the estimate's timestamps before association
-  bool pairs_from_reference =
-      false;               // RPE pairs from the reference's path (evo --pairs_from_reference)
-  int snippet_length = 5;  // poses per snippet for protocol snippet5
+  double max_diff = 0.01;
+  double time_offset = 0.0;
+  bool pairs_from_reference = false;
+  int snippet_length = 5;
 
   void Visit(OptionVisitor& v);
   void Check() const;

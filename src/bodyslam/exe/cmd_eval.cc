@@ -29,15 +29,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The trajectory files' format; auto: 12 numbers a line is KITTI, anything else TUM.
+enum class FileFormat { kAuto, kTum, kKitti };
+constexpr EnumName<FileFormat> kFileFormatNames[] = {
+    {"auto", FileFormat::kAuto}, {"tum", FileFormat::kTum}, {"kitti", FileFormat::kKitti}};
+
 // Config of `eval traj`: section `traj`.
 struct EvalTrajOptions {
   eval::TrajectoryEvalOptions traj;
-  std::string format = "auto";  // tum | kitti | auto
-  bool per_sample = true;       // keep per-pose / per-pair errors and the trajectory in the JSON
+  FileFormat format = FileFormat::kAuto;
+  bool per_sample = true;
   void Visit(OptionVisitor& v) {
     v.Section("traj", traj, "Trajectory metrics (evo's definitions).");
-    v.Choice("format", format, {"auto", "tum", "kitti"},
-             "Trajectory file format (auto: 12 numbers a line = KITTI, else TUM).");
+    v.Enum("format", format, kFileFormatNames,
+           "Trajectory file format (auto: 12 numbers a line = KITTI, else TUM).");
     v.Field("per_sample", per_sample,
             "Write per-pose/per-pair errors and the aligned trajectory into the JSON.");
   }
@@ -46,8 +51,8 @@ struct EvalTrajOptions {
 
 struct EvalDepthOptions {
   eval::DepthEvalOptions depth;
-  double gt_unit_m = 0;    // 16-bit PNG unit of the ground truth; 0 = intrinsics.yaml, else 1e-3
-  double pred_unit_m = 0;  // same for the predictions
+  double gt_unit_m = 0;
+  double pred_unit_m = 0;
   void Visit(OptionVisitor& v) {
     v.Section("depth", depth, "Depth metrics (monodepth2's compute_errors).");
     v.Field("gt_unit_m", gt_unit_m,
@@ -100,6 +105,18 @@ io::TrajectoryFormat DetectFormat(const fs::path& path) {
   throw Error(Str(path.string(), ": the trajectory file holds no poses"));
 }
 
+io::TrajectoryFormat FormatOf(const fs::path& path, FileFormat format) {
+  switch (format) {
+    case FileFormat::kTum:
+      return io::TrajectoryFormat::kTum;
+    case FileFormat::kKitti:
+      return io::TrajectoryFormat::kKitti;
+    case FileFormat::kAuto:
+      break;
+  }
+  return DetectFormat(path);
+}
+
 std::string StatsRow(const char* name, const eval::ErrorStats& s) {
   char buf[256];
   std::snprintf(buf, sizeof(buf), "%-16s %12.6f %12.6f %12.6f %12.6f %12.6f %12.6f %7zu\n", name,
@@ -135,11 +152,8 @@ void RunTraj(const TrajArgs& args) {
   if (args.gt.empty() || args.est.empty()) {
     throw UsageError("bodyslam eval traj: --gt FILE and --est FILE are required");
   }
-  const auto gt_format =
-      options.format == "auto" ? DetectFormat(args.gt) : io::ParseTrajectoryFormat(options.format);
-  const auto est_format = options.format == "auto" ? DetectFormat(args.est) : gt_format;
-  const io::Trajectory gt = io::ReadTrajectory(args.gt, gt_format);
-  const io::Trajectory est = io::ReadTrajectory(args.est, est_format);
+  const io::Trajectory gt = io::ReadTrajectory(args.gt, FormatOf(args.gt, options.format));
+  const io::Trajectory est = io::ReadTrajectory(args.est, FormatOf(args.est, options.format));
   const eval::TrajectoryEvalResult r = eval::EvaluateTrajectory(gt, est, options.traj);
 
   std::cout << "ground truth " << args.gt.string() << " (" << gt.size() << " poses), estimate "

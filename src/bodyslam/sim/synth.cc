@@ -46,9 +46,12 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("camera_offset", camera_offset,
           "Camera's distance from the centreline, fraction of the local radius (0..0.5).");
   v.Enum("path", path, kSynthPathNames,
-         "forward: the camera advances all the time; back_and_forth: it advances for the "
-         "first half of the frames and withdraws along the same path for the second "
-         "(revisits for loop closure).");
+         "Camera path: forward, or back_and_forth (revisits for loop closure).\n"
+         "forward: the camera advances speed metres per frame for the whole sequence.\n"
+         "back_and_forth: it advances for the first half of the frames and withdraws along the\n"
+         "same path for the second (looking forward all the time, like an endoscope pulled back),\n"
+         "so frames k and frames - 1 - k are taken at the same place (up to the wobble, which\n"
+         "follows the frame index); frame frames - 1 is back at frame 0's position.");
   v.Field(
       "curvature", curvature,
       "Largest curvature of the tube's centreline, 1/m (0 = straight; bend radius 1/curvature).");
@@ -67,30 +70,38 @@ void SynthOptions::Visit(bodyslam::OptionVisitor& v) {
   v.Field("deformation_amplitude", deformation_amplitude,
           "Peristaltic wall motion, fraction of the radius (0 = rigid; mesh.ply is then t = 0).");
   v.Field("deformation_period", deformation_period, "Period of the wall motion, seconds.");
-  v.Field("texture_contrast", texture_contrast, "Contrast of the mucosa mottling (0..1).");
+  v.Field("texture_contrast", texture_contrast,
+          "Contrast of the mucosa mottling (0..1; 0 = flat colour).");
   v.Field("vessel_density", vessel_density, "Fraction of the wall showing vessels (0..1).");
   v.Field("vessel_contrast", vessel_contrast, "Darkness of the vessels (0..1).");
   v.Field("light_intensity", light_intensity,
           "Exposure: linear brightness of a white wall facing the camera at 10 mm.");
   v.Field("light_falloff", light_falloff,
           "Exponent of the light's distance falloff (2 = inverse square).");
-  v.Field("specular_strength", specular_strength, "Weight of the Blinn-Phong highlights.");
+  v.Field("specular_strength", specular_strength,
+          "Weight of the Blinn-Phong highlights (wet mucosa).");
   v.Field("specular_shininess", specular_shininess,
           "Blinn-Phong exponent (sharpness of highlights).");
   v.Field("bump_strength", bump_strength,
           "Shading-only micro relief of the mucosa (0..1; breaks highlights into glints).");
   v.Field("vignetting", vignetting, "Brightness lost in the image corners (0..1).");
   v.Field("noise_sigma", noise_sigma, "Gaussian sensor noise, fraction of full scale.");
-  v.Field("gain_drift", gain_drift,
-          "Slow light-gain drift: the gain varies as exp(+-gain_drift) (0 = constant light).");
+  v.Field(
+      "gain_drift", gain_drift,
+      "Slow light-gain drift: the gain varies as exp(+-gain_drift) (0 = constant light).\n"
+      "The per-frame light gain (auto-exposure, the light's output) is a factor on the\n"
+      "exposure, written to light_gain.txt: gain_k = exp(gain_drift * slow_k) * the product\n"
+      "of the jumps before k, slow_k a seeded sum of sines in [-1, 1] with period gain_period.");
   v.Field("gain_period", gain_period, "Typical period of the gain drift, frames.");
   v.Field("gain_jumps", gain_jumps,
-          "Auto-exposure-like jumps of the light gain (each a factor exp(+-gain_jump), 3 frames).");
+          "Auto-exposure-like jumps of the light gain (each a factor exp(+-gain_jump), 3 frames).\n"
+          "Sign and frame of each jump are seeded; each is ramped over 3 frames.");
   v.Field("gain_jump", gain_jump, "Log size of each gain jump.");
   v.Field("gamma", gamma, "Display gamma of the 8-bit images.");
   v.Field("max_depth", max_depth,
           "Rays stop at this z-depth, m; beyond it depth is 0 (invalid) and the pixel black.");
-  v.Field("depth_unit_m", depth_unit_m, "Metres per unit of the 16-bit depth PNGs.");
+  v.Field("depth_unit_m", depth_unit_m,
+          "Metres per unit of the 16-bit depth PNGs (at 1e-5, 0.655 m fits 16 bits).");
   v.Field("mesh_resolution", mesh_resolution,
           "Vertex spacing of mesh.ply along and around the tube, m.");
   v.Field("video", video, "Also write rgb.mp4 (the rgb frames at fps).");

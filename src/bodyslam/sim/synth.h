@@ -38,64 +38,55 @@ inline constexpr EnumName<SynthPath> kSynthPathNames[] = {
 
 struct SynthOptions {
   // --- Sequence and camera ---
-  int frames = 300;           // number of frames
-  int width = 320;            // image width in pixels
-  int height = 256;           // image height in pixels
-  double fx = 180, fy = 180;  // focal lengths in pixels
-  double cx = -1, cy = -1;    // principal point; negative = image centre, (W - 1) / 2, (H - 1) / 2
-  int64_t seed = 0;           // scene, trajectory and sensor-noise seed
-  double fps = 30;            // frame rate (timestamps, video)
-  double speed = 0.0025;      // camera motion along the centreline, metres per frame
-  double wobble_deg = 8.0;    // amplitude of the camera's slow rotation wobble, degrees
-  double wobble_period = 40.0;  // typical period of the wobble, frames
-  double wobble_roll = 0.5;     // roll (about the view axis) amplitude, fraction of wobble_deg
-  double camera_offset = 0.2;   // camera's distance from the centreline, fraction of the radius
-  // forward: the camera advances speed metres per frame for the whole sequence.
-  // back_and_forth: it advances for the first half and withdraws along the same path for the
-  // second (looking forward all the time, like an endoscope pulled back), so frame k and frame
-  // frames - 1 - k are taken at the same place (up to the wobble, which follows the frame
-  // index): revisits for loop closure. Frame frames - 1 is back at frame 0's position.
+  int frames = 300;
+  int width = 320;
+  int height = 256;
+  double fx = 180, fy = 180;
+  double cx = -1, cy = -1;
+  int64_t seed = 0;
+  double fps = 30;
+  double speed = 0.0025;
+  double wobble_deg = 8.0;
+  double wobble_period = 40.0;
+  double wobble_roll = 0.5;
+  double camera_offset = 0.2;
   SynthPath path = SynthPath::kForward;
 
   // --- Tube geometry (metres) ---
-  double curvature = 12.0;          // largest centreline curvature, 1/m (bend radius 1/curvature)
-  double bend_wavelength = 0.25;    // typical wavelength of the centreline's bends
-  double radius_min = 0.010;        // smallest lumen radius (between folds)
-  double radius_max = 0.025;        // largest lumen radius
-  double radius_wavelength = 0.12;  // typical length over which the radius varies
-  double fold_amplitude = 0.25;     // how far a haustral fold narrows the lumen, fraction of radius
-  double fold_spacing = 0.025;      // distance between haustral folds
-  int fold_sharpness = 6;           // fold profile exponent: higher = thinner ridges
-  double triangularity = 0.04;      // triangular cross-section (taeniae), fraction of radius
-  double deformation_amplitude = 0;  // peristaltic wall motion, fraction of radius (0 = rigid)
-  double deformation_period = 2.0;   // period of the wall motion, seconds
+  double curvature = 12.0;
+  double bend_wavelength = 0.25;
+  double radius_min = 0.010;
+  double radius_max = 0.025;
+  double radius_wavelength = 0.12;
+  double fold_amplitude = 0.25;
+  double fold_spacing = 0.025;
+  int fold_sharpness = 6;
+  double triangularity = 0.04;
+  double deformation_amplitude = 0;
+  double deformation_period = 2.0;
 
   // --- Appearance ---
-  double texture_contrast = 0.3;   // mucosa mottling contrast (0 = flat colour)
-  double vessel_density = 0.5;     // fraction of the wall carrying visible vessels (0..1)
-  double vessel_contrast = 0.6;    // darkness of the vessels (0..1)
-  double light_intensity = 4.0;    // exposure: white wall facing the camera at 10 mm
-  double light_falloff = 2.0;      // distance exponent of the light falloff (2 = inverse square)
-  double specular_strength = 1.2;  // Blinn-Phong specular weight (wet mucosa)
-  double specular_shininess = 80;  // Blinn-Phong exponent
-  double bump_strength = 0.7;      // shading-only micro relief (breaks highlights into glints)
-  double vignetting = 0.5;         // brightness lost in the image corners (0..1)
-  double noise_sigma = 0.006;      // Gaussian sensor noise, fraction of full scale
-  // Per-frame light gain (auto-exposure, the light's output), a factor on the exposure written to
-  // light_gain.txt: gain_k = exp(gain_drift * slow_k) * prod of the jumps before k. slow_k is a
-  // seeded sum of sines in [-1, 1] with period gain_period frames; each of gain_jumps jumps
-  // multiplies the gain by exp(+-gain_jump) (sign and frame seeded), ramped over 3 frames.
+  double texture_contrast = 0.3;
+  double vessel_density = 0.5;
+  double vessel_contrast = 0.6;
+  double light_intensity = 4.0;
+  double light_falloff = 2.0;
+  double specular_strength = 1.2;
+  double specular_shininess = 80;
+  double bump_strength = 0.7;
+  double vignetting = 0.5;
+  double noise_sigma = 0.006;
   double gain_drift = 0.0;
   double gain_period = 80.0;
   int gain_jumps = 0;
   double gain_jump = 0.3;
-  double gamma = 2.2;  // display gamma
+  double gamma = 2.2;
 
   // --- Outputs ---
-  double max_depth = 0.3;          // rays stop here; no surface within it = depth 0, black
-  double depth_unit_m = 1e-5;      // metres per depth PNG unit (0.655 m fits 16 bits)
-  double mesh_resolution = 0.001;  // mesh.ply vertex spacing along and around the tube
-  bool video = false;              // also write rgb.mp4
+  double max_depth = 0.3;
+  double depth_unit_m = 1e-5;
+  double mesh_resolution = 0.001;
+  bool video = false;
 
   void Visit(bodyslam::OptionVisitor& v);
   // Throws ConfigError naming the key of the first invalid value.

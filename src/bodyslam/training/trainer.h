@@ -66,11 +66,11 @@ TrainSummary TrainCycleVo(const CycleVoTrainConfig& config, const TrainRequest& 
 // The same plus the trivial baselines of ValidationSet::ScoreBaseline, as printable lines.
 std::vector<std::string> ValidationReport(const std::filesystem::path& pose_file,
                                           const std::vector<std::filesystem::path>& sequences,
-                                          const std::string& device = "cpu");
+                                          Device device = Device::kCpu);
 
 ValidationScore ValidatePoseFile(const std::filesystem::path& pose_file,
                                  const std::vector<std::filesystem::path>& sequences,
-                                 const std::string& device = "cpu",
+                                 Device device = Device::kCpu,
                                  std::vector<std::string>* per_sequence = nullptr);
 
 }  // namespace bodyslam::training

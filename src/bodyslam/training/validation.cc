@@ -138,7 +138,7 @@ ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
 }
 
 ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs::path>& sequences,
-                                 const std::string& device,
+                                 Device device,
                                  std::vector<std::string>* per_sequence) {
   models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
   ValidationSet set(sequences, estimator.input());
@@ -153,7 +153,7 @@ namespace bodyslam::training {
 
 std::vector<std::string> ValidationReport(const fs::path& pose_file,
                                           const std::vector<fs::path>& sequences,
-                                          const std::string& device) {
+                                          Device device) {
   models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
   ValidationSet set(sequences, estimator.input());
   std::vector<std::string> lines;

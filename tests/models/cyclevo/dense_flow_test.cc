@@ -165,23 +165,31 @@ TEST(DenseFlow, TheEncoderSeesTheFlowAsTwoMoreChannels) {
   const Grid g = Centred();
   const torch::Tensor first = Texture(g.x, g.y), second = Texture(g.x - 0.5, g.y);
   const torch::Tensor pair = torch::cat({first, second}, 1);
-  const torch::Tensor input = EncoderInput(pair, /*flow=*/true, /*coordinates=*/false);
+  EncoderInputs with_flow;
+  with_flow.flow = true;
+  const torch::Tensor input = EncoderInput(pair, with_flow);
   ASSERT_EQ(input.size(1), 8);
   EXPECT_TRUE(torch::equal(input.slice(1, 0, 6), pair));
-  EXPECT_TRUE(torch::allclose(input.slice(1, 6), DenseFlow(first, second) * kFlowInputScale));
+  const torch::Tensor flow = DenseFlow(first, second) * kFlowInputScale;
+  EXPECT_TRUE(torch::allclose(input.slice(1, 6), flow));
   NetworkOptions o;
   o.crop = kSide;
   o.encoder_widths = {8, 16};
   o.flow_input = true;
   Encoder encoder(o);
   EXPECT_EQ(encoder->forward(pair).size(1), 16);
+  // model.image_input: false: the flow alone, and a first layer of 2 input channels.
+  EncoderInputs flow_only = with_flow;
+  flow_only.image = false;
+  EXPECT_TRUE(torch::allclose(EncoderInput(pair, flow_only), flow));
+  o.image_input = false;
+  Encoder blind(o);
+  EXPECT_EQ(blind->forward(pair).size(1), 16);
+  EXPECT_EQ(blind->inputs().Channels(), 2);
   // Translate mode's [f, f] gives the encoder no flow (up to grid_sample's rounding).
-  EXPECT_LT(EncoderInput(torch::cat({first, first}, 1), true, false)
-                .slice(1, 6)
-                .abs()
-                .max()
-                .item<double>(),
-            1e-4);
+  EXPECT_LT(
+      EncoderInput(torch::cat({first, first}, 1), with_flow).slice(1, 6).abs().max().item<double>(),
+      1e-4);
 }
 
 }  // namespace

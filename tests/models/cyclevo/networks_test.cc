@@ -207,7 +207,7 @@ TEST(CycleVONetworks, CoordinatesTellTheEncoderWhereAPixelIs) {
   Encoder plain(options);
   options.coordinates = true;
   Encoder with_xy(options);
-  EXPECT_TRUE(with_xy->coordinates());
+  EXPECT_TRUE(with_xy->inputs().coordinates);
   EXPECT_LT(interior_spread(plain), 1e-6);
   EXPECT_GT(interior_spread(with_xy), 1e-4);
   EXPECT_EQ(with_xy->forward(uniform).sizes(), plain->forward(uniform).sizes());

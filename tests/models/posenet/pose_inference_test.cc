@@ -147,6 +147,9 @@ TEST(PoseInference, ForwardMatchesTheModulesWithTheFlowInput) {
   const torch::Tensor got =
       fast.Forward(bytes[0].data_ptr<uint8_t>(), bytes[1].data_ptr<uint8_t>(), 1, o.crop);
   EXPECT_LT(MaxAbs(got - expected), 1e-4) << got[0] << expected[0];
+  // model.image_input: false: the encoder reads the flow alone.
+  o.image_input = false;
+  ExpectFastPathMatchesTheModules(o);
 }
 
 fs::path MakePoseFile(const fs::path& dir, const cyclevo::NetworkOptions& o) {
@@ -174,10 +177,10 @@ TEST(PoseInference, EstimatorDefaultPathMatchesTheModulePathInChunks) {
   const fs::path file = MakePoseFile(bodyslam::testing::TempDir(), o);
   PoseInferenceOptions chunked;
   chunked.max_chunk = 2;  // 5 pairs -> forwards of 2, 2, 1
-  PoseEstimator fast = PoseEstimator::Load(file, "cpu", chunked);
+  PoseEstimator fast = PoseEstimator::Load(file, Device::kCpu, chunked);
   PoseInferenceOptions reference;
   reference.module_forward = true;
-  PoseEstimator module = PoseEstimator::Load(file, "cpu", reference);
+  PoseEstimator module = PoseEstimator::Load(file, Device::kCpu, reference);
   EXPECT_EQ(fast.path(), "fast fp32");
   EXPECT_EQ(module.path(), "module");
   const int n = 5;
@@ -212,8 +215,8 @@ TEST(PoseInference, TranslationsComeInTheNetworksUnit) {
   for (bool module_forward : {false, true}) {
     PoseInferenceOptions inference;
     inference.module_forward = module_forward;
-    PoseEstimator a = PoseEstimator::Load(one, "cpu", inference);
-    PoseEstimator b = PoseEstimator::Load(centi, "cpu", inference);
+    PoseEstimator a = PoseEstimator::Load(one, Device::kCpu, inference);
+    PoseEstimator b = PoseEstimator::Load(centi, Device::kCpu, inference);
     const auto pa = a.EstimateCropped(prev.data(), cur.data(), 2);
     const auto pb = b.EstimateCropped(prev.data(), cur.data(), 2);
     for (int i = 0; i < 2; ++i) {
@@ -236,13 +239,13 @@ TEST(PoseInference, Bf16IsCloseToFp32) {
   const auto cur = RandomBytes(prev.size());
   std::vector<geometry::Pose3> got;
   try {
-    low = PoseEstimator::Load(file, "cpu", bf16);
+    low = PoseEstimator::Load(file, Device::kCpu, bf16);
     got = low->EstimateCropped(prev.data(), cur.data(), 2);
   } catch (const std::exception& e) {
     GTEST_SKIP() << "no bfloat16 convolutions on this CPU: " << e.what();
   }
   EXPECT_EQ(low->path(), "fast bf16");
-  PoseEstimator fp32 = PoseEstimator::Load(file, "cpu");
+  PoseEstimator fp32 = PoseEstimator::Load(file, Device::kCpu);
   const auto expected = fp32.EstimateCropped(prev.data(), cur.data(), 2);
   for (int i = 0; i < 2; ++i) {
     const double d = PoseDistance(got[i], expected[i]);

@@ -3,6 +3,7 @@
 // cuda on a build without CUDA and unknown names are config errors naming runtime.device.
 #include <gtest/gtest.h>
 
+#include "bodyslam/core/config.h"
 #include "bodyslam/core/error.h"
 #include "bodyslam/models/runtime/torch_device.h"
 #include "bodyslam/models/runtime/torch_runtime.h"
@@ -11,17 +12,17 @@ namespace bodyslam::models {
 namespace {
 
 TEST(Device, CpuIsAlwaysAvailable) {
-  EXPECT_NO_THROW(CheckDevice("cpu"));
-  EXPECT_EQ(ResolveDevice("cpu"), torch::Device(torch::kCPU));
+  EXPECT_NO_THROW(CheckDevice(Device::kCpu));
+  EXPECT_EQ(ResolveDevice(Device::kCpu), torch::Device(torch::kCPU));
 }
 
 TEST(Device, CudaWithoutACudaBuildIsAConfigErrorSayingHowToGetOne) {
   if (CudaAvailable()) {
-    EXPECT_EQ(ResolveDevice("cuda").type(), torch::kCUDA);
+    EXPECT_EQ(ResolveDevice(Device::kCuda).type(), torch::kCUDA);
     GTEST_SKIP() << "this LibTorch build has CUDA: the error path is not reachable";
   }
   try {
-    ResolveDevice("cuda");
+    ResolveDevice(Device::kCuda);
     FAIL() << "no error for cuda on a CPU-only build";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.key(), "runtime.device");
@@ -35,12 +36,14 @@ TEST(Device, AnUnknownNameIsAConfigError) {
   for (const char* name : {"gpu", "CUDA", "", "cuda:0"}) {
     SCOPED_TRACE(name);
     try {
-      CheckDevice(name);
+      LoadOptions<RuntimeOptions>(ConfigSource::FromString(Str("device: '", name, "'\n")));
       FAIL() << "accepted";
     } catch (const ConfigError& e) {
-      EXPECT_EQ(e.key(), "runtime.device");
+      EXPECT_EQ(e.key(), "device");  // runtime.device inside a config's runtime section
     }
   }
+  EXPECT_EQ(LoadOptions<RuntimeOptions>(ConfigSource::FromString("device: cuda\n")).device,
+            Device::kCuda);
 }
 
 }  // namespace

@@ -71,7 +71,7 @@ class FrameLoopTest : public ::testing::Test {
     o.map.enabled = false;
     o.output.write_depth = false;
     o.runtime.threads = 2;
-    if (std::getenv("LOOP_DEBUG")) o.runtime.log_level = "debug";
+    if (std::getenv("LOOP_DEBUG")) o.runtime.log_level = log::Level::kDebug;
     return o;
   }
 

@@ -167,12 +167,12 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
   const auto& widths = options.encoder_widths;
   const bool bias = UseBias(options.norm);
   layers_ = nn::Sequential();
-  coordinates_ = options.coordinates;
-  flow_input_ = options.flow_input;
-  flow_levels_ = options.flow_levels;
-  const int inputs = 2 * kImageChannels + (flow_input_ ? 2 : 0) + (coordinates_ ? 2 : 0);
+  inputs_.image = options.image_input;
+  inputs_.flow = options.flow_input;
+  inputs_.coordinates = options.coordinates;
+  inputs_.flow_levels = options.flow_levels;
   layers_->push_back(nn::ReflectionPad2d(nn::ReflectionPad2dOptions(3)));
-  layers_->push_back(Conv(inputs, widths[0], 7, 1, 0, bias));
+  layers_->push_back(Conv(inputs_.Channels(), widths[0], 7, 1, 0, bias));
   AddNorm(layers_, options.norm, widths[0]);
   layers_->push_back(nn::ReLU());
   for (size_t i = 1; i < widths.size(); ++i) {
@@ -185,19 +185,23 @@ EncoderImpl::EncoderImpl(const NetworkOptions& options) {
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pair) {
   CheckFrames(pair, 2 * kImageChannels, "Encoder");
-  return ForwardLayers(layers_, EncoderInput(pair, flow_input_, coordinates_, flow_levels_));
+  return ForwardLayers(layers_, EncoderInput(pair, inputs_));
 }
 
-torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates,
-                           const std::vector<int>& flow_levels) {
-  if (!flow && !coordinates) return pair;
-  std::vector<torch::Tensor> parts{pair};
-  if (flow)
-    parts.push_back(
-        DenseFlow(pair.slice(1, 0, kImageChannels), pair.slice(1, kImageChannels), flow_levels) *
-        kFlowInputScale);
-  if (coordinates) parts.push_back(PixelCoordinates(pair));
-  return torch::cat(parts, 1);
+int EncoderInputs::Channels() const {
+  return (image ? 2 * kImageChannels : 0) + (flow ? 2 : 0) + (coordinates ? 2 : 0);
+}
+
+torch::Tensor EncoderInput(const torch::Tensor& pair, const EncoderInputs& inputs) {
+  if (inputs.image && !inputs.flow && !inputs.coordinates) return pair;
+  std::vector<torch::Tensor> parts;
+  if (inputs.image) parts.push_back(pair);
+  if (inputs.flow)
+    parts.push_back(DenseFlow(pair.slice(1, 0, kImageChannels), pair.slice(1, kImageChannels),
+                              inputs.flow_levels) *
+                    kFlowInputScale);
+  if (inputs.coordinates) parts.push_back(PixelCoordinates(pair));
+  return parts.size() == 1 ? parts[0] : torch::cat(parts, 1);
 }
 
 torch::Tensor PixelCoordinates(const torch::Tensor& like) {

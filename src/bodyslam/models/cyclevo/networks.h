@@ -86,22 +86,27 @@ class ResidualBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(ResidualBlock);
 
+// What the encoder's first layer reads (model.image_input, model.flow_input, model.coordinates).
+struct EncoderInputs {
+  bool image = true;         // the pair's 6 colour channels
+  bool flow = false;         // DenseFlow(prev, cur, flow_levels) * kFlowInputScale, 2 channels
+  bool coordinates = false;  // PixelCoordinates, 2 channels
+  std::vector<int> flow_levels = {kFlowLevels};
+  int Channels() const;
+};
+
 // Encoder E: ReflectionPad(3), Conv7x7 6->w0, Norm, ReLU; per further width: Conv3x3 stride 2,
 // Norm, ReLU. [B, 6, H, W] -> z [B, w_last, H/4, W/4] for the paper's widths.
 class EncoderImpl : public torch::nn::Module {
  public:
   explicit EncoderImpl(const NetworkOptions& options);
-  // pair [B, 6, H, W]; EncoderInput appends what model.flow_input and model.coordinates ask for.
+  // pair [B, 6, H, W]; EncoderInput gives the first layer what inputs() names.
   torch::Tensor forward(const torch::Tensor& pair);
-  bool coordinates() const { return coordinates_; }
-  bool flow_input() const { return flow_input_; }
-  const std::vector<int>& flow_levels() const { return flow_levels_; }
+  const EncoderInputs& inputs() const { return inputs_; }
 
  private:
   torch::nn::Sequential layers_{nullptr};
-  bool coordinates_ = false;
-  bool flow_input_ = false;
-  std::vector<int> flow_levels_ = {kFlowLevels};
+  EncoderInputs inputs_;
 };
 TORCH_MODULE(Encoder);
 
@@ -110,10 +115,8 @@ TORCH_MODULE(Encoder);
 torch::Tensor PixelCoordinates(const torch::Tensor& like);
 
 // The encoder's first layer input for a pair [B, 6, H, W] (prev in channels 0-2, cur in 3-5):
-// the pair, then with `flow` DenseFlow(prev, cur, flow_levels) * kFlowInputScale (2 channels),
-// then with `coordinates` the PixelCoordinates (2 channels).
-torch::Tensor EncoderInput(const torch::Tensor& pair, bool flow, bool coordinates,
-                           const std::vector<int>& flow_levels = {kFlowLevels});
+// in this order, the pair, the flow and the coordinates, each where `inputs` asks for it.
+torch::Tensor EncoderInput(const torch::Tensor& pair, const EncoderInputs& inputs);
 
 // model.pose_pool: moments. z [B, C, h, w] -> [B, 3C]: per channel mean(z), mean(x z), mean(y z),
 // x and y the PixelCoordinates of z's grid.

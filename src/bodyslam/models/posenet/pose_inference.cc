@@ -164,13 +164,12 @@ void InstanceNormReluInPlace(torch::Tensor& x, double eps) {
 FastPoseNet::FastPoseNet(cyclevo::EncoderImpl& encoder, cyclevo::PoseTailImpl& tail, int crop,
                          Precision precision) {
   if (precision == Precision::kBf16) conv_dtype_ = torch::kBFloat16;
-  if (encoder.coordinates() || tail.pool() == cyclevo::PosePool::kFlatten)
+  if (encoder.inputs().coordinates || tail.pool() == cyclevo::PosePool::kFlatten)
     throw Error(
         "FastPoseNet: model.coordinates and model.pose_pool flatten run the modules' "
         "forward");
   moments_ = tail.pool() == cyclevo::PosePool::kMoments;
-  flow_input_ = encoder.flow_input();
-  flow_levels_ = encoder.flow_levels();
+  inputs_ = encoder.inputs();
   torch::NoGradGuard no_grad;
   const auto cl = torch::MemoryFormat::ChannelsLast;
   auto conv_stage = [&](nn::Conv2dImpl& conv) {
@@ -314,14 +313,13 @@ torch::Tensor FastPoseNet::Tail(const torch::Tensor& z) const {
 
 torch::Tensor FastPoseNet::Forward(const uint8_t* prev_rgb, const uint8_t* cur_rgb, int count,
                                    int crop) const {
-  if (flow_input_)  // the flow needs the unpadded pair first
+  if (inputs_.flow)  // the flow needs the unpadded pair first
     return ForwardPair(PaddedPairInput(prev_rgb, cur_rgb, count, crop, /*pad=*/0));
   return Tail(Encode(PaddedPairInput(prev_rgb, cur_rgb, count, crop, reflection_pad_)));
 }
 
 torch::Tensor FastPoseNet::ForwardPair(const torch::Tensor& pair) const {
-  torch::Tensor x = cyclevo::EncoderInput(pair.to(torch::kFloat32), flow_input_,
-                                          /*coordinates=*/false, flow_levels_);
+  torch::Tensor x = cyclevo::EncoderInput(pair.to(torch::kFloat32), inputs_);
   if (reflection_pad_ > 0)
     x = at::reflection_pad2d(x,
                              {reflection_pad_, reflection_pad_, reflection_pad_, reflection_pad_});

@@ -65,9 +65,8 @@ class FastPoseNet {
   Stage tail_conv_;
   torch::Tensor hidden_w_, hidden_b_, out_w_, out_b_;
   torch::ScalarType conv_dtype_ = torch::kFloat32;
-  bool moments_ = false;     // model.pose_pool: moments (else mean)
-  bool flow_input_ = false;  // model.flow_input: the pair's DenseFlow joins the input
-  std::vector<int> flow_levels_ = {cyclevo::kFlowLevels};  // model.flow_levels
+  bool moments_ = false;           // model.pose_pool: moments (else mean)
+  cyclevo::EncoderInputs inputs_;  // the encoder's (coordinates: never here)
 };
 
 // The pose network's input: pairs of RGB uint8 crops -> [N, 6, crop + 2 pad, crop + 2 pad]

@@ -76,7 +76,7 @@ std::string PoseEstimator::path() const {
   return impl_->fast ? Str("fast ", NameOf(impl_->precision, kPrecisionNames)) : "module";
 }
 
-PoseEstimator PoseEstimator::Load(const fs::path& file, const std::string& device,
+PoseEstimator PoseEstimator::Load(const fs::path& file, Device device,
                                   const PoseInferenceOptions& inference) {
   if (inference.precision == Precision::kBf16 && !CpuHasBf16())
     throw ConfigError("pose.precision",
@@ -233,7 +233,7 @@ void ExportPoseNetwork(const fs::path& checkpoint, const fs::path& out, bool tor
   if (format != kTrainCheckpointFormat && format != kPoseFileFormat)
     throw Error(Str("'", checkpoint.string(), "' is not a CycleVO training checkpoint"));
   // Load through the estimator: this validates the tensors against the network description.
-  PoseEstimator estimator = PoseEstimator::Load(checkpoint, "cpu");
+  PoseEstimator estimator = PoseEstimator::Load(checkpoint, Device::kCpu);
   torch::serialize::OutputArchive output;
   output.write("format", c10::IValue(std::string(kPoseFileFormat)));
   output.write("version", c10::IValue(kPoseFileVersion));

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bodyslam/core/precision.h"
+#include "bodyslam/core/runtime_options.h"
 #include "bodyslam/geometry/pose.h"
 #include "bodyslam/models/posenet/frame_input.h"
 
@@ -43,9 +44,9 @@ struct PoseInferenceOptions {
 
 class PoseEstimator {
  public:
-  // Loads an exported pose file or a training checkpoint; `device` is "cpu" or "cuda".
+  // Loads an exported pose file or a training checkpoint onto `device`.
   // Error naming the file when it is neither, or does not fit its own network description.
-  static PoseEstimator Load(const std::filesystem::path& file, const std::string& device = "cpu",
+  static PoseEstimator Load(const std::filesystem::path& file, Device device = Device::kCpu,
                             const PoseInferenceOptions& inference = {});
   ~PoseEstimator();
   PoseEstimator(PoseEstimator&&) noexcept;

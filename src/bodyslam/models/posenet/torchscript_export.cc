@@ -111,7 +111,8 @@ void WritePoseTorchScript(torch::nn::Module& encoder, torch::nn::Module& pose_ta
                           const PoseInputSpec& spec, const fs::path& out) {
   const auto* e = encoder.as<cyclevo::EncoderImpl>();
   const auto* p = pose_tail.as<cyclevo::PoseTailImpl>();
-  if ((e && (e->coordinates() || e->flow_input())) || (p && p->pool() != cyclevo::PosePool::kMean))
+  if ((e && (e->inputs().coordinates || e->inputs().flow || !e->inputs().image)) ||
+      (p && p->pool() != cyclevo::PosePool::kMean))
     throw Error(
         "TorchScript export: model.coordinates, model.flow_input and model.pose_pool other than "
         "mean are not exported yet; use the pose file");

@@ -3,11 +3,11 @@
 
 #include <torch/torch.h>
 
-#include <string>
+#include "bodyslam/core/runtime_options.h"
 
 namespace bodyslam::models {
 
 // CheckDevice(device), then torch::kCPU or torch::kCUDA.
-torch::Device ResolveDevice(const std::string& device);
+torch::Device ResolveDevice(Device device);
 
 }  // namespace bodyslam::models

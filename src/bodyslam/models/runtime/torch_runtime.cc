@@ -31,20 +31,23 @@ void KeepFreedTensorMemory() {
 
 bool CudaAvailable() { return torch::cuda::is_available(); }
 
-void CheckDevice(const std::string& device) {
-  if (device == "cpu") return;
-  if (device != "cuda")
-    throw ConfigError("runtime.device", Str("is '", device, "': must be cpu or cuda"));
-  if (!CudaAvailable())
+void CheckDevice(Device device) {
+  if (device == Device::kCuda && !CudaAvailable())
     throw ConfigError("runtime.device",
                       "is cuda, but this LibTorch build has no CUDA device (Debian's libtorch-dev "
                       "is CPU-only): use cpu, or build against an official LibTorch CUDA package "
                       "with -DCMAKE_PREFIX_PATH=/path/to/libtorch (README \"GPU\")");
 }
 
-torch::Device ResolveDevice(const std::string& device) {
+torch::Device ResolveDevice(Device device) {
   CheckDevice(device);
-  return device == "cuda" ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU);
+  switch (device) {
+    case Device::kCpu:
+      return torch::Device(torch::kCPU);
+    case Device::kCuda:
+      return torch::Device(torch::kCUDA);
+  }
+  throw Error("ResolveDevice: not a Device value");
 }
 
 }  // namespace bodyslam::models

@@ -4,8 +4,6 @@
 // it without becoming torch translation units.
 #pragma once
 
-#include <string>
-
 #include "bodyslam/core/runtime_options.h"
 
 namespace bodyslam::models {
@@ -20,9 +18,9 @@ void ApplyTorchRuntime(const RuntimeOptions& options);
 void KeepFreedTensorMemory();
 // Whether this LibTorch build sees a CUDA device.
 bool CudaAvailable();
-// "cpu", or "cuda" when CudaAvailable(); otherwise ConfigError naming runtime.device: for "cuda"
-// on a build without CUDA it says that Debian's libtorch-dev is CPU-only and how to build against
-// an official LibTorch CUDA package (README "GPU").
-void CheckDevice(const std::string& device);
+// Returns for cpu, and for cuda when CudaAvailable(); otherwise a ConfigError naming
+// runtime.device that says Debian's libtorch-dev is CPU-only and how to build against an official
+// LibTorch CUDA package (README "GPU").
+void CheckDevice(Device device);
 
 }  // namespace bodyslam::models

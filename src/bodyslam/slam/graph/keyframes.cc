@@ -5,8 +5,10 @@
 namespace bodyslam::slam {
 
 void KeyframeOptions::Visit(OptionVisitor& v) {
-  v.Field("min_translation", min_translation, "New keyframe after this motion (metres).");
-  v.Field("min_rotation_deg", min_rotation_deg, "New keyframe after this rotation (degrees).");
+  v.Field("min_translation", min_translation,
+          "New keyframe after this motion (metres) since the last keyframe.");
+  v.Field("min_rotation_deg", min_rotation_deg,
+          "New keyframe after this rotation (degrees) since the last keyframe.");
   v.Field("max_interval", max_interval, "A keyframe at least every this many frames (0 = off).");
 }
 

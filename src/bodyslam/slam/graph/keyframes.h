@@ -8,9 +8,9 @@
 namespace bodyslam::slam {
 
 struct KeyframeOptions {
-  double min_translation = 0.004;  // metres since the last keyframe
-  double min_rotation_deg = 5.0;   // degrees since the last keyframe
-  int max_interval = 15;           // frames; a keyframe at least this often (0 = no limit)
+  double min_translation = 0.004;
+  double min_rotation_deg = 5.0;
+  int max_interval = 15;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

@@ -14,10 +14,13 @@ void LoopDetectorOptions::Visit(OptionVisitor& v) {
   v.Field("max_candidates", max_candidates, "Best-matching candidates verified per keyframe.");
   v.Field("min_matches", min_matches, "Ratio-test matches for a keyframe to be a candidate.");
   v.Field("max_search_distance", max_search_distance,
-          "Search only keyframes this close (metres) by the current poses; 0 = all.");
+          "Search only keyframes this close (metres) by the current poses; 0 = all (appearance "
+          "only).");
   v.Field("store_closed", store_closed,
-          "Keep keyframes that closed a loop as candidates too (false: candidates grow with the "
-          "places visited, not with revisits).");
+          "Keep keyframes that closed a loop as candidates for later loops too.\n"
+          "false: a place is represented by the keyframes first stored there, so the candidates\n"
+          "(and the matching work per keyframe) grow with the places visited, not with the\n"
+          "revisits.");
   v.Field("min_depth", min_depth, "Smallest usable keyframe depth (metres).");
   v.Field("max_depth", max_depth, "Largest usable keyframe depth (metres).");
   v.Field("translation_sigma", translation_sigma,
@@ -25,7 +28,8 @@ void LoopDetectorOptions::Visit(OptionVisitor& v) {
   v.Field("rotation_sigma_deg", rotation_sigma_deg,
           "Std of a verified loop's rotation (degrees), for its edge information.");
   v.Section("features", features, "ORB features of keyframes.");
-  v.Section("pnp", pnp, "PnP RANSAC verification of a candidate.");
+  v.Section("pnp", pnp,
+            "PnP RANSAC verification of a candidate (stricter than the per-frame odometry's).");
 }
 
 void LoopDetectorOptions::Check() const {

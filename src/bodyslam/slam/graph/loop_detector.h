@@ -25,22 +25,16 @@ namespace bodyslam::slam {
 
 struct LoopDetectorOptions {
   bool enabled = true;
-  int min_keyframe_gap = 10;  // candidates lie at least this many keyframes before the new one
-  int max_candidates = 3;     // best-matching candidates verified per new keyframe
-  int min_matches = 40;       // ratio-test matches for a keyframe to be a candidate
-  // Search only keyframes within this distance (metres) of the new one by the current pose
-  // estimates; 0 = search all (appearance only).
+  int min_keyframe_gap = 10;
+  int max_candidates = 3;
+  int min_matches = 40;
   double max_search_distance = 0.0;
-  // Keep a keyframe that closed a loop as a candidate for later loops too. false: a place is
-  // represented by the keyframes first stored there, so the candidates (and the matching work
-  // per keyframe) grow with the places visited, not with the revisits; true: every keyframe.
   bool store_closed = false;
-  double min_depth = 1e-3, max_depth = 1.0;  // usable keyframe depths (metres)
-  // Standard deviations of a verified loop's relative pose (its edge information).
+  double min_depth = 1e-3, max_depth = 1.0;
   double translation_sigma = 1e-3;
   double rotation_sigma_deg = 0.5;
-  FeatureOptions features;                         // ORB
-  PnpOptions pnp{2.0, 500, 0.999, true, 40, 0.4};  // stricter than the per-frame odometry's
+  FeatureOptions features;
+  PnpOptions pnp{2.0, 500, 0.999, true, 40, 0.4};
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

@@ -21,14 +21,23 @@ void PoseGraphOptions::Visit(OptionVisitor& v) {
   v.Field("max_iterations", max_iterations, "Levenberg-Marquardt iterations per optimisation.");
   v.Enum("loop_loss", loop_loss, kLoopLossNames, "Robust loss on loop edges.");
   v.Field("loop_loss_scale", loop_loss_scale,
-          "Scale of the loop loss, in standard deviations of the loop-vs-odometry discrepancy.");
+          "Scale of the loop loss, in standard deviations of the loop-vs-odometry discrepancy.\n"
+          "Large by default: odometry covariances rarely account for systematic drift (monocular\n"
+          "scale drift), and a verified loop that closes such drift must keep its pull.");
   v.Field("loop_gate_chi2", loop_gate_chi2,
-          "Chi-square (6 dof) gate of a loop against the odometry chain (0 = no gate).");
+          "Chi-square (6 dof) gate of a loop against the odometry chain (0 = no gate).\n"
+          "22.46 would be 99.9% for calibrated covariances; lenient for the same reason as\n"
+          "loop_loss_scale: in the tests a genuine loop closing a 3%-per-step drift has chi2 133,\n"
+          "a loop to a place 10 cm away 30000.");
   v.Field("window", window,
-          "Periodic optimisations free only the newest this many keyframes (0 = all); loop "
-          "closures always optimise the whole graph.");
+          "Sliding window: periodic optimisations free only the newest this many keyframes\n"
+          "(0 = the whole graph every time; OptimizeScope::kWindow). Older poses with an edge\n"
+          "into the window are held constant, edges among older poses are left out, so a\n"
+          "periodic optimisation costs the same at frame 500 and at frame 50,000. Loop closures\n"
+          "always optimise the whole graph.");
   v.Field("min_translation_sigma", min_translation_sigma,
-          "Translation std floor (metres) added before inverting an edge covariance.");
+          "Translation std floor (metres) added before inverting an edge covariance\n"
+          "(InformationFromCovariance).");
   v.Field("min_rotation_sigma_deg", min_rotation_sigma_deg,
           "Rotation std floor (degrees) added before inverting an edge covariance.");
   v.Field("num_threads", num_threads, "Ceres threads.");

@@ -41,23 +41,12 @@ inline constexpr EnumName<LoopLoss> kLoopLossNames[] = {
     {"none", LoopLoss::kNone}, {"huber", LoopLoss::kHuber}, {"cauchy", LoopLoss::kCauchy}};
 
 struct PoseGraphOptions {
-  int max_iterations = 100;                // Levenberg-Marquardt iterations
-  LoopLoss loop_loss = LoopLoss::kCauchy;  // robust loss on loop edges
-  // Scale of the loop loss in standard deviations of the loop-vs-chain discrepancy (see above).
-  // Large by default: odometry covariances rarely account for systematic drift (monocular scale
-  // drift), and a verified loop that closes such drift must keep its pull.
+  int max_iterations = 100;
+  LoopLoss loop_loss = LoopLoss::kCauchy;
   double loop_loss_scale = 20.0;
-  // Chi-square (6 dof) gate of a loop against the odometry chain (22.46 would be 99.9% for
-  // calibrated covariances). Lenient for the same reason: in the tests a genuine loop closing a
-  // 3%-per-step drift has chi2 133, a loop to a place 10 cm away 30000. 0 = no gate.
   double loop_gate_chi2 = 200;
-  // Sliding window (OptimizeScope::kWindow): only the `window` newest poses (by id) are free;
-  // older poses with an edge into the window are held constant, edges among older poses are left
-  // out. So a periodic optimisation costs the same at frame 500 and at frame 50,000. 0 = the whole
-  // graph every time. Loop closures optimise the whole graph whatever this is.
   int window = 0;
-  // Variance floors added before inverting an edge covariance (InformationFromCovariance).
-  double min_translation_sigma = 1e-5;  // metres
+  double min_translation_sigma = 1e-5;
   double min_rotation_sigma_deg = 0.01;
   int num_threads = 1;
 

@@ -369,7 +369,7 @@ InferSummary FrameLoop::Run() {
 void FrameLoop::Start() {
   const size_t n = seq_.size();
   if (n == 0) throw Error(Str(seq_.path().string(), ": the sequence has no frames"));
-  const std::string device = o_.runtime.device;
+  const Device device = o_.runtime.device;
   depth_ = depth::MakeDepthBackend(o_.depth, seq_, device);  // config errors before loading nets
   pose_source_ = MakePoseSource(o_.pose, seq_, device);
   pose_only_ = o_.PoseOnly();  // the backend `none` gives no depth

@@ -32,7 +32,7 @@ class PoseSource {
 // cyclevo: loads options.checkpoint on `device` (Error naming the file); groundtruth: needs the
 // sequence's groundtruth.txt (Error naming the sequence otherwise).
 std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
-                                           const io::Sequence& sequence, const std::string& device);
+                                           const io::Sequence& sequence, Device device);
 
 // The oracle's relative poses for frames 1..n-1 (index k holds prev_from_cur of (k-1, k); index 0
 // is the identity), deterministic in options.groundtruth_seed.

@@ -13,19 +13,30 @@
 namespace bodyslam::slam {
 
 void TsdfOptions::Visit(bodyslam::OptionVisitor& v) {
-  v.Field("voxel_size", voxel_size, "Voxel edge length, metres.");
+  v.Field("voxel_size", voxel_size,
+          "Voxel edge length, metres; 1 mm suits colon-scale scenes (lumen radius 10-25 mm).");
   v.Field("truncation", truncation,
-          "TSDF truncation distance, metres; 0 = 4 voxels (covers the voxel diagonal and depth "
-          "noise without thickening mm-thin folds).");
-  v.Field("min_depth", min_depth, "Depth pixels nearer than this (metres) are ignored.");
+          "TSDF truncation distance, metres; 0 = 4 voxels (4 mm at 1 mm voxels).\n"
+          "It must cover the voxel diagonal (sqrt(3) voxels), so every marching-cubes cell at the\n"
+          "surface has untruncated values on both sides, plus the depth noise; much more thickens\n"
+          "thin structures (haustral folds are a few mm thick) and costs memory.");
+  v.Field("min_depth", min_depth,
+          "Depth pixels nearer than this (metres) are ignored (0 and NaN are always invalid).");
   v.Field("max_depth", max_depth, "Depth pixels farther than this (metres) are ignored.");
-  v.Field("block_size", block_size, "Voxels per block edge (power of two, 2..32).");
-  v.Field("integrate_color", integrate_color, "Fuse colour (vertex colours of the mesh).");
+  v.Field("block_size", block_size,
+          "Voxels per block edge (power of two, 2..32): 8^3 voxels = 8 mm blocks at 1 mm.");
+  v.Field("integrate_color", integrate_color,
+          "Fuse colour (vertex colours of mesh.ply / cloud.ply).");
   v.Field("incidence_weighting", incidence_weighting,
-          "Weight each observation by the cosine of its incidence angle on the depth map's "
-          "surface (Curless & Levoy); false = weight 1 (as Open3D).");
+          "Weight each observation by cos(incidence angle) (Curless & Levoy); false = weight 1.\n"
+          "false is Open3D's behaviour. The angle is between the pixel's ray and the depth map's\n"
+          "surface normal; the weight is floored at 0.1. Views at grazing incidence carry the\n"
+          "least information and the most bias (the projective distance along a grazing ray is\n"
+          "strongly non-linear across a curved wall, which moves marching cubes' linear zero\n"
+          "crossing outwards).");
   v.Field("max_weight", max_weight,
-          "Cap of the per-voxel weight; 0 = no cap (keeps de-integration exact).");
+          "Cap of the per-voxel weight; 0 = no cap (keeps de-integration exact).\n"
+          "A cap makes the map adapt to change but de-integration inexact.");
 }
 
 void TsdfOptions::Check() const {

@@ -63,28 +63,13 @@ namespace bodyslam::slam {
 // The `map.*` config keys (`map.voxel_size` is a contract key: scripts rely on it). Lengths in
 // metres.
 struct TsdfOptions {
-  // Voxel edge length. 1 mm suits colon-scale scenes (lumen radius 10-25 mm).
   double voxel_size = 0.001;
-  // Truncation distance of the signed distance; 0 = kDefaultTruncationVoxels voxels. It must
-  // cover the voxel diagonal (sqrt(3) voxels) so every marching-cubes cell at the surface has
-  // untruncated values on both sides, plus the depth noise; much more thickens thin structures
-  // (haustral folds are a few mm thick) and costs memory. 4 voxels = 4 mm at 1 mm voxels.
   double truncation = 0;
-  // Depth pixels outside [min_depth, max_depth] are ignored (0 and NaN are always invalid).
   double min_depth = 0.005;
   double max_depth = 0.3;
-  // Voxels per block edge, a power of two (2..32): 8^3 voxels = 8 mm blocks at 1 mm.
   int block_size = 8;
-  // Fuse the colour image too (vertex colours of mesh.ply / cloud.ply).
   bool integrate_color = true;
-  // Weight each observation by cos(incidence angle) (floored at 0.1), the angle between the
-  // pixel's ray and the depth map's surface normal, as Curless & Levoy do. Views at grazing
-  // incidence carry the least information and the most bias (the projective distance along a
-  // grazing ray is strongly non-linear across a curved wall, which moves marching cubes' linear
-  // zero crossing outwards); false = every pixel weighs `weight` (Open3D's behaviour).
   bool incidence_weighting = true;
-  // Cap of the per-voxel weight (a cap makes the map adapt to change but Deintegrate inexact);
-  // 0 = no cap.
   double max_weight = 0;
 
   static constexpr double kDefaultTruncationVoxels = 4.0;

@@ -19,17 +19,23 @@ void DenseAlignmentOptions::Visit(OptionVisitor& v) {
          "Residuals aligned: log intensity with the pair's exposure and light falloff "
          "estimated (photometric), the current depth against the predicted one (geometric), "
          "or both, each normalised by its own robust scale.");
-  v.Field("levels", levels, "Pyramid levels, each half the size of the one before.");
+  v.Field("levels", levels,
+          "Pyramid levels, each half the size of the one before (1 = full size only).");
   v.Field("max_width", max_width,
-          "Wider frames are halved until they are at most this wide before the pyramid (the "
-          "alignment's finest level; 1920x1080 video runs at 480x270).");
+          "Wider frames are halved until they are at most this wide before the pyramid is built.\n"
+          "That is the alignment's finest level (the cost grows with the pixels; 1920x1080 video\n"
+          "runs at 480x270).");
   v.Field("iterations", iterations, "Most Gauss-Newton iterations per level.");
   v.Field("min_overlap", min_overlap,
-          "Fraction of the reference's depth pixels that must be seen in the current frame.");
+          "Fraction of the reference's depth pixels that must be seen in the current frame.\n"
+          "Counted at the finest level; less: no measurement.");
   v.Field("keyframe_overlap", keyframe_overlap,
-          "Tracking: the current frame becomes the reference once the overlap falls below this.");
+          "Tracking: the current frame becomes the reference once the overlap falls below this.\n"
+          "Frame-to-keyframe tracking (ScaleEstimator): the reference for the frames after it;\n"
+          "the coverage (DenseAlignment) falling below this fraction does the same.");
   v.Field("specular_threshold", specular_threshold,
-          "Gray levels at or above this are highlights: no photometric residual (256 = off).");
+          "Gray levels at or above this are highlights: no photometric residual (256 = off).\n"
+          "Specular highlights move with the light.");
 }
 
 void DenseAlignmentOptions::Check() const {

@@ -46,19 +46,11 @@ inline constexpr EnumName<DenseTerms> kDenseTermsNames[] = {
 
 struct DenseAlignmentOptions {
   DenseTerms terms = DenseTerms::kBoth;
-  int levels = 4;       // pyramid levels, each half the size of the one before (1 = full only)
-  int iterations = 20;  // most Gauss-Newton iterations per level
-  // Frames wider than this are halved until they fit before the pyramid is built: the finest
-  // level the alignment uses (the cost grows with the pixels; 1920x1080 video runs at 480x270).
+  int levels = 4;
+  int iterations = 20;
   int max_width = 640;
-  // The reference is aligned with the current frame only where at least this fraction of its
-  // pixels with depth is seen again (finest level); less: no measurement.
   double min_overlap = 0.3;
-  // Frame-to-keyframe tracking (ScaleEstimator): the current frame becomes the reference for the
-  // frames after it once the overlap or the coverage (DenseAlignment) falls below this fraction.
   double keyframe_overlap = 0.7;
-  // Gray levels at or above this are specular highlights (they move with the light): no
-  // photometric residual there. 256 = off.
   int specular_threshold = 235;
 
   void Visit(bodyslam::OptionVisitor& v);

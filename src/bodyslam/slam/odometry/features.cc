@@ -16,18 +16,29 @@ namespace bodyslam::slam {
 
 void FeatureOptions::Visit(OptionVisitor& v) {
   v.Field("max_features", max_features, "Keypoints kept per frame (strongest first).");
-  v.Field("orb_fast_threshold", orb_fast_threshold, "ORB's FAST corner threshold.");
+  v.Field("orb_fast_threshold", orb_fast_threshold,
+          "ORB's FAST corner threshold (OpenCV default 20; endoscopy is low-contrast).");
   v.Field("orb_levels", orb_levels, "ORB pyramid levels.");
-  v.Field("sift_contrast_threshold", sift_contrast_threshold, "SIFT's contrast threshold.");
-  v.Field("ratio_test", ratio_test, "Lowe's ratio test: best / second-best distance below this.");
+  v.Field("sift_contrast_threshold", sift_contrast_threshold,
+          "SIFT's contrast threshold (OpenCV default 0.04).");
+  v.Field("ratio_test", ratio_test,
+          "Lowe's ratio test: best / second-best descriptor distance below this.");
   v.Field("clahe_clip_limit", clahe_clip_limit,
-          "CLAHE clip limit of the image features are detected on (0 = off).");
+          "CLAHE clip limit of the image features are detected on (0 = off).\n"
+          "Contrast-limited adaptive histogram equalisation (8x8 tiles) brings out the faint\n"
+          "mucosa texture; the stored gray stays raw.");
   v.Field("specular_threshold", specular_threshold,
           "Gray level from which pixels count as specular highlights, masked for keypoints "
-          "(256 = off).");
-  v.Field("subpixel", subpixel, "Refine ORB keypoints to sub-pixel positions (cornerSubPix).");
+          "(256 = off).\n"
+          "The mask covers 4 px around them too; highlights move with the light, not with the\n"
+          "surface.");
+  v.Field("subpixel", subpixel,
+          "Refine ORB keypoints to sub-pixel positions (cv::cornerSubPix, 5x5 window).\n"
+          "On the detection image: ORB places keypoints of pyramid level l on a 1.2^l pixel grid.");
   v.Field("max_depth_discontinuity", max_depth_discontinuity,
-          "Keypoint depth usable when the 3x3 depth spread / depth is at most this.");
+          "Keypoint depth usable when the 3x3 depth spread / depth is at most this.\n"
+          "Every pixel of the 3x3 neighbourhood must be valid and (max - min) / centre <= this;\n"
+          "rejects points on occluding edges.");
 }
 
 void FeatureOptions::Check() const {

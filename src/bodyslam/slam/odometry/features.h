@@ -16,23 +16,14 @@ namespace bodyslam::slam {
 struct DensePyramid;  // dense_alignment.h
 
 struct FeatureOptions {
-  int max_features = 1000;  // keypoints kept per frame (strongest first)
-  int orb_fast_threshold =
-      12;              // ORB's FAST threshold (OpenCV default 20; endoscopy is low-contrast)
-  int orb_levels = 6;  // ORB pyramid levels
-  double sift_contrast_threshold = 0.02;  // SIFT contrast threshold (OpenCV default 0.04)
-  double ratio_test = 0.8;                // Lowe's ratio: best / second-best descriptor distance
-  // Contrast-limited adaptive histogram equalisation (8x8 tiles) of the image features are
-  // detected on; brings out the faint mucosa texture. 0 = off. (The stored gray stays raw.)
+  int max_features = 1000;
+  int orb_fast_threshold = 12;
+  int orb_levels = 6;
+  double sift_contrast_threshold = 0.02;
+  double ratio_test = 0.8;
   double clahe_clip_limit = 3.0;
-  // Pixels at or above this gray level (and 4 px around them) are specular highlights, which move
-  // with the light, not with the surface: no keypoints there. 256 = off.
   int specular_threshold = 235;
-  // Refine ORB keypoints to sub-pixel positions (cv::cornerSubPix, 5x5 window) on the detection
-  // image: ORB places keypoints of pyramid level l on a 1.2^l pixel grid.
   bool subpixel = true;
-  // A keypoint's depth is usable when every pixel of its 3x3 neighbourhood is valid and
-  // (max - min) / centre <= max_depth_discontinuity (rejects points on occluding edges).
   double max_depth_discontinuity = 0.05;
 
   void Visit(bodyslam::OptionVisitor& v);

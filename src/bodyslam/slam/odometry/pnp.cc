@@ -13,7 +13,8 @@ void PnpOptions::Visit(OptionVisitor& v) {
   v.Field("reprojection_px", reprojection_px, "RANSAC inlier threshold (pixels).");
   v.Field("iterations", iterations, "RANSAC iterations.");
   v.Field("confidence", confidence, "RANSAC confidence.");
-  v.Field("refine", refine, "Levenberg-Marquardt refinement on the RANSAC inliers.");
+  v.Field("refine", refine,
+          "Levenberg-Marquardt refinement on the RANSAC inliers (cv::solvePnPRefineLM).");
   v.Field("min_inliers", min_inliers, "Fewer inliers give no measurement.");
   v.Field("min_inlier_ratio", min_inlier_ratio,
           "Inliers / matches with depth below this give no measurement.");

@@ -17,12 +17,12 @@
 namespace bodyslam::slam {
 
 struct PnpOptions {
-  double reprojection_px = 2.0;   // RANSAC inlier threshold (pixels)
-  int iterations = 300;           // RANSAC iterations
-  double confidence = 0.999;      // RANSAC confidence
-  bool refine = true;             // LM refinement on the inliers (cv::solvePnPRefineLM)
-  int min_inliers = 20;           // fewer inliers: no measurement
-  double min_inlier_ratio = 0.2;  // inliers / matches with depth below this: no measurement
+  double reprojection_px = 2.0;
+  int iterations = 300;
+  double confidence = 0.999;
+  bool refine = true;
+  int min_inliers = 20;
+  double min_inlier_ratio = 0.2;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;

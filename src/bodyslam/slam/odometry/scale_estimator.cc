@@ -14,12 +14,15 @@ namespace bodyslam::slam {
 
 void RgbdOdometryOptions::Visit(OptionVisitor& v) {
   v.Enum("variant", variant, kRgbdVariantNames,
-         "Dense odometry: photometric (RgbdOdometry), geometric (ICPOdometry) or both.");
+         "Dense odometry: photometric (RgbdOdometry), geometric (ICPOdometry) or both.\n"
+         "rgbd = cv::rgbd::RgbdOdometry, icp = cv::rgbd::ICPOdometry, rgbd_icp = both terms\n"
+         "(cv::rgbd::RgbdICPOdometry).");
   v.Field("max_depth_diff", max_depth_diff,
           "Correspondences with a larger depth difference are dropped (metres).");
-  v.Field("iterations", iterations, "Iterations per pyramid level (finest first).");
+  v.Field("iterations", iterations, "Gauss-Newton iterations per pyramid level (finest first).");
   v.Field("max_points_part", max_points_part, "Fraction of the pixels used per level.");
-  v.Field("max_rotation_deg", max_rotation_deg, "Larger rotations per frame are rejected.");
+  v.Field("max_rotation_deg", max_rotation_deg,
+          "Larger rotations per frame are rejected (by OpenCV).");
 }
 
 void RgbdOdometryOptions::Check() const {
@@ -41,16 +44,19 @@ void ScaleEstimatorOptions::Visit(OptionVisitor& v) {
   v.Field("max_depth", max_depth, "Largest usable depth (metres).");
   v.Field("min_texture", min_texture,
           "Local contrast (std of image - 9x9 mean, gray levels) below which a frame is "
-          "texture-less.");
+          "texture-less.\n"
+          "LocalContrast; a texture-less frame gives no measurement.");
   v.Field("min_valid_depth_fraction", min_valid_depth_fraction,
           "Fraction of the previous frame's pixels that need a usable depth.");
   v.Field("max_translation", max_translation,
           "Longer translations per frame (metres) are implausible: no measurement.");
   v.Field("every", every,
-          "infer: measure every N-th frame pair, and run the depth network only on the frames "
-          "that need it (the first of a measured pair, keyframes, the first frame); 1 = all.");
+          "infer: measure every N-th frame pair (1 = every pair: every frame's depth).\n"
+          "The loop computes depth only for the frames that need it: the first of a measured\n"
+          "pair, keyframes (map, loop detection) and the first frame. The estimator itself\n"
+          "ignores it.");
   v.Section("features", features, "Keypoints and matching (orb/sift; rgbd's scoring).");
-  v.Section("pnp", pnp, "PnP RANSAC.");
+  v.Section("pnp", pnp, "PnP RANSAC (orb/sift; rgbd scores with its reprojection_px).");
   v.Section("rgbd", rgbd, "Dense RGB-D odometry.");
   v.Section("dense", dense, "Dense direct alignment (method: dense).");
 }

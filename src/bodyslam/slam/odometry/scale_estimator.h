@@ -53,13 +53,11 @@ inline constexpr EnumName<ScaleMethod> kScaleMethodNames[] = {{"orb", ScaleMetho
                                                               {"dense", ScaleMethod::kDense}};
 
 struct RgbdOdometryOptions {
-  // rgbd: photometric (cv::rgbd::RgbdOdometry); icp: geometric (cv::rgbd::ICPOdometry);
-  // rgbd_icp: both terms (cv::rgbd::RgbdICPOdometry).
   RgbdVariant variant = RgbdVariant::kRgbd;
-  double max_depth_diff = 0.01;  // correspondences with a larger depth difference are dropped (m)
-  std::vector<int> iterations = {7, 7, 7, 10};  // Gauss-Newton iterations per pyramid level
-  double max_points_part = 0.3;                 // fraction of the pixels used per level
-  double max_rotation_deg = 15;                 // OpenCV rejects larger rotations per frame
+  double max_depth_diff = 0.01;
+  std::vector<int> iterations = {7, 7, 7, 10};
+  double max_points_part = 0.3;
+  double max_rotation_deg = 15;
 
   void Visit(bodyslam::OptionVisitor& v);
   void Check() const;
@@ -67,20 +65,14 @@ struct RgbdOdometryOptions {
 
 struct ScaleEstimatorOptions {
   ScaleMethod method = ScaleMethod::kOrb;
-  double min_depth = 1e-3;  // usable depth range (metres)
+  double min_depth = 1e-3;
   double max_depth = 1.0;
-  // Frames whose LocalContrast (gray levels) is below this are texture-less: no measurement.
   double min_texture = 1.0;
-  // The previous frame needs at least this fraction of pixels with a usable depth.
   double min_valid_depth_fraction = 0.05;
-  // Translations longer than this (metres per frame) are implausible: no measurement.
   double max_translation = 0.05;
-  // The SLAM loop measures every N-th frame pair (N = every) and computes depth only for the
-  // frames that need it: the first frame of each measured pair, keyframes (map, loop detection)
-  // and the first frame. 1 = every pair (every frame's depth). The estimator itself ignores it.
   int every = 1;
-  FeatureOptions features;  // orb/sift; for rgbd, the ORB features that score the pose
-  PnpOptions pnp;           // orb/sift (min_inliers etc.); rgbd uses reprojection_px to score
+  FeatureOptions features;
+  PnpOptions pnp;
   RgbdOdometryOptions rgbd;
   DenseAlignmentOptions dense;
 
