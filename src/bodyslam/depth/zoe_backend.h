@@ -16,7 +16,6 @@ namespace bodyslam::depth {
 // checkpoint, not ZoeDepth's, or of another variant/size than configured; ConfigError naming
 // `runtime.device` when cuda is not available.
 std::unique_ptr<DepthBackend> MakeZoeDepthBackend(const DepthOptions& options,
-                                                  const io::Sequence& sequence,
-                                                  Device device);
+                                                  const io::Sequence& sequence, Device device);
 
 }  // namespace bodyslam::depth

@@ -138,8 +138,7 @@ ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
 }
 
 ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs::path>& sequences,
-                                 Device device,
-                                 std::vector<std::string>* per_sequence) {
+                                 Device device, std::vector<std::string>* per_sequence) {
   models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
   ValidationSet set(sequences, estimator.input());
   return set.Score([&](const uint8_t* prev, const uint8_t* cur,
@@ -152,8 +151,7 @@ ValidationScore ValidatePoseFile(const fs::path& pose_file, const std::vector<fs
 namespace bodyslam::training {
 
 std::vector<std::string> ValidationReport(const fs::path& pose_file,
-                                          const std::vector<fs::path>& sequences,
-                                          Device device) {
+                                          const std::vector<fs::path>& sequences, Device device) {
   models::PoseEstimator estimator = models::PoseEstimator::Load(pose_file, device);
   ValidationSet set(sequences, estimator.input());
   std::vector<std::string> lines;

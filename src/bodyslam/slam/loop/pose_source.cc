@@ -32,8 +32,7 @@ class CycleVoPoseSource : public PoseSource {
   }
 
  public:
-  CycleVoPoseSource(const PoseSourceOptions& options, const io::Intrinsics& camera,
-                    Device device)
+  CycleVoPoseSource(const PoseSourceOptions& options, const io::Intrinsics& camera, Device device)
       : file_(options.checkpoint.string()),
         passes_(options.passes),
         estimator_(models::PoseEstimator::Load(options.checkpoint, device, Inference(options))),
@@ -139,8 +138,7 @@ std::vector<geometry::Pose3> GroundTruthOraclePoses(const PoseSourceOptions& o,
 }
 
 std::unique_ptr<PoseSource> MakePoseSource(const PoseSourceOptions& options,
-                                           const io::Sequence& sequence,
-                                           Device device) {
+                                           const io::Sequence& sequence, Device device) {
   if (options.source == PoseSourceKind::kGroundTruth) {
     if (!sequence.has_groundtruth()) {
       throw ConfigError("pose.source", Str("is groundtruth, but ", sequence.path().string(),
