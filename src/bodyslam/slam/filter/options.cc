@@ -33,10 +33,7 @@ void UkfOptions::Visit(OptionVisitor& v) {
   v.Field("measurement_sigma", measurement_sigma,
           "Per-axis std (metres) of a measured translation of nominal quality (R, F7).\n"
           "Nominal: reference_inliers inliers at reference_rmse_px reprojection RMSE.\n"
-          "Measured on a 40-frame synth sequence (seed 11, 2.5 mm per frame, exact depth), per\n"
-          "axis: ORB PnP 0.083 mm at 212 inliers / 1.0 px (F8: 0.14 mm), SIFT 0.019 mm at\n"
-          "343 / 0.6 px (F8: 0.09 mm), rgbd 0.33 mm (F8: 0.14 mm, an underestimate: the ORB-based\n"
-          "score does not see the dense method's photometric errors under the moving light).");
+          "What each scale.method measures: docs/slam_results.md, \"The input noise, measured\".");
   v.Field("quality_scaling", quality_scaling,
           "Scale the measurement noise with the inlier count and reprojection RMSE (F8).\n"
           "false = R fixed at measurement_sigma^2 I.");
