@@ -175,6 +175,29 @@ TEST(Export, PoseFileMatchesTheCheckpointAndRejectsForeignFiles) {
   }
 }
 
+TEST(Export, ACheckpointWithTheDepthHeadLoadsAndExportsWithoutIt) {
+  const fs::path dir = testing::TempDir();
+  CycleVoTrainConfig c = TinyConfig();
+  c.train.steps = 2;
+  c.model.translate = cyclevo::Translate::kDepth;
+  c.data.depth = DataDepth::kSequence;
+  c.loss.photometric_weight = 1;
+  c.model.depth_head = true;
+  c.loss.depth_weight = 1;
+  TrainCycleVo(c, TrainRequest{dir / "run"});
+  models::ExportPoseNetwork(dir / "run" / "best.pt", dir / "pose.pt", false);
+  const ValidationScore from_ckpt =
+      ValidatePoseFile(dir / "run" / "best.pt", {SyntheticSequence()});
+  const ValidationScore from_export = ValidatePoseFile(dir / "pose.pt", {SyntheticSequence()});
+  EXPECT_DOUBLE_EQ(from_ckpt.ate, from_export.ate);
+  // The head and its loss come together.
+  c.loss.depth_weight = 0;
+  EXPECT_THROW(c.Check(), ConfigError);
+  c.model.depth_head = false;
+  c.loss.depth_weight = 1;
+  EXPECT_THROW(c.Check(), ConfigError);
+}
+
 TEST(Export, CheckpointOfAnotherArchitectureListsMismatches) {
   const fs::path dir = testing::TempDir();
   CycleVoTrainConfig c = TinyConfig();

@@ -285,13 +285,13 @@ void RequirePeerObjective(const BenchedStep& step) {
   const cyclevo::LossOptions& l = step.loss;
   const cyclevo::LossOptions paper;
   if (step.net.translate == cyclevo::Translate::kWarp || !step.net.image_input ||
-      l.identity_weight != 0 || l.pair_weight != 0 || l.static_weight != 0 ||
+      step.net.depth_head || l.identity_weight != 0 || l.pair_weight != 0 || l.static_weight != 0 ||
       l.rotation_loss != paper.rotation_loss || l.translation_loss != paper.translation_loss ||
       l.detach_targets != paper.detach_targets)
     throw UsageError(
         Str("bench: bench/cyclevo_peer.py mirrors model.translate decoder or depth "
             "with the colour input and the loss's default pose-cycle terms without the "
-            "identity, pair and static-pair terms; ",
+            "identity, pair, static-pair and depth-head terms; ",
             step.name, " sets others"));
 }
 

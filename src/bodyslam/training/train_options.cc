@@ -22,6 +22,15 @@ void CycleVoTrainConfig::Check() const {
     CheckOption(data.depth != DataDepth::kNone, "data.depth",
                 "model.translate: depth warps with the frames' own depth: set data.depth: "
                 "sequence (each source's depth/ maps)");
+  // The depth head and its loss come together, and the loss needs the data's depth.
+  CheckOption(model.depth_head == (loss.depth_weight > 0), "loss.depth_weight",
+              model.depth_head ? "must be > 0 with model.depth_head: true (the head would learn "
+                                 "nothing)"
+                               : "needs model.depth_head: true");
+  if (loss.depth_weight > 0)
+    CheckOption(data.depth != DataDepth::kNone, "data.depth",
+                "loss.depth_weight scores the depth head against the frames' own depth: set "
+                "data.depth: sequence");
   if (loss.photometric_weight > 0)
     CheckOption(model.translate == cyclevo::Translate::kDepth, "loss.photometric_weight",
                 Str("the view-synthesis loss needs model.translate: depth, got '",

@@ -310,5 +310,66 @@ TEST(CycleVOStep, TheStaticPairTermTeachesTheIdentityOnAFrameWithItself) {
   EXPECT_LT(still(), 0.25 * before) << "before " << before;
 }
 
+TEST(CycleVOLosses, TheScaleInvariantDepthLossIgnoresTheScaleAndTheCellsWithoutDepth) {
+  torch::manual_seed(31);
+  // Depth [2, 1, 8, 8], constant over each 2x2 cell; the prediction at 4x4.
+  const torch::Tensor cells = torch::rand({2, 1, 4, 4}) * 3 + 1;
+  torch::Tensor depth = cells.repeat_interleave(2, 2).repeat_interleave(2, 3).clone();
+  const torch::Tensor exact = -cells.log();
+  EXPECT_NEAR(Value(ScaleInvariantDepthLoss(exact, depth)), 0.0, 1e-6);
+  // Any offset of the log (a scale of the depth) costs nothing; a distortion does.
+  EXPECT_NEAR(Value(ScaleInvariantDepthLoss(exact + 0.7, depth)), 0.0, 1e-6);
+  const torch::Tensor wrong = exact + 0.3 * torch::randn({2, 1, 4, 4});
+  const double cost = Value(ScaleInvariantDepthLoss(wrong, depth));
+  EXPECT_GT(cost, 1e-3);
+  // A cell with one pixel without depth is left out: whatever is predicted there costs nothing.
+  depth[0][0][0][0] = 0;
+  torch::Tensor off_there = exact.clone();
+  off_there[0][0][0][0] += 5;
+  EXPECT_NEAR(Value(ScaleInvariantDepthLoss(off_there, depth)), 0.0, 1e-6);
+  // Hand-computed: one sample, two cells with depth, errors +a and -a: mean(d^2) - mean(d)^2 = a^2.
+  const torch::Tensor two = torch::tensor({1.0f, 2.0f}).view({1, 1, 1, 2});
+  const torch::Tensor pred = (-two.log() + torch::tensor({0.2f, -0.2f}).view({1, 1, 1, 2}));
+  EXPECT_NEAR(Value(ScaleInvariantDepthLoss(pred, two)), 0.04, 1e-6);
+}
+
+TEST(CycleVOStep, TheDepthHeadLearnsTheDepthFromThePosesEncoderPass) {
+  torch::manual_seed(32);
+  NetworkOptions o = TinyNetworkOptions();
+  o.translate = Translate::kDepth;
+  o.depth_head = true;
+  TinyModels m(o);
+  ASSERT_FALSE(m.g_ab->depth_head.is_empty());
+  const torch::Tensor f1 = PatternFrames(4, 32, 0.0), f2 = PatternFrames(4, 32, 1.0);
+  // A tilted plane: depth grows from left to right, so the head has something to learn.
+  const torch::Tensor x = torch::linspace(0, 1, 32).view({1, 1, 1, 32});
+  ViewGeometry geometry;
+  geometry.depth1 = (2 + 3 * x).expand({4, 1, 32, 32}).contiguous();
+  geometry.depth2 = geometry.depth1.clone();
+  geometry.intrinsics = torch::tensor({30.0f, 30.0f, 15.5f, 15.5f}).repeat({4, 1});
+  LossOptions options;  // the depth term alone
+  options.lambda1 = options.lambda2 = options.adversarial_weight = 0;
+  options.depth_weight = 1;
+  std::vector<torch::Tensor> params = m.g_ab->parameters();
+  for (const auto& p : m.g_ba->parameters()) params.push_back(p);
+  torch::optim::Adam adam(params, torch::optim::AdamOptions(1e-3));
+  const auto loss = [&] {
+    return ComputeGeneratorLosses(m.g_ab, m.g_ba, m.d_a, m.d_b, f1, f2, options, geometry);
+  };
+  const double before = Value(loss().depth);
+  ASSERT_GT(before, 1e-3);
+  for (int step = 0; step < 60; ++step) {
+    adam.zero_grad();
+    loss().total.backward();
+    adam.step();
+  }
+  const GeneratorLosses after = loss();
+  EXPECT_LT(Value(after.depth), 0.25 * before) << "before " << before;
+  EXPECT_NEAR(Value(after.total), Value(after.depth), 1e-6);  // the only weighted term
+  // The same pose as Pose(): the head reads the encoder pass, it does not change it.
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::allclose(m.g_ab->PoseWithDepth(f1, f2).pose.M, m.g_ab->Pose(f1, f2).M));
+}
+
 }  // namespace
 }  // namespace bodyslam::cyclevo

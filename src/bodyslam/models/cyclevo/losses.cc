@@ -182,6 +182,29 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
   return terms;
 }
 
+torch::Tensor ScaleInvariantDepthLoss(const torch::Tensor& log_inverse_depth,
+                                      const torch::Tensor& depth) {
+  const int64_t h = log_inverse_depth.size(2), w = log_inverse_depth.size(3);
+  TORCH_CHECK(
+      depth.dim() == 4 && depth.size(1) == 1 && depth.size(2) % h == 0 && depth.size(3) % w == 0,
+      "ScaleInvariantDepthLoss: depth ", depth.sizes(), " is not a multiple of ",
+      log_inverse_depth.sizes());
+  const std::vector<int64_t> cell = {depth.size(2) / h, depth.size(3) / w};
+  namespace F = torch::nn::functional;
+  const torch::Tensor valid = (depth > 0).to(depth.dtype());
+  const torch::Tensor covered = F::avg_pool2d(valid, F::AvgPool2dFuncOptions(cell));
+  const torch::Tensor mean_depth =
+      F::avg_pool2d(depth * valid, F::AvgPool2dFuncOptions(cell)) / covered.clamp_min(1e-12);
+  const torch::Tensor mask = (covered > 0.999).to(depth.dtype()).detach();
+  const torch::Tensor d = (log_inverse_depth + mean_depth.clamp_min(1e-12).log().detach()) * mask;
+  const torch::Tensor n = mask.sum({1, 2, 3});
+  const torch::Tensor has = (n > 0).to(depth.dtype());
+  const torch::Tensor safe_n = n.clamp_min(1);
+  const torch::Tensor mean = d.sum({1, 2, 3}) / safe_n;
+  const torch::Tensor per_sample = (d * d).sum({1, 2, 3}) / safe_n - mean * mean;
+  return (per_sample * has).sum() / has.sum().clamp_min(1);
+}
+
 GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discriminator& d_a,
                                        Discriminator& d_b, const torch::Tensor& f1,
                                        const torch::Tensor& f2, const LossOptions& options,
@@ -192,8 +215,19 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   FrozenParameters frozen({d_a.ptr().get(), d_b.ptr().get()});
 
   GeneratorLosses out;
-  out.pose12 = g_ab->Pose(f1, f2);  // prev_from_cur
-  out.pose21 = g_ba->Pose(f2, f1);  // cur_from_prev
+  if (options.depth_weight > 0) {
+    TORCH_CHECK(geometry.defined(), "cyclevo: loss.depth_weight needs the data's depth");
+    GeneratorImpl::PoseAndDepth ab = g_ab->PoseWithDepth(f1, f2);
+    GeneratorImpl::PoseAndDepth ba = g_ba->PoseWithDepth(f2, f1);
+    out.pose12 = ab.pose;
+    out.pose21 = ba.pose;
+    out.depth = ScaleInvariantDepthLoss(ab.log_inverse_depth, geometry.depth1) +
+                ScaleInvariantDepthLoss(ba.log_inverse_depth, geometry.depth2);
+  } else {
+    out.pose12 = g_ab->Pose(f1, f2);  // prev_from_cur
+    out.pose21 = g_ba->Pose(f2, f1);  // cur_from_prev
+    out.depth = torch::zeros({}, f1.options());
+  }
   // The recovered frames carry gradients only into the image and pose cycles; with both weights
   // 0 they are only logged, and their warps build no graph.
   std::optional<torch::NoGradGuard> no_cycle_graph;
@@ -275,6 +309,7 @@ GeneratorLosses ComputeGeneratorLosses(Generator& g_ab, Generator& g_ba, Discrim
   if (options.identity_weight > 0) out.total = out.total + options.identity_weight * out.identity;
   if (options.pair_weight > 0) out.total = out.total + options.pair_weight * out.pair;
   if (options.static_weight > 0) out.total = out.total + options.static_weight * out.static_pose;
+  if (options.depth_weight > 0) out.total = out.total + options.depth_weight * out.depth;
   if (options.photometric_weight > 0)
     out.total = out.total + options.photometric_weight * out.photometric;
   return out;

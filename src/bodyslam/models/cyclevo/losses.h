@@ -60,6 +60,13 @@ ViewSynthesis ViewSynthesisLoss(const torch::Tensor& source, const torch::Tensor
                                 const torch::Tensor& target_depth, const torch::Tensor& pose7,
                                 const torch::Tensor& intrinsics, const LossOptions& options);
 
+// loss.depth_weight: the scale-invariant log error (Eigen et al. 2014, lambda = 1) between a log
+// inverse depth [B, 1, h, w] and a z-depth [B, 1, H, W] (0 = none; H, W multiples of h, w)
+// area-averaged to h x w over the cells whose pixels all have a depth: per sample
+// mean(d^2) - mean(d)^2 with d = prediction + log(depth); mean over the samples with cells.
+torch::Tensor ScaleInvariantDepthLoss(const torch::Tensor& log_inverse_depth,
+                                      const torch::Tensor& depth);
+
 // One direction of the pose cycle: rotation and translation terms between the pose of the real
 // pair (`real`) and the pose from the recovered frame (`recovered`), per options.rotation_loss /
 // translation_loss. `real` is detached first when options.detach_targets.
@@ -100,6 +107,7 @@ struct GeneratorLosses {
   torch::Tensor identity;     // 0 when identity_weight == 0
   torch::Tensor pair;         // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
   torch::Tensor photometric;  // VS(f1 -> f2) + VS(f2 -> f1); 0 without geometry
+  torch::Tensor depth;        // the depth head's scale-invariant error; 0 when its weight is
   torch::Tensor static_pose;  // L_static of P_AB(f1, f1) and P_BA(f2, f2); 0 when its weight is
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;

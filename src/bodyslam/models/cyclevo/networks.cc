@@ -308,6 +308,7 @@ GeneratorImpl::GeneratorImpl(const NetworkOptions& options) : options_(options) 
     conditioning = register_module("conditioning", PoseConditioning(options));
     decoder = register_module("decoder", Decoder(options));
   }
+  if (options.depth_head) depth_head = register_module("depth_head", DepthHead(options));
   InitWeights(*this, options);
   pose_tail->ResetOutputBias();
 }
@@ -317,6 +318,24 @@ RelativePose GeneratorImpl::Pose(const torch::Tensor& first, const torch::Tensor
   CheckFrames(second, kImageChannels, "Generator::Pose (second frame)");
   return pose_tail->forward(encoder->forward(torch::cat({first, second}, 1)));
 }
+
+GeneratorImpl::PoseAndDepth GeneratorImpl::PoseWithDepth(const torch::Tensor& first,
+                                                         const torch::Tensor& second) {
+  CheckFrames(first, kImageChannels, "Generator::PoseWithDepth (first frame)");
+  CheckFrames(second, kImageChannels, "Generator::PoseWithDepth (second frame)");
+  TORCH_CHECK(!depth_head.is_empty(), "Generator::PoseWithDepth needs model.depth_head");
+  const torch::Tensor z = encoder->forward(torch::cat({first, second}, 1));
+  return {pose_tail->forward(z), depth_head->forward(z)};
+}
+
+DepthHeadImpl::DepthHeadImpl(const NetworkOptions& options) {
+  const int width = options.encoder_widths.back();
+  layers_ =
+      register_module("layers", nn::Sequential(Conv(width, 32, 3, 1, 1, /*bias=*/true), nn::ReLU(),
+                                               Conv(32, 1, 3, 1, 1, /*bias=*/true)));
+}
+
+torch::Tensor DepthHeadImpl::forward(const torch::Tensor& z) { return layers_->forward(z); }
 
 torch::Tensor GeneratorImpl::Translate(const torch::Tensor& frame, const torch::Tensor& pose7) {
   CheckFrames(frame, kImageChannels, "Generator::Translate");

@@ -170,6 +170,20 @@ class DecoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Decoder);
 
+// model.depth_head: a training-only head on the encoder's map, z [B, C, h, w] -> [B, 1, h, w],
+// Conv3x3 C->32, ReLU, Conv3x3 32->1: the log inverse depth of the pair's first frame, up to an
+// offset (loss.depth_weight scores it scale-invariantly). It makes the encoder tell near tissue
+// from far, which is what separates a sideways step from a turn. The pose file leaves it out.
+class DepthHeadImpl : public torch::nn::Module {
+ public:
+  explicit DepthHeadImpl(const NetworkOptions& options);
+  torch::Tensor forward(const torch::Tensor& z);
+
+ private:
+  torch::nn::Sequential layers_{nullptr};
+};
+TORCH_MODULE(DepthHead);
+
 // One CycleVO generator (G_AB or G_BA) with its own E, P, conditioning and G.
 class GeneratorImpl : public torch::nn::Module {
  public:
@@ -177,6 +191,13 @@ class GeneratorImpl : public torch::nn::Module {
 
   // Pose mode: P(E([first, second])). For G_AB on (f_prev, f_cur): prev_from_cur.
   RelativePose Pose(const torch::Tensor& first, const torch::Tensor& second);
+  // With model.depth_head: the same pose, and the head's log inverse depth of `first` from the
+  // same encoder pass.
+  struct PoseAndDepth {
+    RelativePose pose;
+    torch::Tensor log_inverse_depth;  // [B, 1, h, w] at the encoder map's size
+  };
+  PoseAndDepth PoseWithDepth(const torch::Tensor& first, const torch::Tensor& second);
   // Translate mode: G(cond(E([frame, frame]), pose7)); pose7 is [B, 7] = (t, q with w first).
   // With translate `warp`: WarpFrame(frame, TargetDepth(frame, pose7), pose7, focal). Translate
   // `depth` has no decoder: its frames are warped by WarpWithIntrinsics with the data's depth
@@ -192,6 +213,7 @@ class GeneratorImpl : public torch::nn::Module {
   PoseTail pose_tail{nullptr};
   PoseConditioning conditioning{nullptr};  // null for translate `depth`
   Decoder decoder{nullptr};                // null for translate `depth`
+  DepthHead depth_head{nullptr};           // null unless model.depth_head
 
  private:
   NetworkOptions options_;

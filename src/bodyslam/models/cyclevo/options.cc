@@ -54,6 +54,10 @@ void NetworkOptions::Visit(OptionVisitor& v) {
           "Give the encoder the pair's colours (the paper). false: the flow alone (needs\n"
           "model.flow_input), so that the pose cannot come from what the frames show, only from\n"
           "how they move (docs/cyclevo_training.md, \"The flow alone\").");
+  v.Field("depth_head", depth_head,
+          "A training-only head on the pose encoder that predicts the first frame's log inverse\n"
+          "depth (loss.depth_weight; not the paper's). Depth tells a sideways step from a turn\n"
+          "(docs/cyclevo_training.md, \"The sideways step read as a turn\"). Not exported.");
   v.Field("flow_input", flow_input,
           "Append the dense optical flow prev -> cur to the encoder's input (not the paper's).\n"
           "DenseFlow, a pyramidal Lucas-Kanade solve, in units of 2 px. The network then reads\n"
@@ -169,6 +173,11 @@ void LossOptions::Visit(OptionVisitor& v) {
           "batch (at least one pair). The auto-masked photometric loss gives such pairs no\n"
           "gradient (every pixel is masked); without this term a network reads a rotation of up\n"
           "to 0.2 deg on identical frames (docs/cyclevo_training.md, \"Passes\").");
+  v.Field("depth_weight", depth_weight,
+          "Weight of the depth head's loss (0 = paper; needs model.depth_head and data.depth).\n"
+          "Per sample, the scale-invariant log error of Eigen et al. 2014 between the head's log\n"
+          "inverse depth of f1 (P_AB's encoder) and of f2 (P_BA's) and the data's depth, area-\n"
+          "averaged to the encoder map: mean(d^2) - mean(d)^2 over the cells with depth.");
   v.Field("photometric_weight", photometric_weight,
           "Weight of the view-synthesis loss (SSIM + L1, auto-masked, multi-scale; 0 = paper).\n"
           "Needs model.translate: depth.\n"
@@ -199,6 +208,7 @@ void LossOptions::Check() const {
   CHECK_OPTION_GE(identity_weight, 0);
   CHECK_OPTION_GE(pair_weight, 0);
   CHECK_OPTION_GE(static_weight, 0);
+  CHECK_OPTION_GE(depth_weight, 0);
   CHECK_OPTION_GE(photometric_weight, 0);
   CHECK_OPTION_IN(ssim_weight, 0, 1);
   CHECK_OPTION_IN(photometric_scales, 1, 5);

@@ -69,6 +69,7 @@ struct NetworkOptions {
   int pose_hidden = 128;
   bool coordinates = false;
   bool image_input = true;
+  bool depth_head = false;
   bool flow_input = false;
   std::vector<int> flow_levels = {kFlowLevels};
   PosePool pose_pool = PosePool::kMean;
@@ -103,6 +104,7 @@ struct LossOptions {
   bool detach_targets = false;
   double pair_weight = 0.0;
   double static_weight = 0.0;
+  double depth_weight = 0.0;
 
   double photometric_weight = 0.0;
   double ssim_weight = 0.85;

@@ -90,7 +90,7 @@ PoseEstimator PoseEstimator::Load(const fs::path& file, Device device,
     prefix = "";
   } else if (format == kTrainCheckpointFormat) {
     prefix = "G_AB.";
-    ignore = {"conditioning.", "decoder."};
+    ignore = {"conditioning.", "decoder.", "depth_head."};
   } else {
     throw Error(Str("'", file.string(),
                     "' is neither an exported CycleVO pose file nor a training "
