@@ -18,6 +18,7 @@
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/cyclevo/winograd_conv.h"
 #include "bodyslam/models/posenet/module_state.h"
+#include "bodyslam/models/posenet/pose_modules.h"
 #include "bodyslam/models/posenet/pose_network.h"
 #include "bodyslam/models/runtime/torch_runtime.h"
 #include "bodyslam/training/image_pool.h"
@@ -95,33 +96,16 @@ std::vector<double> TimeCalls(int warmup, int repeats, int calls_per_sample, F&&
   return samples;
 }
 
-// E + P under the names PoseEstimator loads ("encoder.*", "pose_tail.*").
-struct PoseNetImpl : torch::nn::Module {
-  explicit PoseNetImpl(const cyclevo::NetworkOptions& options) {
-    encoder = register_module("encoder", cyclevo::Encoder(options));
-    pose_tail = register_module("pose_tail", cyclevo::PoseTail(options));
-    cyclevo::InitWeights(*this, options);
-    pose_tail->ResetOutputBias();
-  }
-  cyclevo::Encoder encoder{nullptr};
-  cyclevo::PoseTail pose_tail{nullptr};
-};
-TORCH_MODULE(PoseNet);
-
-struct NetworkDoc {
-  cyclevo::NetworkOptions model;
-  void Visit(OptionVisitor& v) { v.Section("model", model); }
-  void Check() const { CheckSection("model", model); }
-};
-
 // Writes a pose file (the format of models/posenet/pose_network.h) of a random network.
 void WriteRandomPoseFile(const cyclevo::NetworkOptions& net, const fs::path& file) {
   torch::manual_seed(0);
-  PoseNet module(net);
+  models::PoseNet module(net);
+  cyclevo::InitWeights(*module, net);
+  module->pose_tail->ResetOutputBias();
   torch::serialize::OutputArchive archive;
   archive.write("format", c10::IValue(std::string(models::kPoseFileFormat)));
   archive.write("version", c10::IValue(models::kPoseFileVersion));
-  archive.write("network", c10::IValue(ToYaml(NetworkDoc{net}, /*with_docs=*/false)));
+  archive.write("network", c10::IValue(ToYaml(models::NetworkDoc{net}, /*with_docs=*/false)));
   archive.write("crop", c10::IValue(static_cast<int64_t>(net.crop)));
   archive.write("resize_shorter", c10::IValue(static_cast<int64_t>(0)));
   models::SaveModuleState(archive, "", *module);
@@ -131,7 +115,7 @@ void WriteRandomPoseFile(const cyclevo::NetworkOptions& net, const fs::path& fil
 // The network description and crop stored in a pose file.
 cyclevo::NetworkOptions ReadPoseFileNetwork(const fs::path& file) {
   auto archive = models::OpenArchive(file);
-  NetworkDoc doc = LoadOptions<NetworkDoc>(
+  models::NetworkDoc doc = LoadOptions<models::NetworkDoc>(
       ConfigSource::FromString(models::ReadString(archive, "network", file), file.string()));
   doc.model.crop = static_cast<int>(models::ReadInt(archive, "crop", file));
   return doc.model;
@@ -420,7 +404,7 @@ Json RunPoseStage(StageContext& context) {
   const int crop = estimator.input().crop;
   int64_t params = 0;
   {
-    PoseNet module(net);
+    models::PoseNet module(net);
     params = CountParameters(*module);
   }
   log::Info("bench pose: ", file.string(), " (crop ", crop, ", ", params, " parameters), ",

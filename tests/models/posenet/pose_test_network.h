@@ -4,24 +4,11 @@
 
 #include <torch/torch.h>
 
-#include "bodyslam/core/options.h"
-#include "bodyslam/models/cyclevo/networks.h"
+#include "bodyslam/models/posenet/pose_modules.h"
 
 namespace bodyslam::models::testing {
 
-struct Net : torch::nn::Module {
-  explicit Net(const cyclevo::NetworkOptions& o) {
-    encoder = register_module("encoder", cyclevo::Encoder(o));
-    pose_tail = register_module("pose_tail", cyclevo::PoseTail(o));
-  }
-  cyclevo::Encoder encoder{nullptr};
-  cyclevo::PoseTail pose_tail{nullptr};
-};
-
-struct NetworkDoc {
-  cyclevo::NetworkOptions model;
-  void Visit(OptionVisitor& v) { v.Section("model", model); }
-  void Check() const {}
-};
+using Net = PoseNetImpl;  // by value: net.encoder, net.pose_tail
+using models::NetworkDoc;
 
 }  // namespace bodyslam::models::testing

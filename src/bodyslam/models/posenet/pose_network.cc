@@ -8,6 +8,7 @@
 #include "bodyslam/models/cyclevo/networks.h"
 #include "bodyslam/models/posenet/module_state.h"
 #include "bodyslam/models/posenet/pose_inference.h"
+#include "bodyslam/models/posenet/pose_modules.h"
 #include "bodyslam/models/posenet/pose_passes.h"
 #include "bodyslam/models/posenet/tensor_convert.h"
 #include "bodyslam/models/posenet/torchscript_builder.h"
@@ -28,24 +29,6 @@ bool CpuHasBf16() {
   return false;
 #endif
 }
-
-// E + P with the same submodule names as a Generator, so state names match "G_AB.encoder.*".
-struct PoseNetImpl : torch::nn::Module {
-  explicit PoseNetImpl(const cyclevo::NetworkOptions& options) {
-    encoder = register_module("encoder", cyclevo::Encoder(options));
-    pose_tail = register_module("pose_tail", cyclevo::PoseTail(options));
-  }
-  cyclevo::Encoder encoder{nullptr};
-  cyclevo::PoseTail pose_tail{nullptr};
-};
-TORCH_MODULE(PoseNet);
-
-// NetworkOptions wrapped so the YAML has a `model` section (as in a training config).
-struct NetworkDoc {
-  cyclevo::NetworkOptions model;
-  void Visit(OptionVisitor& v) { v.Section("model", model); }
-  void Check() const { CheckSection("model", model); }
-};
 
 }  // namespace
 

@@ -20,6 +20,13 @@ torch::Tensor Bilinear(const torch::Tensor& x, std::vector<int64_t> size, bool a
 
 // ---- primitives -------------------------------------------------------------------------------
 
+torch::Tensor BilinearAc(const torch::Tensor& x, int64_t h, int64_t w) {
+  return F::interpolate(x, F::InterpolateFuncOptions()
+                               .size(std::vector<int64_t>{h, w})
+                               .mode(torch::kBilinear)
+                               .align_corners(true));
+}
+
 torch::Tensor CatChannels(const torch::Tensor& a, const torch::Tensor& b) {
   TORCH_CHECK(a.dim() == 4 && b.dim() == 4, "CatChannels: (B, C, H, W) tensors");
   auto sizes = a.sizes().vec();

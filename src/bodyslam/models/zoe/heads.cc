@@ -8,15 +8,6 @@ namespace bodyslam::zoe {
 
 namespace F = torch::nn::functional;
 
-namespace {
-torch::Tensor BilinearAc(const torch::Tensor& x, int64_t h, int64_t w) {
-  return F::interpolate(x, F::InterpolateFuncOptions()
-                               .size(std::vector<int64_t>{h, w})
-                               .mode(torch::kBilinear)
-                               .align_corners(true));
-}
-}  // namespace
-
 Mlp1x1::Mlp1x1(int64_t in, int64_t hidden, int64_t out) {
   auto net = Add(*this, "_net", std::make_shared<Holder>());
   c0 = Add(*net, "0", std::make_shared<Conv>(in, hidden, 1));

@@ -29,6 +29,10 @@ inline void Record(Trace* trace, const std::string& name, const torch::Tensor& t
 // one-channel map, whose strides suggest no format: the channels-last fast path must not).
 torch::Tensor CatChannels(const torch::Tensor& a, const torch::Tensor& b);
 
+// F.interpolate(x, size=(h, w), mode="bilinear", align_corners=True), as the official code's heads
+// and its BEiT backbone call it.
+torch::Tensor BilinearAc(const torch::Tensor& x, int64_t h, int64_t w);
+
 // An empty container module: gives a path component (`core`, `pretrained`, `0`, ...).
 struct Holder : torch::nn::Module {};
 
