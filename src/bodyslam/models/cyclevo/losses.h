@@ -90,6 +90,8 @@ PoseCycleTerms PoseCycleLoss(const RelativePose& real, const RelativePose& recov
 //         + lambda2 * (rot(R12, R12_hat) + trans(t12, t12_hat) + rot(R21, R21_hat) + trans(...))
 //         + w_idt * (L1(G_BA(f1, I), f1) + L1(G_AB(f2, I), f2)) / 2
 //         + w_pair * (L1(fake2, f2) + L1(fake1, f1))   (not in the paper; 0 by default)
+//         + w_static * static_pose                      (not in the paper; 0 by default)
+//         + w_depth * depth, the depth head's error     (not in the paper; 0 by default)
 //         + w_photo * photometric                       (not in the paper; 0 by default).
 // The adversarial terms are evaluated only when adversarial_weight > 0 (zero otherwise).
 // The discriminators' parameters are frozen while their graph is built, so total.backward()
@@ -107,8 +109,8 @@ struct GeneratorLosses {
   torch::Tensor identity;     // 0 when identity_weight == 0
   torch::Tensor pair;         // L1(fake2, f2) + L1(fake1, f1), computed always (cheap)
   torch::Tensor photometric;  // VS(f1 -> f2) + VS(f2 -> f1); 0 without geometry
-  torch::Tensor depth;        // the depth head's scale-invariant error; 0 when its weight is
-  torch::Tensor static_pose;  // L_static of P_AB(f1, f1) and P_BA(f2, f2); 0 when its weight is
+  torch::Tensor depth;        // the depth head's scale-invariant error; 0 when its weight is 0
+  torch::Tensor static_pose;  // L_static of P_AB(f1, f1) and P_BA(f2, f2); 0 when its weight is 0
   // For the discriminator step and the sample grids.
   torch::Tensor fake1, fake2, rec1, rec2;
   RelativePose pose12, pose21;          // from the real pairs: prev_from_cur, cur_from_prev
