@@ -86,7 +86,7 @@ TEST(Learning, TinyWarpRecipeBeatsTheFirstStepBaselineOnAnUnseenSequence) {
       ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, Device::kCpu, &lines);
   const ValidationSet set({val},
                           models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
-  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
+  const ValidationScore first_step = set.ScoreBaseline(ValidationSet::Baseline::kFirstStep, &lines);
   for (const auto& line : lines) std::printf("%s\n", line.c_str());
   // The acceptance point (issue #4) is the ATE. The RTE is only close to the baseline's: float
   // rounding alone moves it by ~9 % over the 300 steps (0.551 mm with LibTorch's layers, 0.600
@@ -151,8 +151,9 @@ TEST(Learning, ViewSynthesisLearnsRotationOnAnUnseenSequence) {
       ValidatePoseFile(request.run_dir / "checkpoints" / "last.pt", {val}, Device::kCpu, &lines);
   const ValidationSet set({val},
                           models::PoseInputSpec{config.data.crop, config.data.resize_shorter});
-  const ValidationScore no_rotation = set.ScoreBaseline("straight_line", &lines);
-  const ValidationScore first_step = set.ScoreBaseline("first_step", &lines);
+  const ValidationScore no_rotation =
+      set.ScoreBaseline(ValidationSet::Baseline::kStraightLine, &lines);
+  const ValidationScore first_step = set.ScoreBaseline(ValidationSet::Baseline::kFirstStep, &lines);
   for (const auto& line : lines) std::printf("%s\n", line.c_str());
   EXPECT_LT(net.rre_deg, 0.6 * no_rotation.rre_deg);
   EXPECT_LT(net.ate, 0.5 * first_step.ate);

@@ -103,36 +103,34 @@ ValidationScore ValidationSet::Score(const CroppedPoseFn& estimate,
   return Averaged(score);
 }
 
-ValidationScore ValidationSet::ScoreBaseline(const std::string& name,
+ValidationScore ValidationSet::ScoreBaseline(Baseline baseline,
                                              std::vector<std::string>* per_sequence) const {
   ValidationScore score;
   for (const Item& item : sequences_) {
     const io::Trajectory& gt = item.groundtruth;
     geometry::Pose3 step = geometry::Pose3::Identity();
-    if (name == "first_step") {
+    if (baseline == Baseline::kFirstStep) {
       step = geometry::RelativePose(gt[0].world_from_cam, gt[1].world_from_cam);
-    } else if (name == "straight_line") {
+    } else {
       double length = 0;
       for (size_t i = 1; i < gt.size(); ++i)
         length +=
             (gt[i].world_from_cam.translation() - gt[i - 1].world_from_cam.translation()).norm();
       step.translation() = Eigen::Vector3d(0, 0, length / (gt.size() - 1));
-    } else {
-      throw Error(Str("unknown baseline '", name, "'"));
     }
     eval::TrajectoryEvalOptions options;
     options.align = eval::Alignment::kSim3;
     const std::vector<geometry::Pose3> steps(gt.size() - 1, step);
     io::Trajectory est = Chain(gt, steps);
-    if (name == "straight_line") {
+    if (baseline == Baseline::kStraightLine) {
       // A straight line is collinear: Sim(3)/SE(3) alignment is degenerate (the rotation about the
       // line is undetermined; evo refuses it too). It moves at the true mean speed, so it is
       // scored unaligned, starting from the first ground-truth pose.
       options.align = eval::Alignment::kNone;
       for (auto& pose : est) pose.world_from_cam = gt[0].world_from_cam * pose.world_from_cam;
     }
-    Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options), name + " ", score,
-               per_sequence);
+    const std::string label = baseline == Baseline::kFirstStep ? "first_step " : "straight_line ";
+    Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options), label, score, per_sequence);
   }
   return Averaged(score);
 }
@@ -164,8 +162,8 @@ std::vector<std::string> ValidationReport(const fs::path& pose_file,
                     int n) { return estimator.EstimateCropped(prev, cur, n); },
                 &lines);
   summary(pose_file.filename().string(), net);
-  for (const char* baseline : {"first_step", "straight_line"})
-    summary(baseline, set.ScoreBaseline(baseline, &lines));
+  summary("first_step", set.ScoreBaseline(ValidationSet::Baseline::kFirstStep, &lines));
+  summary("straight_line", set.ScoreBaseline(ValidationSet::Baseline::kStraightLine, &lines));
   return lines;
 }
 

@@ -36,11 +36,12 @@ class ValidationSet {
       const CroppedPoseFn& estimate, std::vector<std::filesystem::path>* paths = nullptr,
       int batch = 16) const;
   // Trivial baselines scored the same way (checkpoints/README.md reports them next to a network):
-  // `first_step`: the first ground-truth relative pose repeated for every frame;
-  // `straight_line`: constant forward motion along the first camera's z axis at the mean
+  // kFirstStep: the first ground-truth relative pose repeated for every frame;
+  // kStraightLine: constant forward motion along the first camera's z axis at the mean
   // ground-truth speed, no rotation, scored without alignment from the first ground-truth pose
   // (a line is degenerate under Sim(3), as zero motion is).
-  ValidationScore ScoreBaseline(const std::string& name,
+  enum class Baseline { kFirstStep, kStraightLine };
+  ValidationScore ScoreBaseline(Baseline baseline,
                                 std::vector<std::string>* per_sequence = nullptr) const;
 
  private:

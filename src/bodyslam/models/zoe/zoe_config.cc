@@ -30,7 +30,7 @@ ZoeConfig ZoeConfig::Official(Variant variant) {
       break;
     case Variant::kK:
       c.prep.net_hw = {384, 768};
-      c.head.bin_centers_type = "normed";
+      c.head.bin_centers_type = BinCenters::kNormed;
       c.head.heads = {BinConfig{"", 64, 1e-3, 80.0}};
       break;
     case Variant::kNK:
@@ -57,15 +57,6 @@ void ZoeConfig::Check() const {
   for (int h : beit.hooks)
     CheckOption(h >= 0 && h < beit.depth, "beit.hooks", "must index blocks of beit.depth");
   CheckOption(prep.ensure_multiple_of > 0, "prep.ensure_multiple_of", "must be positive");
-  CheckOption(prep.resize_method == "minimal" || prep.resize_method == "lower_bound" ||
-                  prep.resize_method == "upper_bound",
-              "prep.resize_method", "must be minimal, lower_bound or upper_bound");
-  CheckOption(head.bin_centers_type == "softplus" || head.bin_centers_type == "normed",
-              "metric_head.bin_centers_type", "must be softplus or normed");
-  CheckOption(head.attractor_kind == "mean" || head.attractor_kind == "sum",
-              "metric_head.attractor_kind", "must be mean or sum");
-  CheckOption(head.attractor_type == "inv" || head.attractor_type == "exp",
-              "metric_head.attractor_type", "must be inv or exp");
   CheckOption(head.n_attractors.size() == 4, "metric_head.n_attractors",
               "needs one entry per decoder level (4)");
   CheckOption(!head.heads.empty(), "metric_head.heads", "needs at least one head");
@@ -118,6 +109,16 @@ class Reader {
       return At(path).get<T>();
     } catch (const json::exception& e) {
       throw Error(Str(file_, ": field '", path, "' has the wrong type (", e.what(), ")"));
+    }
+  }
+  // A string mode read by the names of its table; an Error naming the file, the field and the
+  // allowed names otherwise.
+  template <typename E, size_t N>
+  E Mode(const std::string& path, const EnumName<E> (&names)[N]) const {
+    try {
+      return ValueOf(Get<std::string>(path), names, path.c_str());
+    } catch (const ConfigError& e) {
+      throw Error(Str(file_, ": ", e.what()));
     }
   }
 
@@ -180,7 +181,7 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
   c.prep.net_hw = IntArray<2>(r, "midas_core.prep.net_hw");
   c.prep.keep_aspect_ratio = r.Get<bool>("midas_core.prep.keep_aspect_ratio");
   c.prep.ensure_multiple_of = r.Get<int>("midas_core.prep.ensure_multiple_of");
-  c.prep.resize_method = r.Get<std::string>("midas_core.prep.resize_method");
+  c.prep.resize_method = r.Mode("midas_core.prep.resize_method", kResizeMethodNames);
   const auto mean = r.Get<std::vector<double>>("midas_core.prep.normalize_mean");
   const auto stdv = r.Get<std::vector<double>>("midas_core.prep.normalize_std");
   if (mean.size() != 3 || stdv.size() != 3)
@@ -196,14 +197,14 @@ ZoeConfig ZoeConfigFromFixtureJson(const std::filesystem::path& config_json) {
   }
 
   auto& h = c.head;
-  h.bin_centers_type = r.Get<std::string>("metric_head.bin_centers_type");
+  h.bin_centers_type = r.Mode("metric_head.bin_centers_type", kBinCentersNames);
   h.bin_embedding_dim = r.Get<int>("metric_head.bin_embedding_dim");
   h.seed_mlp_dim = r.Get<int>("metric_head.seed_mlp_dim");
   h.projector_mlp_dim = r.Get<int>("metric_head.projector_mlp_dim");
   h.attractor_mlp_dim = r.Get<int>("metric_head.attractor_mlp_dim");
   h.n_attractors = r.Get<std::vector<int>>("metric_head.attractor_n_attractors");
-  h.attractor_kind = r.Get<std::string>("metric_head.attractor_kind");
-  h.attractor_type = r.Get<std::string>("metric_head.attractor_type");
+  h.attractor_kind = r.Mode("metric_head.attractor_kind", kAttractorKindNames);
+  h.attractor_type = r.Mode("metric_head.attractor_type", kAttractorTypeNames);
   // metric_head.attractor_alpha/gamma are not read: the official layers ignore them (header).
   h.memory_efficient = r.Get<bool>("metric_head.memory_efficient_effective");
   h.clb_bottleneck_factor = r.Get<int>("metric_head.clb_bottleneck_factor");
@@ -274,14 +275,14 @@ std::array<int, 2> ResizeSize(const PrepConfig& prep, int in_h, int in_w) {
   const double net_h = prep.net_hw[0], net_w = prep.net_hw[1];
   double scale_h = net_h / in_h;
   double scale_w = net_w / in_w;
-  const std::string& method = prep.resize_method;
+  const ResizeMethod method = prep.resize_method;
   if (prep.keep_aspect_ratio) {
-    if (method == "lower_bound") {
+    if (method == ResizeMethod::kLowerBound) {
       if (scale_w > scale_h)
         scale_h = scale_w;
       else
         scale_w = scale_h;
-    } else if (method == "upper_bound") {
+    } else if (method == ResizeMethod::kUpperBound) {
       if (scale_w < scale_h)
         scale_h = scale_w;
       else
@@ -294,11 +295,11 @@ std::array<int, 2> ResizeSize(const PrepConfig& prep, int in_h, int in_w) {
     }
   }
   const int m = prep.ensure_multiple_of;
-  if (method == "lower_bound") {
+  if (method == ResizeMethod::kLowerBound) {
     return {ConstrainToMultipleOf(scale_h * in_h, m, prep.net_hw[0], 0),
             ConstrainToMultipleOf(scale_w * in_w, m, prep.net_hw[1], 0)};
   }
-  if (method == "upper_bound") {
+  if (method == ResizeMethod::kUpperBound) {
     return {ConstrainToMultipleOf(scale_h * in_h, m, 0, prep.net_hw[0]),
             ConstrainToMultipleOf(scale_w * in_w, m, 0, prep.net_hw[1])};
   }

@@ -12,6 +12,22 @@
 namespace bodyslam::zoe {
 
 enum class Variant { kN, kK, kNK };
+
+// The official config's string modes, by the names its JSON uses.
+enum class ResizeMethod { kMinimal, kLowerBound, kUpperBound };
+inline constexpr EnumName<ResizeMethod> kResizeMethodNames[] = {
+    {"minimal", ResizeMethod::kMinimal},
+    {"lower_bound", ResizeMethod::kLowerBound},
+    {"upper_bound", ResizeMethod::kUpperBound}};
+enum class BinCenters { kSoftplus, kNormed };
+inline constexpr EnumName<BinCenters> kBinCentersNames[] = {{"softplus", BinCenters::kSoftplus},
+                                                            {"normed", BinCenters::kNormed}};
+enum class AttractorKind { kMean, kSum };
+inline constexpr EnumName<AttractorKind> kAttractorKindNames[] = {{"mean", AttractorKind::kMean},
+                                                                  {"sum", AttractorKind::kSum}};
+enum class AttractorType { kInv, kExp };
+inline constexpr EnumName<AttractorType> kAttractorTypeNames[] = {{"inv", AttractorType::kInv},
+                                                                  {"exp", AttractorType::kExp}};
 // The short names (N, K, NK) that configs and the peer use; VariantName gives "ZoeD_N".
 inline constexpr EnumName<Variant> kVariantNames[] = {
     {"N", Variant::kN}, {"K", Variant::kK}, {"NK", Variant::kNK}};
@@ -50,7 +66,7 @@ struct PrepConfig {
   std::array<int, 2> net_hw = {384, 512};
   bool keep_aspect_ratio = true;  // true: the hub's "infer" config; false: "eval" (fixed size)
   int ensure_multiple_of = 32;
-  std::string resize_method = "minimal";  // minimal | lower_bound | upper_bound
+  ResizeMethod resize_method = ResizeMethod::kMinimal;
   std::array<double, 3> mean = {0.5, 0.5, 0.5};
   std::array<double, 3> std = {0.5, 0.5, 0.5};
 };
@@ -76,7 +92,7 @@ struct RouterConfig {
 };
 
 struct MetricHeadConfig {
-  std::string bin_centers_type = "softplus";  // softplus | normed
+  BinCenters bin_centers_type = BinCenters::kSoftplus;
   int bin_embedding_dim = 128;
   std::vector<BinConfig> heads = {BinConfig{}};
   int seed_mlp_dim = 256;
@@ -84,8 +100,8 @@ struct MetricHeadConfig {
   int attractor_mlp_dim = 128;
   // Attractors per decoder level as the layers are actually built (ZoeD_NK: 16 at every level).
   std::vector<int> n_attractors = {16, 8, 4, 1};
-  std::string attractor_kind = "mean";  // mean | sum
-  std::string attractor_type = "inv";   // inv | exp
+  AttractorKind attractor_kind = AttractorKind::kMean;
+  AttractorType attractor_type = AttractorType::kInv;
   // The official AttractorLayer(s) call inv/exp_attractor without alpha and gamma, so the
   // function defaults (300, 2) apply whatever the config says (`attractor_alpha: 1000`).
   double attractor_alpha = 300.0;

@@ -62,7 +62,7 @@ Variant DetectVariant(const checkpoint::NamedTensors& state, const std::string& 
 ZoeDepthImpl::ZoeDepthImpl(const ZoeConfig& config) : config_(config) {
   config_.Check();
   const auto& hc = config_.head;
-  const bool normed = hc.bin_centers_type == "normed";
+  const bool normed = hc.bin_centers_type == BinCenters::kNormed;
   const int64_t btlnck = config_.dpt.features;          // MIDAS_SETTINGS[0]: layer4_rn channels
   const int64_t level_features = config_.dpt.features;  // r4..r1 channels
   const int64_t emb = hc.bin_embedding_dim;
@@ -151,7 +151,7 @@ ZoeOutput ZoeDepthImpl::Forward(const torch::Tensor& x_in, Trace* trace) {
   TORCH_CHECK(x_in.dim() == 4 && x_in.size(1) == 3, "ZoeDepth expects (B, 3, H, W), got ",
               x_in.sizes());
   const auto& hc = config_.head;
-  const bool normed = hc.bin_centers_type == "normed";
+  const bool normed = hc.bin_centers_type == BinCenters::kNormed;
   const auto x = Prep(x_in);
   Record(trace, "prep", x);
   const DptOutputs d = dpt_->forward(x, trace);

@@ -63,7 +63,8 @@ LoopDetector::LoopDetector(const LoopDetectorOptions& options, const io::Intrins
   intrinsics.Check("LoopDetector intrinsics");
   impl_->options = options;
   impl_->intrinsics = intrinsics;
-  impl_->extractor = std::make_unique<FeatureExtractor>("orb", options.features, intrinsics);
+  impl_->extractor =
+      std::make_unique<FeatureExtractor>(FeatureType::kOrb, options.features, intrinsics);
 }
 
 LoopDetector::~LoopDetector() = default;

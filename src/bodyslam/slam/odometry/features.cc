@@ -91,13 +91,11 @@ double LocalContrast(const cv::Mat& gray, const cv::Mat& mask) {
   return std::sqrt(var) / kArea;
 }
 
-FeatureExtractor::FeatureExtractor(const std::string& type, const FeatureOptions& options,
+FeatureExtractor::FeatureExtractor(FeatureType type, const FeatureOptions& options,
                                    const io::Intrinsics& intrinsics)
     : type_(type), options_(options), intrinsics_(intrinsics) {
   options_.Check();
-  if (type_ != "orb" && type_ != "sift")
-    throw Error(Str("FeatureExtractor: unknown feature type '", type_, "' (orb or sift)"));
-  if (type_ == "orb") {
+  if (type_ == FeatureType::kOrb) {
     detector_ = cv::ORB::create(options_.max_features, 1.2f, options_.orb_levels, 31, 0, 2,
                                 cv::ORB::HARRIS_SCORE, 31, options_.orb_fast_threshold);
   } else {
@@ -105,7 +103,9 @@ FeatureExtractor::FeatureExtractor(const std::string& type, const FeatureOptions
   }
 }
 
-int FeatureExtractor::norm_type() const { return type_ == "orb" ? cv::NORM_HAMMING : cv::NORM_L2; }
+int FeatureExtractor::norm_type() const {
+  return type_ == FeatureType::kOrb ? cv::NORM_HAMMING : cv::NORM_L2;
+}
 
 namespace {
 
@@ -158,7 +158,7 @@ PreparedFrame FeatureExtractor::Prepare(const cv::Mat& image, const cv::Mat& dep
     }
   }
   detector_->detectAndCompute(detect_on, detect_mask, frame.keypoints, frame.descriptors);
-  if (options_.subpixel && type_ == "orb" && !frame.keypoints.empty()) {
+  if (options_.subpixel && type_ == FeatureType::kOrb && !frame.keypoints.empty()) {
     // One window per pyramid level, scaled with it (half-size 2 px at level 0).
     std::map<int, std::vector<size_t>> by_octave;
     for (size_t i = 0; i < frame.keypoints.size(); ++i)

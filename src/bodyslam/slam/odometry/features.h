@@ -50,11 +50,13 @@ struct PreparedFrame {
 // illumination falloff of an endoscope's light.
 double LocalContrast(const cv::Mat& gray, const cv::Mat& mask = cv::Mat());
 
+// ORB, or SIFT (cv::SIFT, in OpenCV 4.6's main features2d).
+enum class FeatureType { kOrb, kSift };
+
 class FeatureExtractor {
  public:
-  // type: `orb` or `sift` (cv::SIFT, in OpenCV 4.6's main features2d). Checks `options`
-  // (ConfigError); intrinsics give the back-projection (distortion is undone).
-  FeatureExtractor(const std::string& type, const FeatureOptions& options,
+  // Checks `options` (ConfigError); intrinsics give the back-projection (distortion is undone).
+  FeatureExtractor(FeatureType type, const FeatureOptions& options,
                    const io::Intrinsics& intrinsics);
 
   // image: CV_8UC3 BGR or CV_8UC1; depth_m: CV_32FC1 metres (0 or non-finite = invalid) of the
@@ -64,12 +66,12 @@ class FeatureExtractor {
                         double max_depth, bool keep_images = true) const;
 
   const FeatureOptions& options() const { return options_; }
-  const std::string& type() const { return type_; }
+  FeatureType type() const { return type_; }
   // NORM_HAMMING for ORB, NORM_L2 for SIFT.
   int norm_type() const;
 
  private:
-  std::string type_;
+  FeatureType type_;
   FeatureOptions options_;
   io::Intrinsics intrinsics_;
   cv::Ptr<cv::Feature2D> detector_;

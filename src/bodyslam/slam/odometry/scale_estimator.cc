@@ -102,7 +102,8 @@ ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options,
                                const io::Intrinsics& intrinsics)
     : options_(Checked(options)), intrinsics_(intrinsics), impl_(std::make_unique<Impl>()) {
   intrinsics_.Check("ScaleEstimator intrinsics");
-  const std::string type = options_.method == ScaleMethod::kSift ? "sift" : "orb";
+  const FeatureType type =
+      options_.method == ScaleMethod::kSift ? FeatureType::kSift : FeatureType::kOrb;
   impl_->features = std::make_unique<FeatureExtractor>(type, options_.features, intrinsics_);
   const bool distorted = std::any_of(intrinsics_.distortion.begin(), intrinsics_.distortion.end(),
                                      [](double d) { return d != 0.0; });
