@@ -129,8 +129,8 @@ ValidationScore ValidationSet::ScoreBaseline(Baseline baseline,
       options.align = eval::Alignment::kNone;
       for (auto& pose : est) pose.world_from_cam = gt[0].world_from_cam * pose.world_from_cam;
     }
-    const std::string label = baseline == Baseline::kFirstStep ? "first_step " : "straight_line ";
-    Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options), label, score, per_sequence);
+    Accumulate(item.path, eval::EvaluateTrajectory(gt, est, options),
+               Str(NameOf(baseline, kBaselineNames), " "), score, per_sequence);
   }
   return Averaged(score);
 }
@@ -162,8 +162,8 @@ std::vector<std::string> ValidationReport(const fs::path& pose_file,
                     int n) { return estimator.EstimateCropped(prev, cur, n); },
                 &lines);
   summary(pose_file.filename().string(), net);
-  summary("first_step", set.ScoreBaseline(ValidationSet::Baseline::kFirstStep, &lines));
-  summary("straight_line", set.ScoreBaseline(ValidationSet::Baseline::kStraightLine, &lines));
+  for (const auto& baseline : ValidationSet::kBaselineNames)
+    summary(baseline.name, set.ScoreBaseline(baseline.value, &lines));
   return lines;
 }
 

@@ -41,6 +41,8 @@ class ValidationSet {
   // ground-truth speed, no rotation, scored without alignment from the first ground-truth pose
   // (a line is degenerate under Sim(3), as zero motion is).
   enum class Baseline { kFirstStep, kStraightLine };
+  static constexpr EnumName<Baseline> kBaselineNames[] = {
+      {"first_step", Baseline::kFirstStep}, {"straight_line", Baseline::kStraightLine}};
   ValidationScore ScoreBaseline(Baseline baseline,
                                 std::vector<std::string>* per_sequence = nullptr) const;
 
